@@ -1,0 +1,14 @@
+# python -m jaxarrival.evaluate trajectory=FILE.json output=OUT.json [overrides]
+defaults:
+  - aircraft: b747_400
+  - scenario: paper
+  - atmosphere: isa
+  - constraints: default
+  - parameterization: default
+  - noise: doc29
+  - dose_response: fican1997
+  - population: baseline
+  - _self_
+trajectory: null   # JSON {"x_m": [...], "y_m": [...], "h_m": [...]}; null: the straight-line default
+output: null       # where to write the JSON report; null: print the summary only
+precision: float64 # the CLI reports in float64

@@ -1,0 +1,346 @@
+"""Structured configuration: dataclass schemas for every config group, and value checks.
+
+Hydra composes the YAML files of ``conf/``; :func:`typed_config` merges the result into these
+schemas (OmegaConf structured configs), so that an unknown key, a wrong type or a missing value
+fails at start-up with one line naming the key. :func:`check_model_config` then checks the values.
+Library code takes these typed objects, never a DictConfig.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Dict, List, Optional
+
+from omegaconf import MISSING, DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+from jaxarrival.errors import InputError
+
+
+@dataclass
+class FlapConfigurationCfg:
+    name: str = MISSING
+    v_max_kt: float = MISSING
+    v_min_kt: float = MISSING
+    cl_slope_per_deg: float = MISSING
+    cl_offset: float = MISSING
+    alpha_min_deg: float = MISSING
+    alpha_max_deg: float = MISSING
+    cd: List[float] = MISSING
+
+
+@dataclass
+class AircraftCfg:
+    name: str = MISSING
+    mass_kg: float = MISSING
+    wing_area_m2: float = MISSING
+    engines: int = MISSING
+    thrust_per_engine_min_lbf: float = MISSING
+    thrust_per_engine_max_lbf: float = MISSING
+    configurations: List[FlapConfigurationCfg] = MISSING
+
+
+@dataclass
+class EndPointCfg:
+    x_m: float = MISSING
+    y_m: float = MISSING
+    h_ft: float = MISSING
+    v_kt: float = MISSING
+
+
+@dataclass
+class ScenarioCfg:
+    initial: EndPointCfg = field(default_factory=EndPointCfg)
+    final: EndPointCfg = field(default_factory=EndPointCfg)
+
+
+@dataclass
+class AtmosphereCfg:
+    k_coeff: float = MISSING
+    t0: float = MISSING
+    lapse_per_m: float = MISSING
+    exponent: float = MISSING
+    rho0_kg_m3: float = MISSING
+    g_m_s2: float = MISSING
+
+
+@dataclass
+class ConstraintsCfg:
+    bank_max_deg: float = MISSING
+    gamma_min_deg: float = MISSING
+    gamma_max_deg: float = MISSING
+    flight_time_max_s: Optional[float] = None
+    feasibility_tolerance: float = 1e-9
+
+
+@dataclass
+class BoxCfg:
+    x_min_m: float = MISSING
+    x_max_m: float = MISSING
+    y_min_m: float = MISSING
+    y_max_m: float = MISSING
+    h_min_m: float = MISSING
+    h_max_m: float = MISSING
+
+
+@dataclass
+class ParameterizationCfg:
+    order: int = MISSING
+    nodes: int = MISSING
+    box: BoxCfg = field(default_factory=BoxCfg)
+
+
+@dataclass
+class NPDCfg:
+    thrusts_lbf: List[float] = MISSING
+    distances_ft: List[float] = MISSING
+    sel_db: List[List[float]] = MISSING
+    lamax_db: List[List[float]] = MISSING
+
+
+@dataclass
+class LateralCfg:
+    gamma_a: float = MISSING
+    gamma_k_per_m: float = MISSING
+    gamma_l_max_m: float = MISSING
+    lambda_a: float = MISSING
+    lambda_b_per_deg: float = MISSING
+    lambda_c: float = MISSING
+    lambda_k_per_deg: float = MISSING
+    lambda_beta_max_deg: float = MISSING
+
+
+@dataclass
+class InstallationCfg:
+    a: float = MISSING
+    exponent: float = MISSING
+    b: float = MISSING
+
+
+@dataclass
+class NoiseCfg:
+    model: str = MISSING
+    scaled_distance: str = MISSING
+    reference_speed_kt: float = MISSING
+    min_distance_m: float = MISSING
+    noise_fraction_floor: float = MISSING
+    indoor_reduction_db: float = MISSING
+    npd: NPDCfg = field(default_factory=NPDCfg)
+    lateral: LateralCfg = field(default_factory=LateralCfg)
+    installation: InstallationCfg = field(default_factory=InstallationCfg)
+
+
+@dataclass
+class DoseResponseCfg:
+    kind: str = MISSING
+    coeff: Optional[float] = None
+    threshold_db: Optional[float] = None
+    exponent: Optional[float] = None
+    cap_percent: Optional[float] = None
+    intercept: Optional[float] = None
+    slope_per_db: Optional[float] = None
+
+
+@dataclass
+class PopulationCfg:
+    kind: str = MISSING
+    name: Optional[str] = None
+    path: Optional[str] = None
+    x_min_m: Optional[float] = None
+    y_max_m: Optional[float] = None
+    cell_dx_m: Optional[float] = None
+    cell_dy_m: Optional[float] = None
+    symbols: Optional[Dict[str, float]] = None
+    margin_m: float = 5000.0
+
+
+@dataclass
+class ModelConfig:
+    """Everything the model needs (shared by the evaluate and optimize entry points)."""
+
+    aircraft: AircraftCfg = field(default_factory=AircraftCfg)
+    scenario: ScenarioCfg = field(default_factory=ScenarioCfg)
+    atmosphere: AtmosphereCfg = field(default_factory=AtmosphereCfg)
+    constraints: ConstraintsCfg = field(default_factory=ConstraintsCfg)
+    parameterization: ParameterizationCfg = field(default_factory=ParameterizationCfg)
+    noise: NoiseCfg = field(default_factory=NoiseCfg)
+    dose_response: DoseResponseCfg = field(default_factory=DoseResponseCfg)
+    population: PopulationCfg = field(default_factory=PopulationCfg)
+
+
+@dataclass
+class EvaluateConfig(ModelConfig):
+    """``python -m jaxarrival.evaluate`` (conf/evaluate.yaml)."""
+
+    trajectory: Optional[str] = None
+    output: Optional[str] = None
+    precision: str = "float64"
+
+
+def _one_line(err: OmegaConfBaseException) -> str:
+    key = getattr(err, "full_key", None)
+    msg = str(err).splitlines()[0] if str(err) else type(err).__name__
+    return f"{key}: {msg}" if key else msg
+
+
+def typed_config(cfg: DictConfig | dict, schema: type = EvaluateConfig, *, drop=("hydra",)) -> Any:
+    """Merge a composed config into its schema and return the dataclass object.
+
+    Raises:
+        InputError: unknown key, wrong type or missing value (one line naming the key). Values
+            still marked ``???`` that the chosen options do not need (e.g. population.path for a
+            built-in map) are left as they are.
+    """
+    try:
+        data = OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else dict(cfg)
+    except OmegaConfBaseException as err:
+        raise InputError(_one_line(err)) from None
+    for key in drop:
+        data.pop(key, None)
+    # a path given as ??? for a population kind that needs it is reported by the population reader
+    pop = data.get("population")
+    if isinstance(pop, dict) and pop.get("path") == "???":
+        pop["path"] = None if pop.get("kind") == "builtin" else "???"
+    try:
+        merged = OmegaConf.merge(OmegaConf.structured(schema), data)
+        if isinstance(pop, dict) and pop.get("path") == "???":
+            raise InputError(f"population.path: required for population kind '{pop.get('kind')}' "
+                             "(set population.path=FILE)")
+        missing = sorted(OmegaConf.missing_keys(merged))
+        if missing:
+            raise InputError(f"{missing[0]}: missing value")
+        return OmegaConf.to_object(merged)
+    except OmegaConfBaseException as err:
+        raise InputError(_one_line(err)) from None
+
+
+def _check(ok: bool, setting: str, value, why: str) -> None:
+    if not ok:
+        raise InputError(f"{setting}: {why}, got {value!r}")
+
+
+def _finite(x) -> bool:
+    try:
+        return math.isfinite(float(x))
+    except (TypeError, ValueError):
+        return False
+
+
+def _increasing(values) -> bool:
+    return all(b > a for a, b in zip(values, values[1:]))
+
+
+def check_model_config(cfg: ModelConfig) -> None:
+    """Check the values of a typed model configuration.
+
+    Raises:
+        InputError: the first bad value, one line naming the setting and the value it got.
+    """
+    par = cfg.parameterization
+    _check(2 <= par.order <= 20, "parameterization.order", par.order, "must be between 2 and 20")
+    _check(par.nodes >= par.order + 2, "parameterization.nodes", par.nodes,
+           f"must be at least order + 2 = {par.order + 2}")
+    box = par.box
+    for ax in ("x", "y", "h"):
+        lo, hi = getattr(box, f"{ax}_min_m"), getattr(box, f"{ax}_max_m")
+        _check(_finite(lo) and _finite(hi) and hi > lo, f"parameterization.box.{ax}_max_m", hi,
+               f"must be finite and above {ax}_min_m = {lo}")
+
+    sc = cfg.scenario
+    for end in ("initial", "final"):
+        pt = getattr(sc, end)
+        for key in ("x_m", "y_m", "h_ft", "v_kt"):
+            _check(_finite(getattr(pt, key)), f"scenario.{end}.{key}", getattr(pt, key), "must be finite")
+        _check(pt.v_kt > 0, f"scenario.{end}.v_kt", pt.v_kt, "must be positive")
+        ft = 0.3048
+        for ax, val in (("x", pt.x_m), ("y", pt.y_m), ("h", pt.h_ft * ft)):
+            lo, hi = getattr(box, f"{ax}_min_m"), getattr(box, f"{ax}_max_m")
+            key = "h_ft" if ax == "h" else f"{ax}_m"
+            _check(lo <= val <= hi, f"scenario.{end}.{key}", getattr(pt, key),
+                   f"must lie inside the search box [{lo}, {hi}] m")
+    _check(sc.final.v_kt < sc.initial.v_kt, "scenario.final.v_kt", sc.final.v_kt,
+           f"must be below scenario.initial.v_kt = {sc.initial.v_kt} (an arrival decelerates)")
+
+    ac = cfg.aircraft
+    for key in ("mass_kg", "wing_area_m2"):
+        _check(_finite(getattr(ac, key)) and getattr(ac, key) > 0, f"aircraft.{key}",
+               getattr(ac, key), "must be positive")
+    _check(ac.engines >= 1, "aircraft.engines", ac.engines, "must be at least 1")
+    _check(_finite(ac.thrust_per_engine_min_lbf) and _finite(ac.thrust_per_engine_max_lbf)
+           and ac.thrust_per_engine_min_lbf < ac.thrust_per_engine_max_lbf,
+           "aircraft.thrust_per_engine_min_lbf", ac.thrust_per_engine_min_lbf,
+           f"must be below thrust_per_engine_max_lbf = {ac.thrust_per_engine_max_lbf}")
+    confs = ac.configurations
+    _check(len(confs) >= 1, "aircraft.configurations", len(confs), "needs at least one configuration")
+    for i, c in enumerate(confs):
+        where = f"aircraft.configurations[{i}]"
+        for key in ("v_max_kt", "v_min_kt", "cl_slope_per_deg", "cl_offset", "alpha_min_deg",
+                    "alpha_max_deg"):
+            _check(_finite(getattr(c, key)), f"{where}.{key}", getattr(c, key), "must be finite")
+        _check(c.v_min_kt < c.v_max_kt, f"{where}.v_min_kt", c.v_min_kt,
+               f"must be below v_max_kt = {c.v_max_kt}")
+        _check(c.alpha_min_deg < c.alpha_max_deg, f"{where}.alpha_min_deg", c.alpha_min_deg,
+               f"must be below alpha_max_deg = {c.alpha_max_deg}")
+        _check(c.cl_slope_per_deg > 0, f"{where}.cl_slope_per_deg", c.cl_slope_per_deg,
+               "must be positive")
+        _check(len(c.cd) == 3 and all(_finite(v) for v in c.cd), f"{where}.cd", list(c.cd),
+               "must be three finite coefficients [C_L^2, C_L, 1]")
+        if i > 0:
+            prev = confs[i - 1]
+            _check(c.v_max_kt == prev.v_min_kt, f"{where}.v_max_kt", c.v_max_kt,
+                   f"must equal the previous configuration's v_min_kt = {prev.v_min_kt} "
+                   "(the schedule's speeds must decrease without gaps)")
+    _check(confs[0].v_max_kt >= sc.initial.v_kt, "aircraft.configurations[0].v_max_kt",
+           confs[0].v_max_kt, f"must cover scenario.initial.v_kt = {sc.initial.v_kt}")
+    _check(confs[-1].v_min_kt <= sc.final.v_kt, f"aircraft.configurations[{len(confs) - 1}].v_min_kt",
+           confs[-1].v_min_kt, f"must cover scenario.final.v_kt = {sc.final.v_kt}")
+
+    co = cfg.constraints
+    _check(_finite(co.bank_max_deg) and co.bank_max_deg > 0, "constraints.bank_max_deg",
+           co.bank_max_deg, "must be positive")
+    _check(_finite(co.gamma_min_deg) and co.gamma_min_deg < 0, "constraints.gamma_min_deg",
+           co.gamma_min_deg, "must be negative (a descent)")
+    _check(_finite(co.gamma_max_deg) and co.gamma_min_deg < co.gamma_max_deg,
+           "constraints.gamma_max_deg", co.gamma_max_deg,
+           f"must be above gamma_min_deg = {co.gamma_min_deg}")
+    if co.flight_time_max_s is not None:
+        _check(_finite(co.flight_time_max_s) and co.flight_time_max_s > 0,
+               "constraints.flight_time_max_s", co.flight_time_max_s, "must be positive (or null)")
+    _check(_finite(co.feasibility_tolerance) and co.feasibility_tolerance >= 0,
+           "constraints.feasibility_tolerance", co.feasibility_tolerance, "must be >= 0")
+
+    at = cfg.atmosphere
+    for key in ("k_coeff", "t0", "lapse_per_m", "exponent", "rho0_kg_m3", "g_m_s2"):
+        _check(_finite(getattr(at, key)) and getattr(at, key) > 0, f"atmosphere.{key}",
+               getattr(at, key), "must be positive")
+
+    nz = cfg.noise
+    _check(nz.model in ("doc29", "simple"), "noise.model", nz.model, "must be doc29 or simple")
+    _check(nz.scaled_distance in ("dp", "doc29"), "noise.scaled_distance", nz.scaled_distance,
+           "must be dp or doc29")
+    for key in ("reference_speed_kt", "min_distance_m", "noise_fraction_floor"):
+        _check(_finite(getattr(nz, key)) and getattr(nz, key) > 0, f"noise.{key}",
+               getattr(nz, key), "must be positive")
+    _check(_finite(nz.indoor_reduction_db) and nz.indoor_reduction_db >= 0,
+           "noise.indoor_reduction_db", nz.indoor_reduction_db, "must be >= 0")
+    npd = nz.npd
+    _check(len(npd.thrusts_lbf) >= 2 and _increasing(npd.thrusts_lbf)
+           and all(_finite(t) for t in npd.thrusts_lbf),
+           "noise.npd.thrusts_lbf", list(npd.thrusts_lbf), "must be at least 2 increasing thrusts")
+    _check(len(npd.distances_ft) >= 2 and _increasing(npd.distances_ft)
+           and all(_finite(d) and d > 0 for d in npd.distances_ft),
+           "noise.npd.distances_ft", list(npd.distances_ft),
+           "must be at least 2 increasing positive distances")
+    shape = (len(npd.thrusts_lbf), len(npd.distances_ft))
+    for key in ("sel_db", "lamax_db"):
+        rows = getattr(npd, key)
+        got = (len(rows), tuple(len(r) for r in rows))
+        _check(len(rows) == shape[0] and all(len(r) == shape[1] for r in rows),
+               f"noise.npd.{key}", got, f"must be {shape[0]} rows of {shape[1]} levels")
+        _check(all(_finite(v) for r in rows for v in r), f"noise.npd.{key}",
+               "a non-finite level", "every level must be finite")
+
+    dr = cfg.dose_response
+    _check(dr.kind in ("fican1997", "ansi2008"), "dose_response.kind", dr.kind,
+           "must be fican1997 or ansi2008")

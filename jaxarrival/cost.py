@@ -1,0 +1,68 @@
+"""Sleep disturbance: dose-response curves and the number of awakenings (MODEL.md section 9)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+
+class DoseResponse(NamedTuple):
+    """Coefficients of both curves (conf/dose_response); ``kind`` picks one (static)."""
+
+    fican_coeff: float = 0.0087
+    fican_threshold_db: float = 30.0
+    fican_exponent: float = 1.79
+    fican_cap_percent: float = 100.0
+    ansi_intercept: float = -6.8884
+    ansi_slope_per_db: float = 0.04444
+
+
+@dataclass(frozen=True)
+class CostOptions:
+    """Structural choices of the cost (static)."""
+
+    dose_response: str = "fican1997"  # "fican1997" | "ansi2008"
+    indoor_reduction_db: float = 20.5
+
+
+def percent_awakened(sel_in_db: jax.Array, dose: DoseResponse, kind: str) -> jax.Array:
+    """Percent of residents behaviourally awakened by one event.
+
+    fican1997 (FICAN 1997, paper eq. 7): 0.0087 (SEL_in - 30)^1.79 for SEL_in > 30, else 0,
+    capped at 100. ansi2008 (ANSI/ASA S12.9-2008, paper eq. 8): 100 / (1 + exp(-z)),
+    z = -6.8884 + 0.04444 SEL_in.
+
+    Args:
+        sel_in_db: indoor SEL, dB(A), any shape.
+        kind: "fican1997" or "ansi2008".
+
+    Returns:
+        Percent in [0, 100], same shape.
+    """
+    if kind == "fican1997":
+        excess = sel_in_db - dose.fican_threshold_db
+        safe = jnp.where(excess > 0, excess, 1.0)
+        p = dose.fican_coeff * jnp.exp(dose.fican_exponent * jnp.log(safe))
+        return jnp.where(excess > 0, jnp.minimum(p, dose.fican_cap_percent), 0.0)
+    if kind == "ansi2008":
+        z = dose.ansi_intercept + dose.ansi_slope_per_db * sel_in_db
+        return 100.0 * jax.nn.sigmoid(z)
+    raise ValueError(f"dose_response.kind: unknown dose-response '{kind}' (known: fican1997, ansi2008)")
+
+
+def awakenings(sel_db: jax.Array, residents: jax.Array, dose: DoseResponse,
+               options: CostOptions) -> jax.Array:
+    """Expected number of people awakened: sum over observers of residents * P(SEL - indoor) / 100.
+
+    Args:
+        sel_db: (..., N) outdoor SEL at the observers, dB(A).
+        residents: (N,) residents of each observer's cell.
+
+    Returns:
+        (...,) awakenings.
+    """
+    p = percent_awakened(sel_db - options.indoor_reduction_db, dose, options.dose_response)
+    return jnp.sum(p * residents, axis=-1) / 100.0

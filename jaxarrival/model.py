@@ -1,0 +1,166 @@
+"""The whole model in SI units, built from the configuration: aircraft, scenario, noise, cost.
+
+:class:`Model` is a frozen bundle of the small NamedTuples that the kernels take. It holds no
+observers and no parameterization: those are given when an evaluator is built.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from jaxarrival.aircraft import Aircraft
+from jaxarrival.atmosphere import Atmosphere
+from jaxarrival.cost import CostOptions, DoseResponse
+from jaxarrival.dynamics import Constraints, Scenario
+from jaxarrival.noise import NoiseOptions, NoiseParams, NPDTable
+from jaxarrival.units import FT_TO_M, KT_TO_MS, LBF_TO_N
+
+
+class SearchBox(NamedTuple):
+    """Box of the free control points, metres: P = lo + (hi - lo) p, p in [0, 1]."""
+
+    lo: np.ndarray  # (3,) x, y, h
+    hi: np.ndarray  # (3,)
+
+
+@dataclass(frozen=True)
+class Model:
+    """Every number of the model, SI, plus the static choices (noise model, dose-response)."""
+
+    aircraft: Aircraft
+    atmosphere: Atmosphere
+    scenario: Scenario
+    constraints: Constraints
+    noise: NoiseParams
+    dose: DoseResponse
+    noise_options: NoiseOptions
+    cost_options: CostOptions
+    box: SearchBox
+    v_min_kt: tuple[float, ...]        # lower speed bound of each configuration, knots
+    configuration_names: tuple[str, ...]
+    v_initial_kt: float
+    v_final_kt: float
+    feasibility_tolerance: float = 1e-9
+
+    def cast(self, dtype) -> "Model":
+        """The same model with every numeric leaf as a ``dtype`` array (for float32 or float64 kernels)."""
+
+        def to(a):
+            return jnp.asarray(a, dtype=dtype)
+
+        def tree(nt):
+            return jax.tree.map(to, nt)
+
+        return dataclasses.replace(
+            self,
+            aircraft=tree(self.aircraft), atmosphere=tree(self.atmosphere),
+            scenario=tree(self.scenario), constraints=tree(self.constraints),
+            noise=tree(self.noise), dose=tree(self.dose),
+        )
+
+    @property
+    def end_points_m(self) -> np.ndarray:
+        """(3, 2) initial and final x, y, h in metres."""
+        s = self.scenario
+        return np.array([[float(s.x_initial_m), float(s.x_final_m)],
+                         [float(s.y_initial_m), float(s.y_final_m)],
+                         [float(s.h_initial_m), float(s.h_final_m)]])
+
+
+def _npd(thrusts_lbf, distances_ft, levels) -> NPDTable:
+    return NPDTable(
+        thrust_lbf=np.asarray(thrusts_lbf, dtype=np.float64),
+        log10_dist_m=np.log10(np.asarray(distances_ft, dtype=np.float64) * FT_TO_M),
+        level_db=np.asarray(levels, dtype=np.float64),
+    )
+
+
+def build_model(cfg) -> Model:
+    """Build the SI model from a validated configuration (see :mod:`jaxarrival.config`).
+
+    Args:
+        cfg: the typed configuration (``jaxarrival.config.ModelConfig`` or anything with the same
+            attributes: aircraft, scenario, atmosphere, constraints, parameterization, noise,
+            dose_response).
+    """
+    ac, sc, at, co = cfg.aircraft, cfg.scenario, cfg.atmosphere, cfg.constraints
+    nz, dr, box = cfg.noise, cfg.dose_response, cfg.parameterization.box
+    confs = list(ac.configurations)
+    aircraft = Aircraft(
+        mass_kg=float(ac.mass_kg),
+        wing_area_m2=float(ac.wing_area_m2),
+        engines=float(ac.engines),
+        thrust_per_engine_min_n=float(ac.thrust_per_engine_min_lbf) * LBF_TO_N,
+        thrust_per_engine_max_n=float(ac.thrust_per_engine_max_lbf) * LBF_TO_N,
+        v_min_ms=np.array([c.v_min_kt for c in confs], dtype=np.float64) * KT_TO_MS,
+        cl_slope_per_deg=np.array([c.cl_slope_per_deg for c in confs], dtype=np.float64),
+        cl_offset=np.array([c.cl_offset for c in confs], dtype=np.float64),
+        alpha_min_deg=np.array([c.alpha_min_deg for c in confs], dtype=np.float64),
+        alpha_max_deg=np.array([c.alpha_max_deg for c in confs], dtype=np.float64),
+        cd=np.array([list(c.cd) for c in confs], dtype=np.float64),
+    )
+    scenario = Scenario(
+        x_initial_m=float(sc.initial.x_m), y_initial_m=float(sc.initial.y_m),
+        h_initial_m=float(sc.initial.h_ft) * FT_TO_M, v_initial_ms=float(sc.initial.v_kt) * KT_TO_MS,
+        x_final_m=float(sc.final.x_m), y_final_m=float(sc.final.y_m),
+        h_final_m=float(sc.final.h_ft) * FT_TO_M, v_final_ms=float(sc.final.v_kt) * KT_TO_MS,
+    )
+    t_max = co.flight_time_max_s
+    constraints = Constraints(
+        bank_max_rad=math.radians(co.bank_max_deg),
+        gamma_min_rad=math.radians(co.gamma_min_deg),
+        gamma_max_rad=math.radians(co.gamma_max_deg),
+        flight_time_max_s=math.inf if t_max is None else float(t_max),
+    )
+    atmosphere = Atmosphere(
+        k_coeff=float(at.k_coeff), t0=float(at.t0), lapse_per_m=float(at.lapse_per_m),
+        exponent=float(at.exponent), rho0_kg_m3=float(at.rho0_kg_m3), g_m_s2=float(at.g_m_s2),
+    )
+    lat, inst = nz.lateral, nz.installation
+    noise = NoiseParams(
+        sel=_npd(nz.npd.thrusts_lbf, nz.npd.distances_ft, nz.npd.sel_db),
+        lamax=_npd(nz.npd.thrusts_lbf, nz.npd.distances_ft, nz.npd.lamax_db),
+        v_ref_ms=float(nz.reference_speed_kt) * KT_TO_MS,
+        d_min_m=float(nz.min_distance_m),
+        f_floor=float(nz.noise_fraction_floor),
+        gamma_a=float(lat.gamma_a), gamma_k_per_m=float(lat.gamma_k_per_m),
+        gamma_l_max_m=float(lat.gamma_l_max_m), lambda_a=float(lat.lambda_a),
+        lambda_b_per_deg=float(lat.lambda_b_per_deg), lambda_c=float(lat.lambda_c),
+        lambda_k_per_deg=float(lat.lambda_k_per_deg),
+        lambda_beta_max_deg=float(lat.lambda_beta_max_deg),
+        inst_a=float(inst.a), inst_exponent=float(inst.exponent), inst_b=float(inst.b),
+    )
+    defaults = DoseResponse()
+    dose = DoseResponse(
+        fican_coeff=_or(dr.coeff, defaults.fican_coeff),
+        fican_threshold_db=_or(dr.threshold_db, defaults.fican_threshold_db),
+        fican_exponent=_or(dr.exponent, defaults.fican_exponent),
+        fican_cap_percent=_or(dr.cap_percent, defaults.fican_cap_percent),
+        ansi_intercept=_or(dr.intercept, defaults.ansi_intercept),
+        ansi_slope_per_db=_or(dr.slope_per_db, defaults.ansi_slope_per_db),
+    )
+    return Model(
+        aircraft=aircraft, atmosphere=atmosphere, scenario=scenario, constraints=constraints,
+        noise=noise, dose=dose,
+        noise_options=NoiseOptions(model=nz.model, scaled_distance=nz.scaled_distance),
+        cost_options=CostOptions(dose_response=dr.kind,
+                                 indoor_reduction_db=float(nz.indoor_reduction_db)),
+        box=SearchBox(lo=np.array([box.x_min_m, box.y_min_m, box.h_min_m], dtype=np.float64),
+                      hi=np.array([box.x_max_m, box.y_max_m, box.h_max_m], dtype=np.float64)),
+        v_min_kt=tuple(float(c.v_min_kt) for c in confs),
+        configuration_names=tuple(c.name for c in confs),
+        v_initial_kt=float(sc.initial.v_kt),
+        v_final_kt=float(sc.final.v_kt),
+        feasibility_tolerance=float(co.feasibility_tolerance),
+    )
+
+
+def _or(value, default) -> float:
+    return float(default if value is None else value)

@@ -1,0 +1,358 @@
+"""ECAC Doc 29 segment method: segment levels, SEL and L_max at every observer.
+
+MODEL.md section 8; equation numbers are Doc 29 4th edition, volume 2. The flight path is cut into
+the K-1 straight segments between consecutive nodes; observers stand on the ground (z = 0).
+
+For segment P1 -> P2 (length lambda, unit vector u, horizontal unit direction u_h) and observer O:
+
+- q = (O - P1).u, foot point C = P1 + q u, d_p = max(|O - C|, d_min) (d_min = 30 m);
+- NPD level L(P, d_p), linear in thrust and in log10(distance), extrapolated linearly from the
+  nearest two rows or columns (eqs. 4-3 to 4-5);
+- duration correction 10 log10(V_ref / V_seg) (eq. 4-14);
+- noise fraction 10 log10(F) (eq. 4-20), alpha1 = -q/d_lambda, alpha2 = -(q - lambda)/d_lambda,
+  F floored at 1e-15; d_lambda = d_p (``scaled_distance: dp``, the default: the paper's table holds
+  SEL only) or d0 10^((L_E - L_max)/10), d0 = (2/pi) V_ref 1 s (``scaled_distance: doc29``);
+- ``model: doc29``: minus the lateral attenuation Gamma(l) Lambda(beta) (eqs. 4-15 to 4-19) and
+  plus the wing-mounted engine installation correction dI(phi) (eq. 4-18), with l the horizontal
+  distance to the ground track, beta the elevation of S = P1 + clip(q, 0, lambda) u, and the
+  depression angle phi = max(phi_C - s mu, 0), phi_C = atan2(z_C, l), s = +1 for an observer left
+  of the direction of flight, -1 right, 0 on the track. ``model: simple`` leaves both out.
+
+SEL = 10 log10 sum_j 10^(L_seg,j / 10). L_max = max_j L_max(P, d_s) (+ dI - Gamma Lambda), with
+d_s = max(|O - S|, d_min), no duration or fraction correction (eq. 4-9a).
+
+Documented simplifications (as MODEL.md): segment thrust, speed and bank are the node averages;
+no impedance adjustment; no atmospheric-absorption adjustment.
+
+Speed: the (observer x segment) pairs dominate the cost of an evaluation. In float32 the kernels
+keep trig and non-integer powers off the pairs: the NPD table is a sum of hinge terms in log10(d)
+with per-segment coefficients; atan and atan2 are a polynomial (error below 4e-8 rad); the
+depression angle enters through cos(2 phi), built from the angle-difference formulas. In float64
+the same formulas use the library's atan2, sin and cos, so the float64 path is the exact reference
+and the float32 path its fast twin (tests compare them).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from jaxarrival.dynamics import NodeStates
+
+_LN10_OVER_10 = math.log(10.0) / 10.0
+_TEN_OVER_LN10 = 10.0 / math.log(10.0)
+# Odd polynomial for atan on [0, 1] (least-squares minimax fit; max error 3.8e-8 rad).
+_ATAN_COEFFS = (
+    0.9999993355919463, -0.3332986080100447, 0.199465656372154, -0.13908628871426731,
+    0.09642194558181155, -0.05591227889352808, 0.02186291946833897, -0.004054555470518619,
+)
+
+
+class NPDTable(NamedTuple):
+    """One NPD table with distances as log10(metres)."""
+
+    thrust_lbf: jax.Array    # (R,) thrust per engine, increasing
+    log10_dist_m: jax.Array  # (D,) log10 of the slant distances in metres, increasing
+    level_db: jax.Array      # (R, D)
+
+
+class NoiseParams(NamedTuple):
+    """Numbers of the noise model (conf/noise)."""
+
+    sel: NPDTable
+    lamax: NPDTable
+    v_ref_ms: float
+    d_min_m: float
+    f_floor: float
+    gamma_a: float
+    gamma_k_per_m: float
+    gamma_l_max_m: float
+    lambda_a: float
+    lambda_b_per_deg: float
+    lambda_c: float
+    lambda_k_per_deg: float
+    lambda_beta_max_deg: float
+    inst_a: float
+    inst_exponent: float
+    inst_b: float
+
+
+@dataclass(frozen=True)
+class NoiseOptions:
+    """Structural choices of the noise model (static: they change the compiled function)."""
+
+    model: str = "doc29"           # "doc29" | "simple"
+    scaled_distance: str = "dp"    # "dp" | "doc29"
+
+
+class Segments(NamedTuple):
+    """The K-1 straight segments of one trajectory (MODEL.md section 7), shape (S,) each."""
+
+    x1: jax.Array
+    y1: jax.Array
+    z1: jax.Array
+    ux: jax.Array       # unit direction P1 -> P2
+    uy: jax.Array
+    uz: jax.Array
+    length_m: jax.Array
+    uhx: jax.Array      # horizontal unit direction (0, 0 for a vertical segment)
+    uhy: jax.Array
+    thrust_per_engine_lbf: jax.Array  # node average of total thrust / engines
+    speed_ms: jax.Array               # node average of the true airspeed
+    mu_rad: jax.Array                 # node average of the bank angle
+
+
+def make_segments(states: NodeStates, engines: float, lbf_to_n: float) -> Segments:
+    """Cut the node path into straight segments with node-averaged thrust, speed and bank."""
+    x, y, z = states.x_m, states.y_m, states.h_m
+    dx, dy, dz = x[1:] - x[:-1], y[1:] - y[:-1], z[1:] - z[:-1]
+    length = jnp.sqrt(dx**2 + dy**2 + dz**2)
+    horiz = jnp.sqrt(dx**2 + dy**2)
+    inv_len = jnp.where(length > 0, 1.0 / jnp.where(length > 0, length, 1.0), 0.0)
+    inv_h = jnp.where(horiz > 0, 1.0 / jnp.where(horiz > 0, horiz, 1.0), 0.0)
+    avg = lambda a: 0.5 * (a[1:] + a[:-1])  # noqa: E731
+    return Segments(
+        x1=x[:-1], y1=y[:-1], z1=z[:-1],
+        ux=dx * inv_len, uy=dy * inv_len, uz=dz * inv_len, length_m=length,
+        uhx=dx * inv_h, uhy=dy * inv_h,
+        thrust_per_engine_lbf=avg(states.thrust_n) / (engines * lbf_to_n),
+        speed_ms=avg(states.v_t_ms),
+        mu_rad=avg(states.mu_rad),
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# NPD interpolation
+# --------------------------------------------------------------------------------------------
+
+def npd_rows(table: NPDTable, thrust_lbf: jax.Array) -> jax.Array:
+    """Levels at every tabulated distance for the given thrusts, linear in thrust (eq. 4-3).
+
+    Outside the thrust range the two nearest rows extrapolate linearly.
+
+    Args:
+        thrust_lbf: (...,) thrust per engine, lbf.
+
+    Returns:
+        (..., D) levels, dB.
+    """
+    t = table.thrust_lbf
+    r = jnp.sum(thrust_lbf[..., None] > t[1:-1], axis=-1)  # interval index 0..R-2
+    t0, t1 = t[r], t[r + 1]
+    w = (thrust_lbf - t0) / (t1 - t0)
+    lo, hi = table.level_db[r], table.level_db[r + 1]
+    return lo + w[..., None] * (hi - lo)
+
+
+def hinge_coefficients(table: NPDTable, rows: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """Write the piecewise-linear level in x = log10(d) as c0 + c1 x + sum_k a_k max(x - X_k, 0).
+
+    X_k are the interior tabulated distances; the first and last pieces extend beyond the table,
+    which is the linear extrapolation from the nearest two columns (eqs. 4-4, 4-5).
+
+    Args:
+        rows: (..., D) levels at the tabulated distances.
+
+    Returns:
+        c0 (...,), c1 (...,), a (..., D-2).
+    """
+    xk = table.log10_dist_m
+    slopes = (rows[..., 1:] - rows[..., :-1]) / (xk[1:] - xk[:-1])  # (..., D-1)
+    c1 = slopes[..., 0]
+    c0 = rows[..., 0] - c1 * xk[0]
+    return c0, c1, slopes[..., 1:] - slopes[..., :-1]
+
+
+def hinge_level(table: NPDTable, coeffs, log10_d: jax.Array) -> jax.Array:
+    """Evaluate the hinge form of :func:`hinge_coefficients` at log10(d / 1 m), broadcasting."""
+    c0, c1, a = coeffs
+    level = c0 + c1 * log10_d
+    for k in range(a.shape[-1]):  # over the table's columns (static, a handful)
+        level = level + a[..., k] * jnp.maximum(log10_d - table.log10_dist_m[k + 1], 0.0)
+    return level
+
+
+def npd_level(table: NPDTable, thrust_lbf: jax.Array, distance_m: jax.Array) -> jax.Array:
+    """NPD level at any thrust per engine (lbf) and slant distance (m), broadcasting (eqs. 4-3 to 4-5)."""
+    thrust_lbf, distance_m = jnp.broadcast_arrays(thrust_lbf, distance_m)
+    coeffs = hinge_coefficients(table, npd_rows(table, thrust_lbf))
+    return hinge_level(table, coeffs, jnp.log10(distance_m))
+
+
+# --------------------------------------------------------------------------------------------
+# Pair kernels
+# --------------------------------------------------------------------------------------------
+
+def _poly_atan01(t: jax.Array) -> jax.Array:
+    """atan(t) for t in [0, 1] by an odd polynomial (vectorises, unlike the library's atan)."""
+    t2 = t * t
+    acc = _ATAN_COEFFS[-1]
+    for c in _ATAN_COEFFS[-2::-1]:
+        acc = acc * t2 + c
+    return acc * t
+
+
+def atan2_upper(y: jax.Array, x: jax.Array, fast: bool) -> jax.Array:
+    """atan2(y, x) for y >= 0 (result in [0, pi]); a polynomial when ``fast``."""
+    if not fast:
+        return jnp.arctan2(y, x)
+    ax = jnp.abs(x)
+    big = jnp.maximum(y, ax)
+    small = jnp.minimum(y, ax)
+    t = small / jnp.where(big > 0, big, 1.0)
+    a = _poly_atan01(t)
+    a = jnp.where(y > ax, 0.5 * math.pi - a, a)
+    return jnp.where(x < 0, math.pi - a, a)
+
+
+def _noise_fraction(q, length, d_lambda, floor, fast: bool):
+    """Finite-segment noise fraction F (Doc 29 eq. 4-20), floored.
+
+    F = (1/pi)[alpha2/(1+alpha2^2) + atan alpha2 - alpha1/(1+alpha1^2) - atan alpha1] is
+    rearranged so that neither difference cancels: with a1 = -q/d, a2 = (lambda - q)/d,
+    a2/(1+a2^2) - a1/(1+a1^2) = (a2 - a1)(1 - a1 a2) / ((1+a1^2)(1+a2^2)) and
+    atan a2 - atan a1 = atan2(a2 - a1, 1 + a1 a2) (a2 >= a1).
+    """
+    inv_d = 1.0 / d_lambda
+    a1 = -q * inv_d
+    a2 = (length - q) * inv_d
+    diff = length * inv_d
+    p = a1 * a2
+    alg = diff * (1.0 - p) / ((1.0 + a1 * a1) * (1.0 + a2 * a2))
+    f = (alg + atan2_upper(diff, 1.0 + p, fast)) * (1.0 / math.pi)
+    return jnp.maximum(f, floor)
+
+
+def _lateral_terms(seg_cols, lat, wx, wy, q, params: NoiseParams, fast: bool):
+    """Engine installation dI(phi) minus lateral attenuation Gamma(l) Lambda(beta), dB (doc29 model).
+
+    Args:
+        seg_cols: per-segment columns (x1.., broadcast against the observers).
+        lat: cross(u_h, O - P1): signed horizontal distance to the ground track, positive on the
+            left of the direction of flight.
+        q: projection of O - P1 on u.
+    """
+    z1, uz, length, mu = seg_cols.z1, seg_cols.uz, seg_cols.length_m, seg_cols.mu_rad
+    ell = jnp.abs(lat)
+    side = jnp.sign(lat)
+    # Lateral attenuation (eqs. 4-15 to 4-19): elevation of the nearest point S of the segment.
+    z_s = z1 + jnp.clip(q, 0.0, length) * uz
+    beta_deg = atan2_upper(jnp.maximum(z_s, 0.0), ell, fast) * (180.0 / math.pi)
+    ell_c = jnp.minimum(ell, params.gamma_l_max_m)  # keeps exp away from subnormals
+    gamma_l = jnp.where(ell <= params.gamma_l_max_m,
+                        params.gamma_a * (1.0 - jnp.exp(-params.gamma_k_per_m * ell_c)), 1.0)
+    beta_c = jnp.minimum(beta_deg, params.lambda_beta_max_deg)
+    lambda_b = jnp.where(
+        beta_deg <= params.lambda_beta_max_deg,
+        params.lambda_a - params.lambda_b_per_deg * beta_c
+        + params.lambda_c * jnp.exp(-params.lambda_k_per_deg * beta_c),
+        0.0,
+    )
+    # Engine installation (eq. 4-18) at the depression angle phi = max(phi_C - s mu, 0).
+    z_c = z1 + q * uz
+    if fast:
+        r = jnp.sqrt(z_c * z_c + ell * ell)
+        inv_r = jnp.where(r > 0, 1.0 / jnp.where(r > 0, r, 1.0), 0.0)
+        sin_c = jnp.where(r > 0, z_c * inv_r, 0.0)
+        cos_c = jnp.where(r > 0, ell * inv_r, 1.0)
+        cos_m = jnp.where(side == 0, 1.0, jnp.cos(mu))  # cos(s mu); mu is per segment
+        sin_m = side * jnp.sin(mu)                        # sin(s mu)
+        sin_phi = sin_c * cos_m - cos_c * sin_m
+        cos_phi = cos_c * cos_m + sin_c * sin_m
+        cos2 = cos_phi * cos_phi - sin_phi * sin_phi
+        # phi < 0  <=>  phi_C < s mu, with phi_C in [-pi/2, pi/2]
+        s_mu = side * mu
+        clipped = jnp.where(s_mu >= 0.5 * math.pi, True,
+                            jnp.where(s_mu < -0.5 * math.pi, False, sin_c < sin_m))
+        cos2 = jnp.where(clipped, 1.0, cos2)
+    else:
+        phi = jnp.maximum(jnp.arctan2(z_c, ell) - side * mu, 0.0)
+        cos2 = jnp.cos(2.0 * phi)
+    a, b = params.inst_a, params.inst_b
+    num = 0.5 * (1.0 + a) + 0.5 * (a - 1.0) * cos2         # a cos^2 phi + sin^2 phi
+    den = b * (1.0 - cos2 * cos2) + cos2 * cos2             # b sin^2 2phi + cos^2 2phi
+    d_inst = _TEN_OVER_LN10 * (params.inst_exponent * jnp.log(num) - jnp.log(den))
+    return d_inst - gamma_l * lambda_b
+
+
+def _columns(seg: Segments) -> Segments:
+    """Per-segment quantities as (S, 1) columns to broadcast against (N,) observers."""
+    return Segments(*(a[:, None] for a in seg))
+
+
+def _geometry(cols: Segments, ox, oy):
+    """Pair geometry: w = O - P1, q = w.u, |w x u|^2 and the signed distance to the ground track."""
+    wx, wy, wz = ox - cols.x1, oy - cols.y1, -cols.z1
+    q = wx * cols.ux + wy * cols.uy + wz * cols.uz
+    cx = wy * cols.uz - wz * cols.uy
+    cy = wz * cols.ux - wx * cols.uz
+    cz = wx * cols.uy - wy * cols.ux
+    dp2 = cx * cx + cy * cy + cz * cz  # |O - C|^2 without the cancellation of |w|^2 - q^2
+    lat = cols.uhx * wy - cols.uhy * wx
+    return wx, wy, wz, q, dp2, lat
+
+
+def segment_sel_levels(seg: Segments, ox: jax.Array, oy: jax.Array, params: NoiseParams,
+                       options: NoiseOptions) -> jax.Array:
+    """Sound exposure level of every segment at every observer, dB(A).
+
+    Args:
+        seg: (S,) segments of one trajectory.
+        ox, oy: (N,) observer positions, metres (on the ground).
+
+    Returns:
+        (S, N) segment levels L_seg.
+    """
+    fast = seg.x1.dtype != jnp.float64
+    cols = _columns(seg)
+    wx, wy, wz, q, dp2, lat = _geometry(cols, ox, oy)
+    dp = jnp.maximum(jnp.sqrt(dp2), params.d_min_m)
+    log_dp = jnp.log10(dp)
+    sel_coef = hinge_coefficients(params.sel, npd_rows(params.sel, seg.thrust_per_engine_lbf))
+    level = hinge_level(params.sel, tuple(c[:, None] for c in sel_coef), log_dp)
+    if options.scaled_distance == "doc29":
+        lmax_coef = hinge_coefficients(params.lamax,
+                                       npd_rows(params.lamax, seg.thrust_per_engine_lbf))
+        lmax = hinge_level(params.lamax, tuple(c[:, None] for c in lmax_coef), log_dp)
+        d0 = (2.0 / math.pi) * params.v_ref_ms * 1.0
+        d_lambda = d0 * jnp.exp(_LN10_OVER_10 * (level - lmax))
+    else:
+        d_lambda = dp
+    frac = _noise_fraction(q, cols.length_m, d_lambda, params.f_floor, fast)
+    duration = _TEN_OVER_LN10 * jnp.log(params.v_ref_ms / cols.speed_ms)
+    level = level + duration + _TEN_OVER_LN10 * jnp.log(frac)
+    if options.model == "doc29":
+        level = level + _lateral_terms(cols, lat, wx, wy, q, params, fast)
+    return level
+
+
+def sel_db(seg: Segments, ox: jax.Array, oy: jax.Array, params: NoiseParams,
+           options: NoiseOptions) -> jax.Array:
+    """Event SEL at each observer, 10 log10 sum_j 10^(L_seg,j/10), dB(A); shape (N,)."""
+    level = segment_sel_levels(seg, ox, oy, params, options)
+    energy = jnp.sum(jnp.exp(_LN10_OVER_10 * level), axis=0)
+    return _TEN_OVER_LN10 * jnp.log(energy)
+
+
+def lamax_db(seg: Segments, ox: jax.Array, oy: jax.Array, params: NoiseParams,
+             options: NoiseOptions) -> jax.Array:
+    """Event L_max (LAmax) at each observer, dB(A); shape (N,).
+
+    L_max,seg = L_max(P, d_s) (+ dI - Gamma Lambda for doc29), d_s = max(|O - S|, d_min) with S
+    the nearest point of the segment; the event's L_max is the largest over segments (eq. 4-9a).
+    """
+    fast = seg.x1.dtype != jnp.float64
+    cols = _columns(seg)
+    wx, wy, wz, q, dp2, lat = _geometry(cols, ox, oy)
+    qs = jnp.clip(q, 0.0, cols.length_m)
+    sx, sy, sz = wx - qs * cols.ux, wy - qs * cols.uy, wz - qs * cols.uz
+    ds = jnp.maximum(jnp.sqrt(sx * sx + sy * sy + sz * sz), params.d_min_m)
+    coef = hinge_coefficients(params.lamax, npd_rows(params.lamax, seg.thrust_per_engine_lbf))
+    level = hinge_level(params.lamax, tuple(c[:, None] for c in coef), jnp.log10(ds))
+    if options.model == "doc29":
+        level = level + _lateral_terms(cols, lat, wx, wy, q, params, fast)
+    return jnp.max(level, axis=0)
