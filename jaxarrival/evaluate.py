@@ -289,3 +289,9 @@ def make_batch_evaluator(order: int, nodes: int, observers, model: Model, dtype=
         evaluate=evaluate, order=order, nodes=nodes, n_free=n_free, dtype=dtype,
         to_control_points=lambda p: control_points_from_normalised(jnp.asarray(p), model, order),
     )
+
+
+if __name__ == "__main__":
+    from jaxarrival.cli_evaluate import entry
+
+    entry()

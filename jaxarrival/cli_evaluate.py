@@ -1,0 +1,191 @@
+"""``python -m jaxarrival.evaluate``: evaluate one trajectory on one population, in float64.
+
+Usage::
+
+    python -m jaxarrival.evaluate trajectory=FILE.json population=file population.path=FILE.csv \
+        output=OUT.json [any override, e.g. noise.model=simple dose_response=ansi2008 \
+        aircraft.wing_area_m2=541.2]
+
+The trajectory file is ``{"x_m": [...], "y_m": [...], "h_m": [...]}``: n+1 control points each,
+end points included; the order n is the length minus one. Without ``trajectory=`` the default
+straight-line trajectory of order ``parameterization.order`` is evaluated. Without
+``population=file`` the named population is used (baseline, case1, case2, or ``population=map``
+with ``population.path=`` a map text file). Bad input: one line on stderr, exit status 2.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from jaxarrival.cli_common import atomic_write_json, compose_config, run_cli
+from jaxarrival.errors import InputError
+
+log = logging.getLogger("jaxarrival.evaluate")
+
+HELP = __doc__
+
+
+def read_trajectory(path: str) -> np.ndarray:
+    """Read a trajectory file into (3, n+1) control points, metres.
+
+    Raises:
+        InputError: missing file, not JSON, a missing or unknown key, lengths that differ, fewer
+            than 3 points, non-numeric or non-finite numbers.
+    """
+    p = Path(path)
+    where = f"trajectory file {path}"
+    if not p.is_file():
+        raise InputError(f"{where}: no such file")
+    try:
+        data = json.loads(p.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        raise InputError(f"{where}: not valid JSON ({err.msg if hasattr(err, 'msg') else err})") from None
+    if not isinstance(data, dict):
+        raise InputError(f"{where}: expected an object with keys x_m, y_m, h_m, got {type(data).__name__}")
+    keys = ("x_m", "y_m", "h_m")
+    missing = [k for k in keys if k not in data]
+    if missing:
+        raise InputError(f"{where}: missing key {missing[0]!r} (expected x_m, y_m, h_m)")
+    unknown = sorted(set(data) - set(keys))
+    if unknown:
+        raise InputError(f"{where}: unknown key {unknown[0]!r} (expected x_m, y_m, h_m)")
+    rows = []
+    for k in keys:
+        v = data[k]
+        if not isinstance(v, list):
+            raise InputError(f"{where}: {k} must be a list of numbers, got {type(v).__name__}")
+        for i, x in enumerate(v):
+            if isinstance(x, bool) or not isinstance(x, (int, float)):
+                raise InputError(f"{where}: {k}[{i}] is not a number: {x!r}")
+            if not math.isfinite(x):
+                raise InputError(f"{where}: {k}[{i}] is not finite: {x!r}")
+        rows.append(v)
+    lengths = [len(r) for r in rows]
+    if len(set(lengths)) != 1:
+        raise InputError(f"{where}: x_m, y_m, h_m have different lengths {lengths}")
+    if lengths[0] < 3:
+        raise InputError(f"{where}: needs at least 3 control points (order 2), got {lengths[0]}")
+    return np.array(rows, dtype=np.float64)
+
+
+def report_dict(report, population, model, config: dict) -> dict:
+    """The JSON report of one evaluated trajectory (see the README for the keys)."""
+    from jaxarrival.dynamics import VIOLATION_KINDS
+
+    st, viol = report.states, report.violations
+    conf_names = model.configuration_names
+    by_kind = {}
+    for kind in VIOLATION_KINDS:
+        v = np.asarray(getattr(viol, kind))
+        worst = float(np.max(v))
+        by_kind[kind] = None if worst == -math.inf else worst
+    histories = {
+        "t_s": st.t_s, "x_m": st.x_m, "y_m": st.y_m, "h_m": st.h_m,
+        "v_i_kt": st.v_i_ms / 0.514444, "v_t_kt": st.v_t_ms / 0.514444,
+        "gamma_deg": np.degrees(st.gamma_rad), "chi_deg": np.degrees(st.chi_rad),
+        "alpha_deg": st.alpha_deg, "mu_deg": np.degrees(st.mu_rad),
+        "thrust_per_engine_lbf": st.thrust_n / (model.aircraft.engines * 4.448222),
+        "cl": st.cl, "cd": st.cd,
+        "configuration": [conf_names[int(c)] for c in st.configuration],
+    }
+    histories.update({f"violation_{k}": np.broadcast_to(getattr(viol, k), st.t_s.shape)
+                      for k in VIOLATION_KINDS})
+    return {
+        "awakenings": report.awakenings,
+        "flight_time_s": report.flight_time_s,
+        "feasible": report.feasible,
+        "max_violation": report.max_violation,
+        "max_violation_by_kind": by_kind,
+        "order": int(report.control_points_m.shape[1] - 1),
+        "nodes": int(st.t_s.shape[0]),
+        "control_points_m": {k: report.control_points_m[i].tolist()
+                             for i, k in enumerate(("x_m", "y_m", "h_m"))},
+        "residents": float(np.sum(population.residents)),
+        "sel_db": report.sel_db.tolist(),
+        "lamax_db": report.lamax_db.tolist(),
+        "observers": np.stack([population.x_m, population.y_m, population.residents], 1).tolist(),
+        "node_histories": {k: (list(v) if isinstance(v, list) else np.asarray(v, float).tolist())
+                           for k, v in histories.items()},
+        "config": config,
+    }
+
+
+def summary_lines(name: str, rep) -> str:
+    kinds = rep.violations._fields
+    worst = {k: float(np.max(getattr(rep.violations, k))) for k in kinds}
+    binding = max(worst, key=worst.get)
+    return (f"{name:<12} {rep.awakenings:>12.1f} {rep.flight_time_s:>10.1f} "
+            f"{'yes' if rep.feasible else 'no':>9} {rep.max_violation:>10.4f}  {binding}")
+
+
+SUMMARY_HEADER = (f"{'population':<12} {'awakenings':>12} {'time (s)':>10} {'feasible':>9} "
+                  f"{'max viol.':>10}  worst constraint")
+
+
+def main(argv: list[str]) -> int:
+    if any(a in ("-h", "--help") for a in argv):
+        print(HELP)
+        return 0
+    from omegaconf import OmegaConf
+
+    from jaxarrival.config import EvaluateConfig, check_model_config, typed_config
+
+    cfg = compose_config("evaluate", argv)
+    typed = typed_config(cfg, EvaluateConfig)
+    if typed.precision not in ("float64", "float32"):
+        raise InputError(f"precision: must be float64 or float32, got {typed.precision!r}")
+    cp = read_trajectory(typed.trajectory) if typed.trajectory else None
+    if cp is not None:
+        typed.parameterization.order = cp.shape[1] - 1
+    check_model_config(typed)
+
+    import jax
+
+    if typed.precision == "float64":
+        jax.config.update("jax_enable_x64", True)
+    import jax.numpy as jnp
+
+    from jaxarrival.evaluate import as_observers, evaluate_trajectory, straight_line_control_points
+    from jaxarrival.model import build_model
+    from jaxarrival.population import load_population, warn_if_box_uncovered
+
+    model = build_model(typed)
+    pop = load_population(typed.population)
+    box = OmegaConf.to_container(OmegaConf.structured(typed.parameterization.box))
+    warn_if_box_uncovered(pop, box, typed.population.margin_m)
+    if cp is None:
+        cp = straight_line_control_points(model, typed.parameterization.order)
+    else:
+        gap = np.abs(cp[:, [0, -1]] - model.end_points_m).max()
+        if gap > 1.0:
+            log.warning("the trajectory's end points are %.0f m from the scenario's", gap)
+    dtype = jnp.float64 if typed.precision == "float64" else jnp.float32
+    rep = evaluate_trajectory(cp, as_observers(pop, dtype), model,
+                              nodes=typed.parameterization.nodes, dtype=dtype)
+    print(SUMMARY_HEADER)
+    print(summary_lines(pop.name, rep))
+    if typed.output:
+        resolved = OmegaConf.to_container(cfg, resolve=True)
+        resolved["parameterization"]["order"] = int(cp.shape[1] - 1)
+        atomic_write_json(typed.output, report_dict(rep, pop, model, resolved))
+        print(f"wrote {typed.output}")
+    return 0
+
+
+def entry() -> None:
+    """Console-script entry point."""
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    import warnings
+
+    warnings.formatwarning = lambda message, category, *args, **kwargs: f"warning: {message}\n"
+    run_cli(main)
+
+
+if __name__ == "__main__":
+    entry()
