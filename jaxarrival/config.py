@@ -344,3 +344,67 @@ def check_model_config(cfg: ModelConfig) -> None:
     dr = cfg.dose_response
     _check(dr.kind in ("fican1997", "ansi2008"), "dose_response.kind", dr.kind,
            "must be fican1997 or ansi2008")
+
+
+@dataclass
+class PolishCfg:
+    enabled: bool = True
+    steps: int = 300
+    learning_rate: float = 0.003
+    penalty: float = 1000.0
+
+
+@dataclass
+class OptimizerCfg:
+    population_size: int = MISSING
+    generations: int = MISSING
+    restarts: int = MISSING
+    seed: int = 0
+    checkpoint_every: int = 25
+    elite: int = 2
+    tournament: int = 2
+    crossover_prob: float = 0.9
+    crossover_eta: float = 15.0
+    mutation_prob: Optional[float] = None
+    mutation_eta: float = 20.0
+    seed_straight_line: bool = True
+    eval_chunk: int = 4
+    polish: PolishCfg = field(default_factory=PolishCfg)
+
+
+@dataclass
+class OptimizeConfig(ModelConfig):
+    """``python -m jaxarrival.optimize`` (conf/config.yaml)."""
+
+    optimizer: OptimizerCfg = field(default_factory=OptimizerCfg)
+    resume: Optional[str] = None
+    figures: bool = True
+
+
+def check_optimizer_config(opt: OptimizerCfg) -> None:
+    """Check the optimiser settings (one-line InputError naming the setting and the value)."""
+    _check(opt.population_size >= 4, "optimizer.population_size", opt.population_size,
+           "must be at least 4")
+    _check(opt.generations >= 1, "optimizer.generations", opt.generations, "must be at least 1")
+    _check(opt.restarts >= 1, "optimizer.restarts", opt.restarts, "must be at least 1")
+    _check(opt.checkpoint_every >= 1, "optimizer.checkpoint_every", opt.checkpoint_every,
+           "must be at least 1")
+    _check(0 <= opt.elite < opt.population_size, "optimizer.elite", opt.elite,
+           f"must be in [0, population_size = {opt.population_size})")
+    _check(2 <= opt.tournament <= opt.population_size, "optimizer.tournament", opt.tournament,
+           "must be between 2 and population_size")
+    for key in ("crossover_prob", "mutation_prob"):
+        v = getattr(opt, key)
+        if v is None and key == "mutation_prob":
+            continue
+        _check(_finite(v) and 0.0 <= v <= 1.0, f"optimizer.{key}", v, "must be in [0, 1]")
+    for key in ("crossover_eta", "mutation_eta"):
+        v = getattr(opt, key)
+        _check(_finite(v) and v >= 0.0, f"optimizer.{key}", v, "must be a non-negative distribution index")
+    _check(opt.eval_chunk >= 1, "optimizer.eval_chunk", opt.eval_chunk, "must be at least 1")
+    pol = opt.polish
+    _check(pol.steps >= 0, "optimizer.polish.steps", pol.steps, "must be >= 0")
+    _check(_finite(pol.learning_rate) and pol.learning_rate > 0, "optimizer.polish.learning_rate",
+           pol.learning_rate, "must be positive")
+    _check(_finite(pol.penalty) and pol.penalty > 0, "optimizer.polish.penalty", pol.penalty,
+           "must be positive")

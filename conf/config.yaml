@@ -1,0 +1,24 @@
+# python -m jaxarrival.optimize [overrides]      (sweeps: -m population=baseline,case1,case2 ...)
+defaults:
+  - aircraft: b747_400
+  - scenario: paper
+  - atmosphere: isa
+  - constraints: default
+  - parameterization: default
+  - noise: doc29
+  - dose_response: fican1997
+  - population: baseline
+  - optimizer: ga
+  - _self_
+
+resume: null       # a previous run's output directory: continue it (same config) in that directory
+figures: true      # write the PNG figures
+
+hydra:
+  run:
+    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${hydra:runtime.choices.population}_n${parameterization.order}
+  sweep:
+    dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra:job.num}_${hydra:runtime.choices.population}_n${parameterization.order}
+  job:
+    chdir: false
