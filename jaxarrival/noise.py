@@ -227,11 +227,16 @@ def _noise_fraction(q, length, d_lambda, floor, fast: bool):
     return jnp.maximum(f, floor)
 
 
-def _lateral_terms(seg_cols, lat, wx, wy, q, params: NoiseParams, fast: bool):
-    """Engine installation dI(phi) minus lateral attenuation Gamma(l) Lambda(beta), dB (doc29 model).
+def _lateral_terms(seg_cols, lat, q, params: NoiseParams, fast: bool):
+    """Engine installation and lateral attenuation (doc29 model), as three pair arrays.
+
+    Returns ``(log_num, den, atten_db)`` with dI(phi) = 10 log10(num^exponent / den)
+    (eq. 4-18, num = a cos^2 phi + sin^2 phi, den = b sin^2 2phi + cos^2 2phi) and
+    atten_db = Gamma(l) Lambda(beta) (eqs. 4-15 to 4-19), so that callers can fold
+    10^(dI/10) into an energy without a logarithm of ``den``.
 
     Args:
-        seg_cols: per-segment columns (x1.., broadcast against the observers).
+        seg_cols: per-segment columns (broadcast against the observers).
         lat: cross(u_h, O - P1): signed horizontal distance to the ground track, positive on the
             left of the direction of flight.
         q: projection of O - P1 on u.
@@ -239,7 +244,7 @@ def _lateral_terms(seg_cols, lat, wx, wy, q, params: NoiseParams, fast: bool):
     z1, uz, length, mu = seg_cols.z1, seg_cols.uz, seg_cols.length_m, seg_cols.mu_rad
     ell = jnp.abs(lat)
     side = jnp.sign(lat)
-    # Lateral attenuation (eqs. 4-15 to 4-19): elevation of the nearest point S of the segment.
+    # Lateral attenuation: elevation of the nearest point S of the segment.
     z_s = z1 + jnp.clip(q, 0.0, length) * uz
     beta_deg = atan2_upper(jnp.maximum(z_s, 0.0), ell, fast) * (180.0 / math.pi)
     ell_c = jnp.minimum(ell, params.gamma_l_max_m)  # keeps exp away from subnormals
@@ -252,7 +257,7 @@ def _lateral_terms(seg_cols, lat, wx, wy, q, params: NoiseParams, fast: bool):
         + params.lambda_c * jnp.exp(-params.lambda_k_per_deg * beta_c),
         0.0,
     )
-    # Engine installation (eq. 4-18) at the depression angle phi = max(phi_C - s mu, 0).
+    # Engine installation at the depression angle phi = max(phi_C - s mu, 0).
     z_c = z1 + q * uz
     if fast:
         r = jnp.sqrt(z_c * z_c + ell * ell)
@@ -275,8 +280,12 @@ def _lateral_terms(seg_cols, lat, wx, wy, q, params: NoiseParams, fast: bool):
     a, b = params.inst_a, params.inst_b
     num = 0.5 * (1.0 + a) + 0.5 * (a - 1.0) * cos2         # a cos^2 phi + sin^2 phi
     den = b * (1.0 - cos2 * cos2) + cos2 * cos2             # b sin^2 2phi + cos^2 2phi
-    d_inst = _TEN_OVER_LN10 * (params.inst_exponent * jnp.log(num) - jnp.log(den))
-    return d_inst - gamma_l * lambda_b
+    return jnp.log(num), den, gamma_l * lambda_b
+
+
+def installation_db(log_num, den, params: NoiseParams):
+    """dI = 10 log10(num^exponent / den), dB, from :func:`_lateral_terms`'s pieces."""
+    return _TEN_OVER_LN10 * (params.inst_exponent * log_num - jnp.log(den))
 
 
 def _columns(seg: Segments) -> Segments:
@@ -296,16 +305,20 @@ def _geometry(cols: Segments, ox, oy):
     return wx, wy, wz, q, dp2, lat
 
 
-def segment_sel_levels(seg: Segments, ox: jax.Array, oy: jax.Array, params: NoiseParams,
+def segment_sel_energy(seg: Segments, ox: jax.Array, oy: jax.Array, params: NoiseParams,
                        options: NoiseOptions) -> jax.Array:
-    """Sound exposure level of every segment at every observer, dB(A).
+    """Sound exposure of every segment at every observer, 10^(L_seg/10) (relative energy).
+
+    L_seg = L_NPD(P, d_p) + 10 log10(V_ref/V) + 10 log10(F) [+ dI(phi) - Gamma Lambda]. The
+    energy is formed as F / den * exp(ln10/10 (L_NPD + dV - Gamma Lambda) + exponent ln num), so
+    that only one exponential and no logarithm of F or of dI's denominator sit on the pairs.
 
     Args:
         seg: (S,) segments of one trajectory.
         ox, oy: (N,) observer positions, metres (on the ground).
 
     Returns:
-        (S, N) segment levels L_seg.
+        (S, N) energies; SEL = 10 log10 of their sum over segments.
     """
     fast = seg.x1.dtype != jnp.float64
     cols = _columns(seg)
@@ -313,28 +326,36 @@ def segment_sel_levels(seg: Segments, ox: jax.Array, oy: jax.Array, params: Nois
     dp = jnp.maximum(jnp.sqrt(dp2), params.d_min_m)
     log_dp = jnp.log10(dp)
     sel_coef = hinge_coefficients(params.sel, npd_rows(params.sel, seg.thrust_per_engine_lbf))
+    duration = _TEN_OVER_LN10 * jnp.log(params.v_ref_ms / seg.speed_ms)
+    # the duration correction is per segment: fold it into the hinge's constant term
+    sel_coef = (sel_coef[0] + duration,) + sel_coef[1:]
     level = hinge_level(params.sel, tuple(c[:, None] for c in sel_coef), log_dp)
     if options.scaled_distance == "doc29":
         lmax_coef = hinge_coefficients(params.lamax,
                                        npd_rows(params.lamax, seg.thrust_per_engine_lbf))
         lmax = hinge_level(params.lamax, tuple(c[:, None] for c in lmax_coef), log_dp)
         d0 = (2.0 / math.pi) * params.v_ref_ms * 1.0
-        d_lambda = d0 * jnp.exp(_LN10_OVER_10 * (level - lmax))
+        d_lambda = d0 * jnp.exp(_LN10_OVER_10 * (level - duration[:, None] - lmax))
     else:
         d_lambda = dp
     frac = _noise_fraction(q, cols.length_m, d_lambda, params.f_floor, fast)
-    duration = _TEN_OVER_LN10 * jnp.log(params.v_ref_ms / cols.speed_ms)
-    level = level + duration + _TEN_OVER_LN10 * jnp.log(frac)
     if options.model == "doc29":
-        level = level + _lateral_terms(cols, lat, wx, wy, q, params, fast)
-    return level
+        log_num, den, atten = _lateral_terms(cols, lat, q, params, fast)
+        exponent = _LN10_OVER_10 * (level - atten) + params.inst_exponent * log_num
+        return frac / den * jnp.exp(exponent)
+    return frac * jnp.exp(_LN10_OVER_10 * level)
+
+
+def segment_sel_levels(seg: Segments, ox: jax.Array, oy: jax.Array, params: NoiseParams,
+                       options: NoiseOptions) -> jax.Array:
+    """Sound exposure level of every segment at every observer, dB(A); shape (S, N)."""
+    return _TEN_OVER_LN10 * jnp.log(segment_sel_energy(seg, ox, oy, params, options))
 
 
 def sel_db(seg: Segments, ox: jax.Array, oy: jax.Array, params: NoiseParams,
            options: NoiseOptions) -> jax.Array:
     """Event SEL at each observer, 10 log10 sum_j 10^(L_seg,j/10), dB(A); shape (N,)."""
-    level = segment_sel_levels(seg, ox, oy, params, options)
-    energy = jnp.sum(jnp.exp(_LN10_OVER_10 * level), axis=0)
+    energy = jnp.sum(segment_sel_energy(seg, ox, oy, params, options), axis=0)
     return _TEN_OVER_LN10 * jnp.log(energy)
 
 
@@ -354,5 +375,6 @@ def lamax_db(seg: Segments, ox: jax.Array, oy: jax.Array, params: NoiseParams,
     coef = hinge_coefficients(params.lamax, npd_rows(params.lamax, seg.thrust_per_engine_lbf))
     level = hinge_level(params.lamax, tuple(c[:, None] for c in coef), jnp.log10(ds))
     if options.model == "doc29":
-        level = level + _lateral_terms(cols, lat, wx, wy, q, params, fast)
+        log_num, den, atten = _lateral_terms(cols, lat, q, params, fast)
+        level = level + installation_db(log_num, den, params) - atten
     return jnp.max(level, axis=0)
