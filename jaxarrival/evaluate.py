@@ -224,13 +224,13 @@ class BatchEvaluator(NamedTuple):
 
 
 def make_batch_evaluator(order: int, nodes: int, observers, model: Model, dtype=jnp.float32,
-                         chunk: int = 8, devices=None) -> BatchEvaluator:
+                         chunk: int = 4, observer_tile: int = 2048, devices=None) -> BatchEvaluator:
     """Build the batched population evaluator once; every call is ONE jitted call.
 
     The population axis is sharded over ``devices`` (default: every JAX device of the default
     backend; on the CPU jaxarrival asks XLA for one device per core, see ``jaxarrival/__init__``),
-    and each device maps over its share ``chunk`` trajectories at a time, so that the
-    (chunk, segments, observers) intermediates stay small.
+    and each device maps over its share ``chunk`` trajectories at a time and over the observers
+    ``observer_tile`` at a time, so that the (chunk, segments, tile) intermediates stay small.
 
     Args:
         order, nodes: n and K (static).
@@ -238,6 +238,8 @@ def make_batch_evaluator(order: int, nodes: int, observers, model: Model, dtype=
         model: the model (its numbers are compiled in; build a new evaluator to change them).
         dtype: float32 for the search, float64 for reporting.
         chunk: trajectories per vectorised step on one device.
+        observer_tile: observers per step inside one trajectory (memory is bounded by
+            chunk x segments x tile whatever the number of observers).
 
     Returns:
         :class:`BatchEvaluator`. ``evaluate(p)`` takes any P >= 1 (padded internally to a multiple
@@ -251,11 +253,22 @@ def make_batch_evaluator(order: int, nodes: int, observers, model: Model, dtype=
     n_dev = len(devices)
     n_free = 3 * (order - 1)
 
+    n_obs = int(obs.x_m.shape[0])
+    tile = max(1, min(int(observer_tile), n_obs))
+    n_tiles = -(-n_obs // tile)
+    pad = n_tiles * tile - n_obs
+    # padded observers repeat the first one with no residents: they add nothing to the cost
+    tiles_x = jnp.concatenate([obs.x_m, jnp.broadcast_to(obs.x_m[:1], (pad,))]).reshape(n_tiles, tile)
+    tiles_y = jnp.concatenate([obs.y_m, jnp.broadcast_to(obs.y_m[:1], (pad,))]).reshape(n_tiles, tile)
+    tiles_r = jnp.concatenate([obs.residents, jnp.zeros((pad,), dtype)]).reshape(n_tiles, tile)
+
     def one(p):
         cp = control_points_from_normalised(p, model, order)
         st, viol, finite, seg = _physics(k, cp)
-        sel = sel_db(seg, obs.x_m, obs.y_m, k.model.noise, opts)
-        return _finish(k, st, viol, finite, sel, obs.residents)
+        # observer tiles keep the (segments x tile) intermediates in cache
+        sel = jax.lax.map(lambda xy: sel_db(seg, xy[0], xy[1], k.model.noise, opts),
+                          (tiles_x, tiles_y))
+        return _finish(k, st, viol, finite, sel.reshape(-1), tiles_r.reshape(-1))
 
     def local(p):  # (P_local, n_free) on one device
         return jax.lax.map(one, p, batch_size=min(chunk, p.shape[0]))
