@@ -1,0 +1,120 @@
+"""Shared test set-up: CPU backend, float64 enabled, model builders, hard-coded trajectories.
+
+jaxarrival must be imported before jax (it asks XLA for one CPU device per core). x64 is enabled
+once for the whole session: the package's kernels take explicit dtypes, so the float32 evaluators
+still run in float32. Expensive compiled evaluators are built in module-scoped fixtures of the
+test modules themselves; this file only provides cheap builders and data.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import pathlib
+import sys
+
+os.environ.setdefault("JAX_PLATFORMS", "cpu")
+
+import jaxarrival  # noqa: E402,F401  (before jax)
+import jax  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+jax.config.update("jax_enable_x64", True)
+
+TESTS_DIR = pathlib.Path(__file__).resolve().parent
+REPO = TESTS_DIR.parent
+CONF_DIR = REPO / "conf"
+SCRIPTS_DIR = REPO / "scripts"
+
+# --------------------------------------------------------------------------------------------
+# Hard-coded trajectories (order 6, the default). Interior control points in metres; the end
+# points are the paper's scenario (MODEL.md section 1).
+X0, Y0, H0 = -57869.0, 12000.0, 10000.0 * 0.3048
+XF, YF, HF = -11341.0, 0.0, 2000.0 * 0.3048
+
+# A smooth, curved, banked (both ways, up to 21 deg) trajectory that is feasible in float64 with
+# a margin of 0.02 (found by a random search around the straight line with the batch evaluator,
+# then rounded to whole metres). It flies every flap configuration.
+FEASIBLE_CP = np.array([
+    [X0, -54822.0, -45338.0, -22120.0, -49724.0, -31013.0, XF],
+    [Y0, 24174.0, 23910.0, 1521.0, -6513.0, -23602.0, YF],
+    [H0, 2870.0, 3126.0, 2579.0, 1595.0, 2679.0, HF],
+])
+
+# A gently curved, infeasible one (the straight line with the middle points pushed sideways).
+_S = np.linspace(0.0, 1.0, 7)
+STRAIGHT_CP = np.array([X0 + (XF - X0) * _S, Y0 + (YF - Y0) * _S, H0 + (HF - H0) * _S])
+CURVED_CP = STRAIGHT_CP.copy()
+CURVED_CP[1, 2:5] += [8000.0, -6000.0, 3000.0]
+CURVED_CP[2, 2:5] += [-300.0, 200.0, -100.0]
+
+
+def compose_typed(*overrides: str):
+    """The typed, checked EvaluateConfig for the given Hydra overrides."""
+    from hydra import compose, initialize_config_dir
+
+    from jaxarrival.config import check_model_config, typed_config
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose("evaluate", overrides=list(overrides))
+    tc = typed_config(cfg)
+    check_model_config(tc)
+    return tc
+
+
+@functools.lru_cache(maxsize=None)
+def _model_for(overrides: tuple[str, ...]):
+    from jaxarrival.model import build_model
+
+    tc = compose_typed(*overrides)
+    return tc, build_model(tc)
+
+
+@pytest.fixture(scope="session")
+def model_for():
+    """model_for(*overrides) -> (typed config, Model), cached per override set."""
+    return lambda *overrides: _model_for(tuple(overrides))
+
+
+@pytest.fixture(scope="session")
+def model(model_for):
+    """The default model (conf/evaluate.yaml)."""
+    return model_for()[1]
+
+
+@pytest.fixture(scope="session")
+def baseline():
+    """The built-in uniform population map (1 728 observers)."""
+    from jaxarrival.population import builtin_map
+
+    return builtin_map("baseline")
+
+
+@pytest.fixture(scope="session")
+def nr():
+    """The independent NumPy reference (scripts/numpy_reference.py), imported through sys.path."""
+    if str(SCRIPTS_DIR) not in sys.path:
+        sys.path.insert(0, str(SCRIPTS_DIR))
+    import numpy_reference
+
+    return numpy_reference
+
+
+@pytest.fixture(scope="session")
+def few_observers(baseline):
+    """A few dozen observers of the baseline map: every 37th cell (47 observers), (N, 3)."""
+    obs = np.stack([baseline.x_m, baseline.y_m, baseline.residents], axis=1)[::37]
+    return np.ascontiguousarray(obs)
+
+
+@pytest.fixture(scope="session")
+def trajectories():
+    """Hard-coded order-6 trajectories by name (copies): straight (infeasible on thrust), curved
+    (infeasible), feasible (curved and banked both ways)."""
+    return {"straight": STRAIGHT_CP.copy(), "curved": CURVED_CP.copy(), "feasible": FEASIBLE_CP.copy()}
+
+
+@pytest.fixture(scope="session")
+def feasible_cp(trajectories):
+    return trajectories["feasible"]

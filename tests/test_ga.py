@@ -1,0 +1,303 @@
+"""Tests for jaxarrival.ga: feasibility rules, bounded operators, elitism, determinism, resume."""
+
+from __future__ import annotations
+
+import pathlib
+
+import jaxarrival  # noqa: F401  (before jax: one CPU device per core)
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from hydra import compose, initialize_config_dir
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from jaxarrival import ga as G
+from jaxarrival.config import typed_config
+from jaxarrival.evaluate import (
+    make_batch_evaluator, normalised_from_control_points, straight_line_control_points,
+)
+from jaxarrival.model import build_model
+
+CONF = str(pathlib.Path(__file__).resolve().parents[1] / "conf")
+ORDER, NODES = 4, 21
+R, P = 3, 8
+
+
+def small_model():
+    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
+        cfg = compose("evaluate", overrides=[f"parameterization.order={ORDER}",
+                                             f"parameterization.nodes={NODES}"])
+    return build_model(typed_config(cfg))
+
+
+def small_observers(n=30, seed=0):
+    rng = np.random.default_rng(seed)
+    return np.stack([rng.uniform(-70e3, 0.0, n), rng.uniform(-20e3, 20e3, n),
+                     rng.choice([3000.0, 6000.0], n)], axis=1)
+
+
+@pytest.fixture(scope="module")
+def setup():
+    model = small_model()
+    ev = make_batch_evaluator(ORDER, NODES, small_observers(), model)
+    calls = {"n": 0}
+
+    def counting(p):  # runs at trace time only: counts compilations of the GA's functions
+        calls["n"] += 1
+        return ev.evaluate(p)
+
+    ga = G.make_ga(counting, restarts=R, population_size=P, n_free=ev.n_free, elite=2,
+                   tournament=2)
+    params = G.ga_params(ev.n_free)
+    line = normalised_from_control_points(straight_line_control_points(model, ORDER), model)
+    state0 = ga.init(jax.random.PRNGKey(0), params, seeds=line[None])
+    ten, metrics_ten = ga.run_chunk(state0, params, 10)
+    return dict(model=model, ev=ev, ga=ga, params=params, line=line, state0=state0, ten=ten,
+                metrics_ten=metrics_ten, calls=calls)
+
+
+def tree_equal(a, b) -> bool:
+    return all(np.array_equal(np.asarray(x), np.asarray(y))
+               for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)))
+
+
+# --------------------------------------------------------------------------------------------
+# Feasibility rules
+
+
+def test_compare_hand_cases():
+    inf, nan = np.inf, np.nan
+    #            a_awak  a_viol   b_awak  b_viol  a better?
+    cases = [(900.0, 0.0, 100.0, 0.01, True),     # feasible beats infeasible, whatever J
+             (100.0, 0.01, 900.0, 0.0, False),
+             (100.0, -0.2, 200.0, -0.5, True),   # both feasible: fewer awakenings
+             (200.0, -0.5, 100.0, -0.2, False),
+             (100.0, 0.0, 100.0, -0.3, False),   # tie on J: not better
+             (900.0, 0.02, 100.0, 0.05, True),   # both infeasible: smaller violation
+             (100.0, 0.05, 900.0, 0.02, False),
+             (100.0, 1e-9, 200.0, 0.0, True),    # on the tolerance: feasible
+             (100.0, 2e-9, 200.0, 0.0, False),   # beyond it: infeasible
+             (inf, inf, 100.0, 5.0, False),      # not computable is the worst
+             (100.0, 5.0, inf, inf, True),
+             (nan, 0.0, 100.0, 0.0, False),      # NaN counts as +inf
+             (100.0, 0.0, nan, 0.0, True),
+             (100.0, nan, 100.0, 3.0, False),
+             (inf, inf, inf, inf, False)]
+    a_j, a_v, b_j, b_v, want = (np.array(c) for c in zip(*cases))
+    got = np.asarray(G.compare(a_j, a_v, b_j, b_v))
+    np.testing.assert_array_equal(got, want.astype(bool))
+    # antisymmetric where both are not ties
+    rev = np.asarray(G.compare(b_j, b_v, a_j, a_v))
+    assert not np.any(got & rev)
+
+
+def test_compare_tolerance_argument():
+    assert bool(G.compare(100.0, 0.005, 200.0, 0.0, tol=0.01))
+    assert not bool(G.compare(100.0, 0.005, 200.0, 0.0))
+
+
+def test_ranking_and_best_of():
+    awak = jnp.array([[500.0, 300.0, 100.0, 400.0, jnp.nan],
+                      [10.0, 20.0, 30.0, 40.0, 50.0]])
+    viol = jnp.array([[0.0, -0.1, 0.3, -0.2, 0.0],
+                      [0.5, 0.2, 0.1, jnp.inf, 0.3]])
+    order = np.asarray(G.ranking(awak, viol))
+    np.testing.assert_array_equal(order[0], [1, 3, 0, 4, 2])  # NaN J (feasible) after every finite
+    np.testing.assert_array_equal(order[1], [2, 1, 4, 0, 3])  # all infeasible: by violation
+    state = G.GAState(population=jnp.zeros((2, 5, 1)), awakenings=awak, violation=viol,
+                      flight_time=jnp.zeros((2, 5)), key=jax.random.PRNGKey(0),
+                      generation=jnp.zeros((), jnp.int32))
+    np.testing.assert_array_equal(np.asarray(G.best_of(state)), [1, 2])
+
+
+def test_ranking_agrees_with_compare():
+    rng = np.random.default_rng(3)
+    awak = jnp.asarray(rng.choice([100.0, 200.0, 300.0, np.inf], 40))
+    viol = jnp.asarray(rng.choice([-0.1, 0.0, 0.1, 0.2, np.inf], 40))
+    order = np.asarray(G.ranking(awak, viol))
+    a, v = awak[order], viol[order]
+    # no later entry is strictly better than an earlier one
+    later_better = np.asarray(G.compare(a[None, :], v[None, :], a[:, None], v[:, None]))
+    assert not np.any(np.triu(later_better, k=1))
+
+
+# --------------------------------------------------------------------------------------------
+# Operators
+
+
+@jax.jit
+def _vary(key, x1, x2, prob, eta):
+    c1, c2 = G.sbx_crossover(key, x1, x2, prob, eta)
+    return c1, c2, G.polynomial_mutation(key, x1, prob, eta)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), eta=st.sampled_from([0.0, 0.5, 2.0, 15.0, 100.0]),
+       prob=st.sampled_from([0.0, 0.3, 1.0]))
+def test_operators_keep_bounds(seed, eta, prob):
+    rng = np.random.default_rng(seed)
+    x1 = rng.choice([0.0, 1.0, 1e-7, 1.0 - 1e-7, 0.5], size=(64, 9))
+    x1 = np.where(rng.random((64, 9)) < 0.5, x1, rng.random((64, 9)))
+    x2 = np.where(rng.random((64, 9)) < 0.2, x1, rng.random((64, 9)))  # some equal genes
+    x1, x2 = jnp.asarray(x1, jnp.float32), jnp.asarray(x2, jnp.float32)
+    outs = _vary(jax.random.PRNGKey(seed), x1, x2, jnp.float32(prob), jnp.float32(eta))
+    for out in outs:
+        out = np.asarray(out)
+        assert np.all(np.isfinite(out))
+        assert np.all((out >= 0.0) & (out <= 1.0))
+    if prob == 0.0:  # nothing crosses over, nothing mutates
+        for out, ref in zip(outs, (x1, x2, x1)):
+            np.testing.assert_array_equal(np.asarray(out), np.asarray(ref))
+
+
+def test_sbx_children_keep_identical_genes_and_spread_with_eta():
+    key = jax.random.PRNGKey(1)
+    x1 = jnp.full((2000, 3), 0.4)
+    x2 = jnp.full((2000, 3), 0.6).at[:, 2].set(0.4)  # gene 2 identical in both parents
+    spread = []
+    for eta in (1.0, 30.0):
+        c1, c2 = G.sbx_crossover(key, x1, x2, 1.0, eta)
+        np.testing.assert_array_equal(np.asarray(c1[:, 2]), 0.4)
+        np.testing.assert_array_equal(np.asarray(c2[:, 2]), 0.4)
+        spread.append(float(jnp.std(c1[:, 0])))
+    assert spread[0] > spread[1] > 0.0  # larger eta: children nearer the parents
+
+
+def test_mutation_rate_and_eta():
+    key = jax.random.PRNGKey(2)
+    x = jnp.full((4000, 10), 0.5)
+    y = G.polynomial_mutation(key, x, 0.1, 20.0)
+    share = float(jnp.mean(y != x))
+    assert 0.08 < share < 0.12
+    small = float(jnp.mean(jnp.abs(G.polynomial_mutation(key, x, 1.0, 100.0) - x)))
+    large = float(jnp.mean(jnp.abs(G.polynomial_mutation(key, x, 1.0, 1.0) - x)))
+    assert 0.0 < small < large
+
+
+def test_tournament_picks_the_best_of_its_entrants():
+    awak = jnp.array([50.0, 10.0, 30.0, 20.0, 40.0, 60.0, 70.0, 80.0])
+    viol = jnp.array([0.0, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # index 1 infeasible
+    winners = G.tournament_select(jax.random.PRNGKey(0), awak, viol, 16, size=64)
+    np.testing.assert_array_equal(np.asarray(winners), 3)  # best feasible
+    singles = np.asarray(G.tournament_select(jax.random.PRNGKey(0), awak, viol, 400, size=1))
+    assert set(singles.tolist()) == set(range(8))  # size 1 is random selection
+
+
+# --------------------------------------------------------------------------------------------
+# The GA
+
+
+def test_init(setup):
+    s, line = setup["state0"], setup["line"]
+    D = setup["ev"].n_free
+    assert s.population.shape == (R, P, D) and s.population.dtype == jnp.float32
+    assert s.awakenings.shape == s.violation.shape == s.flight_time.shape == (R, P)
+    assert s.key.dtype == jnp.uint32 and s.key.shape == (2,)
+    assert s.generation.dtype == jnp.int32 and int(s.generation) == 0
+    pop = np.asarray(s.population)
+    assert np.all((pop >= 0.0) & (pop <= 1.0))
+    np.testing.assert_allclose(pop[:, 0], np.broadcast_to(line, (R, D)), rtol=1e-6)
+    assert not np.allclose(pop[0, 1:], pop[1, 1:])  # restarts draw different random points
+    # the stored fitness is the evaluator's
+    j, v, t = setup["ev"].evaluate(s.population.reshape(R * P, D))
+    np.testing.assert_array_equal(np.asarray(s.awakenings).ravel(), np.asarray(j))
+    np.testing.assert_array_equal(np.asarray(s.violation).ravel(), np.asarray(v))
+
+
+def test_init_rejects_bad_seeds(setup):
+    with pytest.raises(ValueError, match="seeds"):
+        setup["ga"].init(0, setup["params"], seeds=np.zeros((P + 1, setup["ev"].n_free)))
+    with pytest.raises(ValueError, match="seeds"):
+        setup["ga"].init(0, setup["params"], seeds=np.zeros((1, 5)))
+
+
+def test_make_ga_rejects_bad_structure(setup):
+    ev = setup["ev"]
+    with pytest.raises(ValueError, match="elite"):
+        G.make_ga(ev, restarts=1, population_size=4, n_free=ev.n_free, elite=4)
+    with pytest.raises(ValueError, match="population_size"):
+        G.make_ga(ev, restarts=1, population_size=1, n_free=ev.n_free, elite=0)
+    with pytest.raises(ValueError, match="mutation_prob"):
+        G.ga_params(ev.n_free, mutation_prob=1.5)
+
+
+def test_run_chunk_shapes_bounds_metrics(setup):
+    s, m = setup["ten"], setup["metrics_ten"]
+    assert int(s.generation) == 10
+    pop = np.asarray(s.population)
+    assert np.all((pop >= 0.0) & (pop <= 1.0)) and np.all(np.isfinite(pop))
+    for field in m:
+        assert field.shape == (10, R)
+    # the last metrics describe the final state
+    ok = np.asarray(s.violation) <= 1e-9
+    feas = np.where(ok, np.asarray(s.awakenings), np.inf)
+    np.testing.assert_array_equal(np.asarray(m.best_feasible[-1]), feas.min(axis=1))
+    np.testing.assert_allclose(np.asarray(m.feasible_share[-1]), ok.mean(axis=1))
+    np.testing.assert_array_equal(np.asarray(m.best_violation[-1]), np.asarray(s.violation).min(axis=1))
+    for r in range(R):
+        want = np.median(feas[r][ok[r]]) if ok[r].any() else np.inf
+        np.testing.assert_allclose(float(m.median_feasible[-1, r]), want, rtol=1e-6)
+    # the population is kept sorted best first, so best_of is index 0
+    np.testing.assert_array_equal(np.asarray(G.best_of(s)), 0)
+
+
+def test_elitism_never_loses_the_best(setup):
+    ga, params = setup["ga"], setup["params"]
+    s = setup["state0"]
+    best_j = [np.asarray(s.awakenings[jnp.arange(R), G.best_of(s)])]
+    best_v = [np.asarray(s.violation[jnp.arange(R), G.best_of(s)])]
+    s, m = ga.run_chunk(s, params, 10)
+    # the best individual by the feasibility rules, generation by generation
+    feasible = np.isfinite(np.asarray(m.best_feasible))
+    best_j += list(np.where(feasible, np.asarray(m.best_feasible), np.inf))
+    best_v += list(np.where(feasible, 0.0, np.asarray(m.best_violation)))
+    best_j, best_v = np.array(best_j), np.array(best_v)
+    worse = np.asarray(G.compare(best_j[:-1], best_v[:-1], best_j[1:], best_v[1:]))
+    assert not worse.any(), "a generation lost its best individual"
+    # and the GA makes progress on this small problem
+    assert bool(G.compare(best_j[-1], best_v[-1], best_j[0], best_v[0]).any())
+
+
+def test_same_key_same_result_different_key_different_population(setup):
+    ga, params = setup["ga"], setup["params"]
+    again = ga.run_chunk(ga.init(jax.random.PRNGKey(0), params, seeds=setup["line"][None]), params, 10)
+    assert tree_equal(again[0], setup["ten"])
+    assert tree_equal(again[1], setup["metrics_ten"])
+    other = ga.init(jax.random.PRNGKey(1), params, seeds=setup["line"][None])
+    assert not np.array_equal(np.asarray(other.population), np.asarray(setup["state0"].population))
+    assert not np.array_equal(np.asarray(other.key), np.asarray(setup["state0"].key))
+
+
+def test_chunked_equals_unchunked_and_resume_from_saved_state(setup, tmp_path):
+    ga, params = setup["ga"], setup["params"]
+    half, m1 = ga.run_chunk(setup["state0"], params, 5)
+    # checkpoint without pickle, reload, continue
+    for name, value in half._asdict().items():
+        np.save(tmp_path / f"{name}.npy", np.asarray(value), allow_pickle=False)
+    loaded = G.GAState(**{name: jnp.asarray(np.load(tmp_path / f"{name}.npy", allow_pickle=False))
+                          for name in G.GAState._fields})
+    full, m2 = ga.run_chunk(loaded, params, 5)
+    assert tree_equal(full, setup["ten"])
+    metrics = jax.tree.map(lambda a, b: jnp.concatenate([a, b]), m1, m2)
+    assert tree_equal(metrics, setup["metrics_ten"])
+    # one generation at a time gives the same too
+    s = setup["state0"]
+    for _ in range(3):
+        s, _ = ga.step(s, params)
+    s3, _ = ga.run_chunk(setup["state0"], params, 3)
+    assert tree_equal(s, s3)
+
+
+def test_changing_numeric_params_does_not_recompile(setup):
+    ga, calls = setup["ga"], setup["calls"]
+    s = setup["state0"]
+    ga.run_chunk(s, setup["params"], 5)  # compiled by the tests above or here
+    before = calls["n"]
+    other = G.ga_params(setup["ev"].n_free, crossover_prob=0.5, crossover_eta=3.0,
+                        mutation_prob=0.3, mutation_eta=5.0)
+    s2, _ = ga.run_chunk(s, other, 5)
+    s3, _ = ga.run_chunk(s2, other._replace(crossover_eta=7), 5)  # a Python number is cast
+    assert calls["n"] == before
+    assert not np.array_equal(np.asarray(s2.population), np.asarray(ga.run_chunk(s, setup["params"], 5)[0].population))
