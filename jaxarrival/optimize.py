@@ -447,9 +447,52 @@ def run_job(cfg) -> dict | None:
         sys.exit(2)
 
 
-def _hydra_flags(argv: list[str]) -> bool:
-    return any(a in ("-m", "--multirun") or a.startswith("-") or a.startswith("hydra")
-               or a.startswith("+hydra") for a in argv)
+def _overrides_to_check(argv: list[str]) -> list[list[str]]:
+    """Override lists that cover every value of every sweep (the others at their first value)."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+
+    plain = [a for a in argv if not a.startswith("-")
+             and not a.lstrip("+~").startswith("hydra.") and not a.lstrip("+~").startswith("hydra/")]
+    try:
+        parsed = OverridesParser.create().parse_overrides(plain)
+    except HydraException as err:
+        raise InputError(" ".join(str(err).split())) from None
+    choices = []
+    for text, ov in zip(plain, parsed):
+        if ov.is_sweep_override():
+            values = [f"{ov.get_key_element()}={v}" for v in ov.sweep_string_iterator()]
+            choices.append(values or [None])
+        else:
+            choices.append([text])
+    firsts = [c[0] for c in choices]
+    lists = [[o for o in firsts if o is not None]]
+    for i, values in enumerate(choices):
+        for v in values[1:]:
+            lists.append([o for o in firsts[:i] + [v] + firsts[i + 1:] if o is not None])
+    return lists
+
+
+def precheck_output_dir(argv: list[str]) -> None:
+    """Fail before Hydra starts if the run (or sweep) directory cannot be created or written.
+
+    Raises:
+        InputError: naming the setting (hydra.run.dir / hydra.sweep.dir) and the path.
+    """
+    multirun = any(a in ("-m", "--multirun") for a in argv)
+    key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
+    value = "multirun" if multirun else "outputs"
+    for a in argv:
+        if a.startswith(key + "="):
+            value = a.split("=", 1)[1]
+    path = Path(value.split("${", 1)[0] or ".")
+    if not path.is_absolute():
+        path = Path.cwd() / path
+    probe = path
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
+        raise InputError(f"{key}: cannot write to {value} ({probe} is not a writable directory)")
 
 
 def main() -> None:
@@ -457,13 +500,19 @@ def main() -> None:
     import hydra
 
     argv = sys.argv[1:]
-    if not _hydra_flags(argv):
-        # A plain run: check the overrides ourselves first, so that a typo is one line, exit 2.
-        try:
-            compose_config("config", argv)
-        except InputError as err:
-            print(f"error: {err}", file=sys.stderr)
-            sys.exit(2)
+    try:
+        precheck_output_dir(argv)
+    except InputError as err:
+        print(f"error: {err}", file=sys.stderr)
+        sys.exit(2)
+    try:
+        # Check the overrides ourselves first, so that a typo is one line and exit status 2
+        # (every value of a sweep over a config group: Hydra would stop the whole sweep on it).
+        for overrides in _overrides_to_check(argv):
+            compose_config("config", overrides)
+    except InputError as err:
+        print(f"error: {err}", file=sys.stderr)
+        sys.exit(2)
     logging.getLogger("jax").setLevel(logging.WARNING)
     import warnings
 

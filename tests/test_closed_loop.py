@@ -152,6 +152,9 @@ def test_integrated_path_lands_on_the_parameterised_one(report, feasible_cp):
             worst_gamma = max(worst_gamma, abs(state[4] - st.gamma_rad[b]))
             checked += 1
     assert checked == NODES - 5  # every node but the first of each of the five phases
-    assert worst_pos < 1.0, f"position off by {worst_pos:.3f} m"
-    assert worst_speed_kt < 0.01, f"speed off by {worst_speed_kt:.5f} kt"
-    assert worst_gamma < 1e-4
+    # the issue asks for 1 m and 0.01 kt; the loop closes 100 times better than that (5 mm,
+    # 4e-5 kt), so the bounds are 10 times tighter than asked: a 0.1 % error in the thrust
+    # (0.56 m, 0.0065 kt) fails here.
+    assert worst_pos < 0.1, f"position off by {worst_pos:.3f} m"
+    assert worst_speed_kt < 0.001, f"speed off by {worst_speed_kt:.5f} kt"
+    assert worst_gamma < 2e-5

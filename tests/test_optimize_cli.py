@@ -1,0 +1,161 @@
+"""End to end through the Hydra entry point: a small optimisation, kill and resume, bad input."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+
+SMALL = [
+    "parameterization.order=4", "parameterization.nodes=21",
+    "optimizer.population_size=8", "optimizer.restarts=2", "optimizer.generations=12",
+    "optimizer.checkpoint_every=2", "optimizer.polish.steps=5", "optimizer.eval_chunk=4",
+]
+
+
+@pytest.fixture(scope="module")
+def small_population(tmp_path_factory) -> Path:
+    """A 7 x 9 grid of observers covering the search box with margin."""
+    path = tmp_path_factory.mktemp("pop") / "grid.csv"
+    xs = np.linspace(-80e3, 5e3, 9)
+    ys = np.linspace(-30e3, 30e3, 7)
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["x_m", "y_m", "residents"])
+        for y in ys:
+            for x in xs:
+                w.writerow([x, y, 0 if abs(x) < 10e3 and abs(y) < 5e3 else 4000])
+    return path
+
+
+def run_optimize(args, cwd=REPO, wait=True, timeout=240):
+    cmd = [sys.executable, "-m", "jaxarrival.optimize", *args]
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    if not wait:
+        return subprocess.Popen(cmd, cwd=cwd, env=env, stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True)
+    return subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
+
+
+def _generation(ckpt: Path) -> int:
+    try:
+        with np.load(ckpt, allow_pickle=False) as d:
+            return int(d["generation"])
+    except Exception:  # noqa: BLE001  (being written by the other process; a rename makes it whole)
+        return -1
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory, small_population):
+    out = tmp_path_factory.mktemp("run") / "full"
+    args = [*SMALL, "population=file", f"population.path={small_population}",
+            f"hydra.run.dir={out}"]
+    res = run_optimize(args)
+    assert res.returncode == 0, res.stdout + res.stderr
+    return out, args, res
+
+
+def test_run_writes_every_file(uninterrupted):
+    out, _, res = uninterrupted
+    for name in ("result.json", "trajectory.csv", "convergence.csv", "observers.csv",
+                 "checkpoint.npz", "config.json"):
+        assert (out / name).is_file(), name
+    for name in ("trajectory_3d.png", "ground_track.png", "profiles.png", "noise_maps.png",
+                 "convergence.png"):
+        assert (out / name).stat().st_size > 1000, name
+    r = json.loads((out / "result.json").read_text())
+    assert r["evaluations"] == (12 + 1) * 16 + 2 * 5
+    assert len(r["restarts"]["awakenings"]) == 2
+    assert set(r["constraint_report"]) == {"alpha", "thrust", "bank", "gamma", "time"}
+    assert len(r["control_points_m"]["x_m"]) == 5
+    assert r["control_points_m"]["x_m"][0] == -57869.0
+    assert r["versions"]["jax"] and r["seed"] == 0
+    # the reported numbers are the float64 re-evaluation of the best restart
+    best = r["restarts"]["best_restart"]
+    assert r["awakenings"] == r["restarts"]["awakenings"][best]
+    with open(out / "convergence.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 12 * 2
+    assert {int(r["generation"]) for r in rows} == set(range(1, 13))
+    # progress lines through logging
+    assert "generation 12/12" in res.stdout + res.stderr
+    with open(out / "trajectory.csv") as f:
+        traj = list(csv.DictReader(f))
+    assert len(traj) == 21 and float(traj[0]["t_s"]) == 0.0
+
+
+def test_killed_run_resumes_bit_identically(tmp_path, uninterrupted, small_population):
+    full, args, _ = uninterrupted
+    out = tmp_path / "killed"
+    run_args = [a for a in args if not a.startswith("hydra.run.dir=")] + [f"hydra.run.dir={out}"]
+    proc = run_optimize(run_args, wait=False)
+    ckpt = out / "checkpoint.npz"
+    deadline = time.time() + 180
+    while time.time() < deadline and _generation(ckpt) < 4:
+        assert proc.poll() is None, proc.stdout.read()
+        time.sleep(0.02)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    gen_at_kill = _generation(ckpt)
+    assert 4 <= gen_at_kill < 12
+    assert not (out / "result.json").exists()
+    # every file left behind parses
+    json.loads((out / "config.json").read_text())
+    res = run_optimize(run_args[:-1] + [f"resume={out}", f"hydra.run.dir={tmp_path / 'resumer'}"])
+    assert res.returncode == 0, res.stdout + res.stderr
+    a = json.loads((full / "result.json").read_text())
+    b = json.loads((out / "result.json").read_text())
+    for key in ("awakenings", "flight_time_s", "feasible", "max_violation", "control_points_m",
+                "control_points_normalised", "restarts", "polish_gain", "evaluations"):
+        assert a[key] == b[key], key
+    assert (full / "convergence.csv").read_text() == (out / "convergence.csv").read_text()
+
+
+def test_resume_rejects_another_config(tmp_path, uninterrupted):
+    full, args, _ = uninterrupted
+    res = run_optimize([a for a in args if not a.startswith("hydra.run.dir=")]
+                       + ["optimizer.seed=1", f"resume={full}", f"hydra.run.dir={tmp_path / 'x'}"])
+    assert res.returncode == 2
+    assert "another config" in res.stderr and "optimizer.seed" in res.stderr
+    assert "Traceback" not in res.stderr + res.stdout
+
+
+@pytest.mark.parametrize("override, words", [
+    ("optimizer.population_size=3", "optimizer.population_size"),
+    ("optimizer.generations=0", "optimizer.generations"),
+    ("optimizer.restarts=0", "optimizer.restarts"),
+    ("optimizer.crossover_prob=1.5", "optimizer.crossover_prob"),
+    ("optimizer.mutation_prob=-0.1", "optimizer.mutation_prob"),
+    ("optimizer.crossover_eta=-1", "optimizer.crossover_eta"),
+    ("optimizer.mutation_eta=-2", "optimizer.mutation_eta"),
+    ("optimizer.populaton_size=10", "populaton_size"),
+    ("resume=/nonexistent/run", "resume"),
+    ("hydra.run.dir=/proc/version/sub", "hydra.run.dir"),
+])
+def test_bad_optimizer_input_is_one_line_exit_2(tmp_path, override, words):
+    args = [override]
+    if not override.startswith("hydra.run.dir"):
+        args.append(f"hydra.run.dir={tmp_path / 'out'}")
+    res = run_optimize(args, timeout=120)
+    assert res.returncode == 2, res.stdout + res.stderr
+    err = res.stderr.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: ") and words in err[0], res.stderr
+    assert "Traceback" not in res.stderr + res.stdout
+
+
+def test_resume_dir_without_run(tmp_path):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    res = run_optimize([f"resume={empty}", f"hydra.run.dir={tmp_path / 'out'}"], timeout=120)
+    assert res.returncode == 2
+    assert "holds no run" in res.stderr
