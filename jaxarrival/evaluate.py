@@ -181,7 +181,8 @@ def evaluate_trajectory(control_points_m, observers, model: Model, nodes: int = 
         model: from :func:`jaxarrival.model.build_model`.
         nodes: K.
         dtype: kernel precision (default float64 if x64 is enabled, else float32).
-        evaluator: a function from :func:`make_trajectory_evaluator` to reuse (same order, K).
+        evaluator: a function from :func:`make_trajectory_evaluator` to reuse (same order, K);
+            it was compiled for its own observers, so ``observers`` may be None and is not used.
 
     Returns:
         :class:`TrajectoryReport`. A trajectory the physics cannot fly is infeasible with
@@ -195,8 +196,11 @@ def evaluate_trajectory(control_points_m, observers, model: Model, nodes: int = 
     order = cp.shape[1] - 1
     if nodes < order + 2:
         raise InputError(f"parameterization.nodes: must be at least order + 2 = {order + 2}, got {nodes}")
-    obs = observers if isinstance(observers, Observers) else as_observers(observers, jnp.float64)
-    run = evaluator or make_trajectory_evaluator(order, nodes, obs, model, dtype)
+    if evaluator is not None:
+        run = evaluator  # compiled for its own observers (``observers`` is not used)
+    else:
+        obs = observers if isinstance(observers, Observers) else as_observers(observers, jnp.float64)
+        run = make_trajectory_evaluator(order, nodes, obs, model, dtype)
     out = jax.device_get(run(cp))
     mv = float(out["max_violation"])
     return TrajectoryReport(

@@ -299,6 +299,26 @@ def _metrics(awak, viol, tol) -> GAMetrics:
     )
 
 
+def seed_cloud(key, point, n: int, sigma: float) -> np.ndarray:
+    """``n`` points scattered round ``point``: the point itself first, then point + sigma N(0, 1).
+
+    For ``GA.init(..., seeds=...)``: a share of the initial population near a known trajectory
+    (the straight line) instead of uniform over the box, where most paths are wild loops.
+
+    Args:
+        key: int seed or PRNG key.
+        point: (D,) in [0, 1].
+        n: number of points (>= 1).
+        sigma: spread in normalised units.
+
+    Returns:
+        (n, D) NumPy array in [0, 1].
+    """
+    point = np.asarray(point, np.float64).reshape(-1)
+    noise = np.asarray(jax.random.normal(_raw_key(key), (max(n - 1, 0), point.size)))
+    return np.clip(np.concatenate([point[None], point + sigma * noise]), 0.0, 1.0)[:n]
+
+
 # --------------------------------------------------------------------------------------------
 # The GA
 
@@ -314,7 +334,8 @@ def _raw_key(key) -> jax.Array:
 
 
 def make_ga(evaluate, *, restarts: int, population_size: int, n_free: int, elite: int = 2,
-            tournament: int = 2, tol: float = FEASIBILITY_TOLERANCE, dtype=None) -> GA:
+            tournament: int = 2, tol: float = FEASIBILITY_TOLERANCE, dtype=None,
+            devices=None) -> GA:
     """Build the GA's jitted functions around a batched evaluator.
 
     Args:
@@ -328,6 +349,8 @@ def make_ga(evaluate, *, restarts: int, population_size: int, n_free: int, elite
         tournament: tournament size (>= 1; 1 is random selection).
         tol: feasibility tolerance on max_violation (MODEL.md section 6: 1e-9).
         dtype: population dtype (default: the BatchEvaluator's, else float32).
+        devices: the devices the evaluator shards over (default: every device, as the
+            evaluator's default); the state is kept replicated over them.
 
     Returns:
         :class:`GA` with ``init(key, params, seeds=None)`` and
@@ -354,10 +377,20 @@ def make_ga(evaluate, *, restarts: int, population_size: int, n_free: int, elite
         j, mv, tf = evaluate(pop.reshape(R * P, D))
         return tuple(_clean(jnp.asarray(a, dtype).reshape(R, P)) for a in (j, mv, tf))
 
-    def cast(params: GAParams) -> GAParams:
-        return GAParams(*(jnp.asarray(v, dtype) for v in params))
+    # Inputs and outputs keep one fixed placement (replicated over the evaluator's devices, where
+    # its shard_map works), so that a state coming back from a checkpoint (NumPy), from init or
+    # from an earlier chunk never triggers a recompile.
+    devs = list(devices) if devices is not None else jax.devices()
+    home = jax.sharding.NamedSharding(jax.sharding.Mesh(np.array(devs), ("pop",)),
+                                      jax.sharding.PartitionSpec())
 
-    @jax.jit
+    def place(tree):
+        return jax.tree.map(lambda a: jax.device_put(a, home), tree)
+
+    def cast(params: GAParams) -> GAParams:
+        return place(GAParams(*(jnp.asarray(v, dtype) for v in params)))
+
+    @partial(jax.jit, out_shardings=home)
     def _init(key, seeds):
         bits = jax.random.bits(key, (2 + R * P * D,), jnp.uint32)
         key = bits[:2]
@@ -383,7 +416,7 @@ def make_ga(evaluate, *, restarts: int, population_size: int, n_free: int, elite
                 seeds = seeds[None]
             if seeds.ndim != 2 or seeds.shape[1] != D or seeds.shape[0] > P:
                 raise ValueError(f"seeds: expected shape (S, {D}) with S <= {P}, got {tuple(seeds.shape)}")
-        return _init(_raw_key(key), seeds)
+        return _init(place(_raw_key(key)), None if seeds is None else place(seeds))
 
     # random numbers of one restart and generation, in this order
     n_tour = 2 * n_pairs * size
@@ -431,7 +464,7 @@ def make_ga(evaluate, *, restarts: int, population_size: int, n_free: int, elite
                       generation=state.generation + 1)
         return new, _metrics(j, mv, tol)
 
-    @partial(jax.jit, static_argnums=2)
+    @partial(jax.jit, static_argnums=2, out_shardings=home)
     def _run(state, params, n_generations):
         return jax.lax.scan(lambda s, _: _step(s, params), state, None, length=n_generations)
 
@@ -444,13 +477,14 @@ def make_ga(evaluate, *, restarts: int, population_size: int, n_free: int, elite
         n_generations = int(n_generations)
         if n_generations < 1:
             raise ValueError(f"n_generations: must be at least 1, got {n_generations}")
-        return _run(state, cast(params), n_generations)
+        state = GAState(*state)
+        return _run(place(state._replace(key=_raw_key(state.key))), cast(params), n_generations)
 
-    step_jit = jax.jit(_step)
+    step_jit = jax.jit(_step, out_shardings=home)
 
     def step(state: GAState, params: GAParams):
         """One generation (jitted)."""
-        return step_jit(state, cast(params))
+        return step_jit(place(GAState(*state)), cast(params))
 
     return GA(init=init, run_chunk=run_chunk, step=step, restarts=R, population_size=P,
               n_free=D)

@@ -26,6 +26,7 @@ reductions differ (no max, no inf substitution on the differentiated path).
 
 from __future__ import annotations
 
+from functools import partial
 from typing import Callable, NamedTuple, Optional
 
 import jax
@@ -183,7 +184,10 @@ def make_polisher(order: int, nodes: int, observers, model, *, steps: int = 200,
     else:
         body_fn = local
 
-    @jax.jit
+    home = jax.sharding.NamedSharding(jax.sharding.Mesh(np.array(devs), ("pop",)),
+                                      jax.sharding.PartitionSpec())
+
+    @partial(jax.jit, out_shardings=home)
     def run(p0):
         r = p0.shape[0]
         j0, v0, _ = ev.evaluate(p0)
@@ -209,6 +213,7 @@ def make_polisher(order: int, nodes: int, observers, model, *, steps: int = 200,
         p0 = jnp.asarray(p0, dtype)
         if p0.ndim != 2 or p0.shape[1] != n_free:
             raise ValueError(f"p0: expected shape (R, {n_free}) for order {order}, got {tuple(p0.shape)}")
-        return run(p0)
+        # one fixed input placement: a GA output, a NumPy array or an earlier result never recompile
+        return run(jax.device_put(p0, home))
 
     return polish

@@ -118,3 +118,14 @@ def trajectories():
 @pytest.fixture(scope="session")
 def feasible_cp(trajectories):
     return trajectories["feasible"]
+
+
+@pytest.fixture(scope="session")
+def conf_dir() -> pathlib.Path:
+    return CONF_DIR
+
+
+@pytest.fixture(scope="session")
+def compose():
+    """compose(*overrides) -> the typed, checked config (not cached: for one-off configs)."""
+    return compose_typed

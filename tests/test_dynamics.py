@@ -244,6 +244,16 @@ def test_violation_normalisation_by_hand(model):
     assert float(max_violation(off, jnp.asarray(True))) == pytest.approx(worst)
 
 
+def test_flight_time_bound_from_the_config(model_for):
+    _, on = model_for("constraints.flight_time_max_s=450")
+    _, off = model_for()
+    assert on.constraints.flight_time_max_s == 450.0 and off.constraints.flight_time_max_s == math.inf
+    grid = make_node_grid(3, 250.0, 148.0, on.v_min_kt, on.aircraft, KT, jnp.float64)
+    st = _states([5.0, 6.0, 7.0], [3000.0] * 3, [0.0] * 3, [-3.0] * 3, flight_time=540.0)
+    m = on.cast(jnp.float64)
+    assert float(violations(st, grid, m.aircraft, m.constraints).time) == pytest.approx(0.2)
+
+
 def test_states_finite_flags_nan_and_inf():
     st = _states([5.0, 5.0], [3000.0, 3000.0], [0.0, 0.0], [-3.0, -3.0])
     assert bool(states_finite(st))

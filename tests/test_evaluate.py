@@ -31,11 +31,13 @@ def individuals(model, trajectories):
 
 @pytest.fixture(scope="module")
 def small(model, few_observers):
-    """Batched and single evaluators in both precisions at K = 41 on 47 observers."""
+    """Batched and single evaluators in both precisions at K = 41 on 47 observers; the float64
+    batch evaluator goes over the observers in three tiles of 20 (the last one padded)."""
     out = {}
-    for dt in (jnp.float32, jnp.float64):
+    for dt, tile in ((jnp.float32, 2048), (jnp.float64, 20)):
         obs = as_observers(few_observers, dt)
-        out[dt] = (make_batch_evaluator(ORDER, SMALL_K, obs, model, dtype=dt, chunk=4),
+        out[dt] = (make_batch_evaluator(ORDER, SMALL_K, obs, model, dtype=dt, chunk=4,
+                                        observer_tile=tile),
                    make_trajectory_evaluator(ORDER, SMALL_K, obs, model, dtype=dt))
     return out
 

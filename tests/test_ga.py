@@ -152,37 +152,58 @@ def test_operators_keep_bounds(seed, eta, prob):
             np.testing.assert_array_equal(np.asarray(out), np.asarray(ref))
 
 
+# The statistical tests feed the operators NumPy uniforms (the private forms that the GA's step
+# uses), which saves compiling a PRNG call per shape.
+_sbx = jax.jit(G._sbx)
+_mutation = jax.jit(G._mutation)
+
+
 def test_sbx_children_keep_identical_genes_and_spread_with_eta():
-    key = jax.random.PRNGKey(1)
-    x1 = jnp.full((2000, 3), 0.4)
-    x2 = jnp.full((2000, 3), 0.6).at[:, 2].set(0.4)  # gene 2 identical in both parents
+    rng = np.random.default_rng(1)
+    n, d = 2000, 3
+    x1 = jnp.full((n, d), 0.4)
+    x2 = jnp.full((n, d), 0.6).at[:, 2].set(0.4)  # gene 2 identical in both parents
+    u = [jnp.asarray(rng.random(shape), jnp.float32) for shape in ((n, 1), (n, d), (n, d), (n, d))]
     spread = []
     for eta in (1.0, 30.0):
-        c1, c2 = G.sbx_crossover(key, x1, x2, 1.0, eta)
-        np.testing.assert_array_equal(np.asarray(c1[:, 2]), 0.4)
-        np.testing.assert_array_equal(np.asarray(c2[:, 2]), 0.4)
-        spread.append(float(jnp.std(c1[:, 0])))
+        c1, c2 = _sbx(*u, x1, x2, 1.0, eta)
+        np.testing.assert_array_equal(np.asarray(c1[:, 2]), np.float32(0.4))
+        np.testing.assert_array_equal(np.asarray(c2[:, 2]), np.float32(0.4))
+        # a gene takes part with probability 1/2; the others keep their parent's value
+        moved = np.asarray(c1[:, 0] != x1[:, 0])
+        assert 0.45 < moved.mean() < 0.55
+        spread.append(float(jnp.std(c1[:, 0][moved])))
+        # SBX is symmetric about the parents' mean (no clipping this far from the bounds at eta 30)
+        if eta == 30.0:
+            np.testing.assert_allclose(np.asarray(c1 + c2)[:, :2], 1.0, atol=1e-5)
     assert spread[0] > spread[1] > 0.0  # larger eta: children nearer the parents
 
 
 def test_mutation_rate_and_eta():
-    key = jax.random.PRNGKey(2)
+    rng = np.random.default_rng(2)
     x = jnp.full((4000, 10), 0.5)
-    y = G.polynomial_mutation(key, x, 0.1, 20.0)
+    mask, u = (jnp.asarray(rng.random(x.shape), jnp.float32) for _ in range(2))
+    y = _mutation(mask, u, x, 0.1, 20.0)
     share = float(jnp.mean(y != x))
     assert 0.08 < share < 0.12
-    small = float(jnp.mean(jnp.abs(G.polynomial_mutation(key, x, 1.0, 100.0) - x)))
-    large = float(jnp.mean(jnp.abs(G.polynomial_mutation(key, x, 1.0, 1.0) - x)))
+    small = float(jnp.mean(jnp.abs(_mutation(mask, u, x, 1.0, 100.0) - x)))
+    large = float(jnp.mean(jnp.abs(_mutation(mask, u, x, 1.0, 1.0) - x)))
     assert 0.0 < small < large
+    # at a bound the mutation can only move inward
+    edge = _mutation(mask, u, jnp.zeros_like(x), 1.0, 1.0)
+    assert float(edge.min()) == 0.0 and float(edge.max()) > 0.5
 
 
 def test_tournament_picks_the_best_of_its_entrants():
     awak = jnp.array([50.0, 10.0, 30.0, 20.0, 40.0, 60.0, 70.0, 80.0])
     viol = jnp.array([0.0, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # index 1 infeasible
-    winners = G.tournament_select(jax.random.PRNGKey(0), awak, viol, 16, size=64)
+    rng = np.random.default_rng(0)
+    winners = G._winners(jnp.asarray(rng.random((16, 64)), jnp.float32), awak, viol, 1e-9)
     np.testing.assert_array_equal(np.asarray(winners), 3)  # best feasible
-    singles = np.asarray(G.tournament_select(jax.random.PRNGKey(0), awak, viol, 400, size=1))
+    singles = np.asarray(G._winners(jnp.asarray(rng.random((400, 1)), jnp.float32), awak, viol, 1e-9))
     assert set(singles.tolist()) == set(range(8))  # size 1 is random selection
+    # the key-taking public form gives the best of its entrants as well
+    assert np.all(np.asarray(G.tournament_select(jax.random.PRNGKey(0), awak, viol, 16, size=64)) == 3)
 
 
 # --------------------------------------------------------------------------------------------
@@ -278,16 +299,17 @@ def test_chunked_equals_unchunked_and_resume_from_saved_state(setup, tmp_path):
         np.save(tmp_path / f"{name}.npy", np.asarray(value), allow_pickle=False)
     loaded = G.GAState(**{name: jnp.asarray(np.load(tmp_path / f"{name}.npy", allow_pickle=False))
                           for name in G.GAState._fields})
+    compiled = setup["calls"]["n"]
     full, m2 = ga.run_chunk(loaded, params, 5)
+    assert setup["calls"]["n"] == compiled  # a state from NumPy does not recompile
     assert tree_equal(full, setup["ten"])
     metrics = jax.tree.map(lambda a, b: jnp.concatenate([a, b]), m1, m2)
     assert tree_equal(metrics, setup["metrics_ten"])
     # one generation at a time gives the same too
     s = setup["state0"]
-    for _ in range(3):
+    for _ in range(5):
         s, _ = ga.step(s, params)
-    s3, _ = ga.run_chunk(setup["state0"], params, 3)
-    assert tree_equal(s, s3)
+    assert tree_equal(s, half)
 
 
 def test_changing_numeric_params_does_not_recompile(setup):

@@ -334,12 +334,14 @@ def test_noise_fraction_floor_and_tiny_fractions(params):
 
 def test_doc29_scaled_distance_by_hand(params):
     options = NoiseOptions(model="simple", scaled_distance="doc29")
-    h, lam, thrust = 400.0, 1000.0, 9000.0
-    seg = segments([0.0, 0.0, h], [lam, 0.0, h], thrust)
+    h, lam, thrust, speed = 400.0, 1000.0, 9000.0, 0.8 * V_REF
+    seg = segments([0.0, 0.0, h], [lam, 0.0, h], thrust, speed)
     got = levels(seg, [-2000.0, 0.0], params, options)[0, 0]  # before the segment, on the track
+    # d_lambda from the two NPD levels at d_p, without the duration correction
     le, lm = npd_hand(SEL_TABLE, thrust, h), npd_hand(LAMAX_TABLE, thrust, h)
     d_lam = (2 / math.pi) * V_REF * 10 ** ((le - lm) / 10)
-    assert got == pytest.approx(le + 10 * math.log10(fraction(-2000.0, lam, d_lam)), abs=1e-9)
+    expected = le + 10 * math.log10(V_REF / speed) + 10 * math.log10(fraction(-2000.0, lam, d_lam))
+    assert got == pytest.approx(expected, abs=1e-9)
     assert abs(d_lam - h) > 0.1 * h  # the choice matters here
     dp_level = levels(seg, [-2000.0, 0.0], params, SIMPLE)[0, 0]
     assert abs(got - dp_level) > 0.1

@@ -68,12 +68,12 @@ def setup():
 
 def check_not_worse(ev, p0, result):
     """The promises of the polish, checked with the batched evaluator."""
-    p0 = jnp.asarray(p0, jnp.float32)
+    p0 = np.asarray(p0, np.float32)  # host arrays: the evaluator compiles once per placement
     p, j, v, gain = (np.asarray(a) for a in result)
     assert p.shape == p0.shape
     assert np.all(np.isfinite(p)) and np.all((p >= 0.0) & (p <= 1.0))
     assert not np.any(np.isnan(j)) and not np.any(np.isnan(v)) and np.all(np.isfinite(gain))
-    j0, v0, _ = (np.asarray(a) for a in ev.evaluate(p0))
+    j0, v0, _ = (np.asarray(a) for a in ev.evaluate(jnp.asarray(p0)))
     j1, v1, _ = (np.asarray(a) for a in ev.evaluate(jnp.asarray(p)))
     np.testing.assert_array_equal(j1, j)  # the reported values are the evaluator's
     np.testing.assert_array_equal(v1, v)
@@ -82,9 +82,11 @@ def check_not_worse(ev, p0, result):
     assert np.all(v1[feasible0] <= TOL), "polish made a feasible point infeasible"
     assert np.all(j1[feasible0] <= j0[feasible0])
     assert np.all(gain >= 0.0)
-    np.testing.assert_allclose(gain[feasible0], (j0 - j1)[feasible0], rtol=1e-6, atol=1e-3)
+    both = feasible0 & (v1 <= TOL)
+    np.testing.assert_allclose(gain[both], j0[both] - j1[both], rtol=1e-6, atol=1e-3)
+    assert np.all(gain[~both] == 0.0)
     unchanged = ~np.asarray(G.compare(j1, v1, j0, v0, TOL))
-    np.testing.assert_array_equal(p[unchanged], np.asarray(p0)[unchanged])
+    np.testing.assert_array_equal(p[unchanged], p0[unchanged])
     return j0, v0, j1, v1
 
 

@@ -1,0 +1,438 @@
+"""Glue for the notebooks in ``notebooks/``: settings from the environment, shown figures, results.
+
+Nothing here draws: every figure of the notebooks comes from :mod:`jaxarrival.plots` (and the
+sweep figure from ``scripts/summarize_sweep.py``). This module only
+
+* reads the notebooks' settings from environment variables (:func:`env_flag`, :func:`env_int`,
+  :func:`env_list`);
+* shows a :class:`matplotlib.figure.Figure` as a PNG in a notebook and records what it showed
+  (:class:`FigureLog`), so that a test can check that every figure was drawn;
+* turns a :class:`jaxarrival.evaluate.TrajectoryReport` into the column dicts that the plots take
+  (the same columns as a run's trajectory.csv / observers.csv), and a report's violations into a
+  table of the binding constraints;
+* finds and reads run directories and Hydra multirun directories, and builds the summary rows of
+  ``scripts/summarize_sweep.py`` for them.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import importlib.util
+import io
+import json
+import math
+import os
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from jaxarrival.errors import InputError
+from jaxarrival.units import KT_TO_MS, LBF_TO_N
+
+__all__ = [
+    "FEASIBLE_EXAMPLE_CP",
+    "FigureLog",
+    "best_per_case",
+    "constraint_table",
+    "env_flag",
+    "env_int",
+    "env_list",
+    "find_runs",
+    "load_run",
+    "load_summarize_sweep",
+    "markdown_table",
+    "report_observers",
+    "report_result",
+    "report_trajectory",
+    "summary_rows",
+    "summary_line",
+]
+
+SUMMARY_MARKER = "NOTEBOOK_SUMMARY "
+"""Prefix of the one line of JSON each notebook prints last (read by tests/test_notebooks.py)."""
+
+# A smooth, curved, banked order-6 trajectory of the paper's scenario that is feasible in float64
+# (the same control points as tests/conftest.py's FEASIBLE_CP; a test keeps the two equal).
+# Rows x, y, h in metres, end points included.
+FEASIBLE_EXAMPLE_CP = np.array([
+    [-57869.0, -54822.0, -45338.0, -22120.0, -49724.0, -31013.0, -11341.0],
+    [12000.0, 24174.0, 23910.0, 1521.0, -6513.0, -23602.0, 0.0],
+    [10000.0 * 0.3048, 2870.0, 3126.0, 2579.0, 1595.0, 2679.0, 2000.0 * 0.3048],
+])
+
+
+# --------------------------------------------------------------------------------------------
+# Settings
+
+
+def env_flag(name: str, default: bool = False) -> bool:
+    """A boolean environment variable: 1/true/yes/on or 0/false/no/off (case-insensitive)."""
+    raw = os.environ.get(name, "").strip().lower()
+    if not raw:
+        return default
+    if raw in ("1", "true", "yes", "on"):
+        return True
+    if raw in ("0", "false", "no", "off"):
+        return False
+    raise InputError(f"{name}: expected 1 or 0, got {raw!r}")
+
+
+def env_int(name: str, default: int) -> int:
+    """An integer environment variable (``default`` when unset or empty)."""
+    raw = os.environ.get(name, "").strip()
+    if not raw:
+        return int(default)
+    try:
+        return int(raw)
+    except ValueError:
+        raise InputError(f"{name}: expected an integer, got {raw!r}") from None
+
+
+def env_list(name: str, default: Sequence[str]) -> list[str]:
+    """A comma-separated environment variable as a list of non-empty strings."""
+    raw = os.environ.get(name, "").strip()
+    if not raw:
+        return [str(v) for v in default]
+    return [part.strip() for part in raw.split(",") if part.strip()]
+
+
+# --------------------------------------------------------------------------------------------
+# Showing figures
+
+
+def _figure_title(fig) -> str:
+    sup = fig.get_suptitle() if hasattr(fig, "get_suptitle") else ""
+    if sup:
+        return sup
+    for ax in fig.axes:
+        if ax.get_title():
+            return ax.get_title()
+    return ""
+
+
+class FigureLog:
+    """Shows matplotlib Figures as PNGs in a notebook and records each one's name and title.
+
+    The plots module builds Figures without pyplot, which Jupyter does not display by itself;
+    :meth:`show` renders one to PNG (Agg) and displays it, :meth:`show_row` displays several side
+    by side. ``log.shown`` lists ``{"name", "title", "width", "height"}`` of every PNG shown.
+    """
+
+    def __init__(self, dpi: float = 72):
+        self.dpi = float(dpi)
+        self.shown: list[dict[str, Any]] = []
+
+    def _png(self, fig, name: str) -> bytes:
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=self.dpi)
+        data = buf.getvalue()
+        width, height = (int(round(v * self.dpi)) for v in fig.get_size_inches())
+        self.shown.append({"name": str(name), "title": _figure_title(fig), "width": width,
+                           "height": height})
+        return data
+
+    def show(self, fig, name: str) -> None:
+        """Display ``fig`` as one PNG (returns None, so the Figure is not displayed twice)."""
+        from IPython.display import Image, display
+
+        display(Image(data=self._png(fig, name), format="png"))
+
+    def show_row(self, figs: Sequence[tuple[str, Any]]) -> None:
+        """Display ``[(name, fig), ...]`` side by side (one HTML row of PNGs, each captioned)."""
+        from IPython.display import HTML, display
+
+        cells = []
+        share = 100.0 / max(len(figs), 1)
+        for name, fig in figs:
+            data = base64.b64encode(self._png(fig, name)).decode("ascii")
+            cells.append(
+                f'<figure style="flex: 1 1 {share:.1f}%; margin: 0 4px; min-width: 0">'
+                f'<img src="data:image/png;base64,{data}" style="width: 100%" '
+                f'alt="{html.escape(str(name))}"/>'
+                f'<figcaption style="text-align: center">{html.escape(str(name))}</figcaption></figure>')
+        display(HTML('<div style="display: flex; flex-direction: row; align-items: flex-start">'
+                     + "".join(cells) + "</div>"))
+
+    @property
+    def names(self) -> list[str]:
+        return [f["name"] for f in self.shown]
+
+
+def summary_line(data: Mapping[str, Any]) -> str:
+    """The notebook's last line: the marker, then ``data`` as JSON (non-finite numbers as null)."""
+    return SUMMARY_MARKER + json.dumps(_jsonable(data), sort_keys=True)
+
+
+def _jsonable(value):
+    if isinstance(value, Mapping):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return [_jsonable(v) for v in value.tolist()]
+    if isinstance(value, (np.bool_, bool)):
+        return bool(value)
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        v = float(value)
+        return v if math.isfinite(v) else None
+    return value
+
+
+def markdown_table(rows: Iterable[Mapping[str, Any]], columns: Sequence[tuple[str, str]],
+                   digits: int = 4) -> str:
+    """A markdown table: ``columns`` = [(key, header), ...]; floats with ``digits`` significant."""
+    def fmt(v):
+        if v is None:
+            return "-"
+        if isinstance(v, (bool, np.bool_)):
+            return "yes" if v else "no"
+        if isinstance(v, (float, np.floating)):
+            v = float(v)
+            if not math.isfinite(v):
+                return "inf" if v > 0 else ("-inf" if v < 0 else "nan")
+            return f"{v:.{digits}g}" if abs(v) < 1e4 else f"{v:,.0f}"
+        return str(v)
+
+    lines = ["| " + " | ".join(h for _, h in columns) + " |",
+             "|" + "---|" * len(columns)]
+    lines += ["| " + " | ".join(fmt(r.get(k)) for k, _ in columns) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------------------
+# A TrajectoryReport as the plots' data
+
+
+def report_trajectory(rep, model) -> dict[str, np.ndarray]:
+    """The node histories of a report as a trajectory.csv-like dict (the columns plots reads).
+
+    Args:
+        rep: :class:`jaxarrival.evaluate.TrajectoryReport`.
+        model: the :class:`jaxarrival.model.Model` it was evaluated with.
+
+    Returns:
+        {column: (K,) array}: t_s, distance_m, x_m, y_m, h_m, v_i_kt, v_t_kt, gamma_deg, chi_deg,
+        alpha_deg, mu_deg, thrust_per_engine_lbf, cl, cd, configuration (names),
+        configuration_index, violation_<kind> per constraint kind.
+    """
+    st, viol = rep.states, rep.violations
+    x, y, h = (np.asarray(a, float) for a in (st.x_m, st.y_m, st.h_m))
+    seg = np.sqrt(np.diff(x) ** 2 + np.diff(y) ** 2 + np.diff(h) ** 2)
+    idx = np.asarray(st.configuration).astype(np.int64)
+    names = list(model.configuration_names)
+    out = {
+        "t_s": np.asarray(st.t_s, float),
+        "distance_m": np.concatenate([[0.0], np.cumsum(seg)]),
+        "x_m": x, "y_m": y, "h_m": h,
+        "v_i_kt": np.asarray(st.v_i_ms, float) / KT_TO_MS,
+        "v_t_kt": np.asarray(st.v_t_ms, float) / KT_TO_MS,
+        "gamma_deg": np.degrees(np.asarray(st.gamma_rad, float)),
+        "chi_deg": np.degrees(np.asarray(st.chi_rad, float)),
+        "alpha_deg": np.asarray(st.alpha_deg, float),
+        "mu_deg": np.degrees(np.asarray(st.mu_rad, float)),
+        "thrust_per_engine_lbf": np.asarray(st.thrust_n, float) / (float(model.aircraft.engines) * LBF_TO_N),
+        "cl": np.asarray(st.cl, float),
+        "cd": np.asarray(st.cd, float),
+        "configuration": np.array([names[i] if 0 <= i < len(names) else f"configuration {i}" for i in idx]),
+        "configuration_index": idx,
+    }
+    for kind in viol._fields:
+        out[f"violation_{kind}"] = np.asarray(getattr(viol, kind), float)
+    return out
+
+
+def report_observers(rep, pop, model) -> dict[str, Any]:
+    """The noise at the observers of a report as an observers.csv-like dict, with the map geometry.
+
+    Returns:
+        {x_m, y_m, residents, sel_db, lamax_db, percent_awakened, awakenings: (N,) arrays; name,
+        grid_shape, extent_m: the population's} (percent and awakenings from
+        :func:`jaxarrival.cost.percent_awakened` with the model's dose-response and indoor
+        reduction).
+    """
+    from jaxarrival.cost import percent_awakened
+
+    sel = np.asarray(rep.sel_db, float)
+    pct = np.asarray(percent_awakened(sel - model.cost_options.indoor_reduction_db, model.dose,
+                                      model.cost_options.dose_response), float)
+    res = np.asarray(pop.residents, float)
+    return {"x_m": np.asarray(pop.x_m, float), "y_m": np.asarray(pop.y_m, float), "residents": res,
+            "sel_db": sel, "lamax_db": np.asarray(rep.lamax_db, float), "percent_awakened": pct,
+            "awakenings": res * pct / 100.0, "name": pop.name, "grid_shape": pop.grid_shape,
+            "extent_m": pop.extent_m}
+
+
+def report_result(rep, pop, model) -> dict[str, Any]:
+    """The result.json-like dict the plots take for titles and names: awakenings, flight time,
+    feasibility, max violation, population name and geometry, configuration names."""
+    return {"awakenings": rep.awakenings, "flight_time_s": rep.flight_time_s, "feasible": rep.feasible,
+            "max_violation": rep.max_violation,
+            "population": {"name": pop.name, "grid_shape": list(pop.grid_shape) if pop.grid_shape else None,
+                           "extent_m": list(pop.extent_m)},
+            "configuration_names": list(model.configuration_names)}
+
+
+def constraint_table(rep, active_margin: float = 1e-3, tolerance: float = 1e-9) -> list[dict[str, Any]]:
+    """Which constraints bind: one row per kind of the report's signed, normalised violations.
+
+    Args:
+        rep: a TrajectoryReport.
+        active_margin: a largest violation within this of 0 (on the feasible side) is "active".
+        tolerance: feasibility tolerance (the model's, 1e-9 by default).
+
+    Returns:
+        [{"kind", "max_violation", "node" (where the largest is), "nodes_violated",
+        "status": "violated" | "active" | "slack" | "unconstrained"}]; max_violation is
+        -inf for a kind with no bound in reach (e.g. the bank of a path that never banks).
+    """
+    rows = []
+    for kind in rep.violations._fields:
+        v = np.asarray(getattr(rep.violations, kind), float)
+        worst = float(np.max(v)) if v.size else -math.inf
+        node = int(np.argmax(v)) if v.size else None
+        if worst > tolerance:
+            status = "violated"
+        elif worst >= -active_margin:
+            status = "active"
+        elif math.isfinite(worst):
+            status = "slack"
+        else:
+            status = "unconstrained"
+        rows.append({"kind": kind, "max_violation": worst, "node": node,
+                     "nodes_violated": int(np.sum(v > tolerance)), "status": status})
+    return rows
+
+
+# --------------------------------------------------------------------------------------------
+# Run directories
+
+
+def find_runs(path: str | os.PathLike) -> list[Path]:
+    """The job directories under ``path``: a run directory itself, or every directory below it
+    that holds a result.json or an error.txt (a Hydra multirun, or a folder of runs)."""
+    root = Path(path).expanduser()
+    if not root.is_dir():
+        raise InputError(f"results: {root} is not a directory")
+    if (root / "result.json").is_file():
+        return [root]
+    jobs = {p.parent for p in root.rglob("result.json")} | {p.parent for p in root.rglob("error.txt")}
+    if not jobs:
+        raise InputError(f"results: {root} holds no run (no result.json below it)")
+    return sorted(jobs)
+
+
+def load_run(run_dir: str | os.PathLike) -> dict[str, Any]:
+    """A run directory's files: {"path", "result", "traj", "observers", "conv", "error"}.
+
+    The missing ones are None (a failed job has only "error"). Observers carry the population's
+    grid geometry from result.json, for the maps.
+    """
+    from jaxarrival import plots
+
+    run_dir = Path(run_dir)
+    out: dict[str, Any] = {"path": run_dir, "result": None, "traj": None, "observers": None,
+                           "conv": None, "error": None}
+    if (run_dir / "error.txt").is_file() and not (run_dir / "result.json").is_file():
+        out["error"] = (run_dir / "error.txt").read_text(encoding="utf-8").strip()
+        return out
+    out["result"] = plots.read_result(run_dir)
+    if (run_dir / "trajectory.csv").is_file():
+        out["traj"] = plots.read_trajectory_csv(run_dir)
+    if (run_dir / "observers.csv").is_file():
+        obs: dict[str, Any] = dict(plots.read_observers_csv(run_dir))
+        pop = out["result"].get("population") or {}
+        for key in ("name", "grid_shape", "extent_m"):
+            if pop.get(key) is not None:
+                obs[key] = pop[key]
+        out["observers"] = obs
+    if (run_dir / "convergence.csv").is_file():
+        out["conv"] = plots.read_convergence_csv(run_dir)
+    return out
+
+
+def _case(result: Mapping) -> str:
+    pop = result.get("population") or {}
+    if pop.get("name"):
+        return str(pop["name"])
+    cfg_pop = (result.get("config") or {}).get("population") or {}
+    return str(cfg_pop.get("name") or cfg_pop.get("path") or "?")
+
+
+def summary_rows(runs: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """Rows in the format of ``scripts/summarize_sweep.py``'s ``collect`` for loaded runs.
+
+    One row per run: job, case, order, awakenings, flight_time_s, feasible, wall_time_s, status,
+    error, spread, and the change against the baseline run of the same order (vs_baseline_pct,
+    time_vs_baseline_pct), so that summarize_sweep's ``markdown`` and ``figure`` take them.
+    """
+    rows = []
+    for run in runs:
+        row = {"job": Path(run["path"]).name, "case": "?", "order": None, "awakenings": None,
+               "flight_time_s": None, "feasible": None, "wall_time_s": None,
+               "status": "running or killed", "error": "", "max_violation": None}
+        r = run.get("result")
+        if r:
+            row.update(case=_case(r), order=((r.get("config") or {}).get("parameterization") or {}).get("order"),
+                       awakenings=r["awakenings"], flight_time_s=r["flight_time_s"], feasible=r["feasible"],
+                       max_violation=r.get("max_violation"), wall_time_s=r.get("wall_time_s"),
+                       status="done", spread=((r.get("restarts") or {}).get("feasible_stats") or {}))
+        elif run.get("error"):
+            row.update(status="failed", error=run["error"])
+        rows.append(row)
+    base = {r["order"]: r for r in rows if r["case"] == "baseline" and r["status"] == "done"}
+    for r in rows:
+        b = base.get(r["order"])
+        ok = b is not None and r["case"] != "baseline"
+        r["vs_baseline_pct"] = (100.0 * (r["awakenings"] / b["awakenings"] - 1.0)
+                                if ok and r["awakenings"] is not None else None)
+        r["time_vs_baseline_pct"] = (100.0 * (r["flight_time_s"] / b["flight_time_s"] - 1.0)
+                                     if ok and r["flight_time_s"] is not None else None)
+    return rows
+
+
+def best_per_case(runs: Sequence[Mapping[str, Any]]) -> dict[str, Mapping[str, Any]]:
+    """The run to show per case: the feasible one with the fewest awakenings, else the one with
+    the smallest max_violation (then fewest awakenings). Cases in the order baseline, case1,
+    case2, then the others alphabetically."""
+    best: dict[str, tuple] = {}
+    for run in runs:
+        r = run.get("result")
+        if not r or run.get("traj") is None:
+            continue
+        feasible = bool(r.get("feasible"))
+        key = (0 if feasible else 1, 0.0 if feasible else _num(r.get("max_violation")),
+               _num(r.get("awakenings")))
+        case = _case(r)
+        if case not in best or key < best[case][0]:
+            best[case] = (key, run)
+    order = {"baseline": 0, "case1": 1, "case2": 2}
+    return {c: best[c][1] for c in sorted(best, key=lambda c: (order.get(c, 3), c))}
+
+
+def _num(v) -> float:
+    try:
+        v = float(v)
+    except (TypeError, ValueError):
+        return math.inf
+    return v if not math.isnan(v) else math.inf
+
+
+def load_summarize_sweep():
+    """``scripts/summarize_sweep.py`` as a module (PAPER, collect, markdown, figure).
+
+    Raises:
+        InputError: the script is not there (jaxarrival installed from a wheel, not the repository).
+    """
+    path = Path(__file__).resolve().parent.parent / "scripts" / "summarize_sweep.py"
+    if not path.is_file():
+        raise InputError(f"scripts/summarize_sweep.py: not found at {path} (run from a checkout of "
+                         "the repository)")
+    spec = importlib.util.spec_from_file_location("summarize_sweep", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
