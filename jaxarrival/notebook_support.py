@@ -195,7 +195,7 @@ def markdown_table(rows: Iterable[Mapping[str, Any]], columns: Sequence[tuple[st
             v = float(v)
             if not math.isfinite(v):
                 return "inf" if v > 0 else ("-inf" if v < 0 else "nan")
-            return f"{v:.{digits}g}" if abs(v) < 1e4 else f"{v:,.0f}"
+            return f"{v:,.1f}" if abs(v) >= 1e3 else f"{v:.{digits}g}"
         return str(v)
 
     lines = ["| " + " | ".join(h for _, h in columns) + " |",
@@ -294,7 +294,7 @@ def constraint_table(rep, active_margin: float = 1e-3, tolerance: float = 1e-9) 
     for kind in rep.violations._fields:
         v = np.asarray(getattr(rep.violations, kind), float)
         worst = float(np.max(v)) if v.size else -math.inf
-        node = int(np.argmax(v)) if v.size else None
+        node = int(np.argmax(v)) if v.size and math.isfinite(worst) else None
         if worst > tolerance:
             status = "violated"
         elif worst >= -active_margin:

@@ -5,7 +5,8 @@ DE/rand/1/bin (Storn & Price 1997) with F = 0.5, CR = 0.9, the same feasibility 
 and the same batched evaluator: one evaluator call per generation for all restarts.
 
     python scripts/compare_de.py --population case2 --generations 200 --population-size 64 \\
-        --restarts 4 [--seed 0] [--no-line] [--methods ga,de] [--polish-steps 0] [overrides ...]
+        --restarts 4 [--seed 0] [--no-line] [--cloud 1 --cloud-sigma 0.05] [--methods ga,de] \\
+        [--polish-steps 0] [--elite 2 --tournament 2 ...] [overrides ...]
 
 Trailing arguments are Hydra overrides of conf/evaluate.yaml (e.g. parameterization.nodes=101).
 Prints the best feasible awakenings of each restart for both methods, and wall times (the first
