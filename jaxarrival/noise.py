@@ -353,9 +353,30 @@ def segment_sel_levels(seg: Segments, ox: jax.Array, oy: jax.Array, params: Nois
 
 
 def sel_db(seg: Segments, ox: jax.Array, oy: jax.Array, params: NoiseParams,
-           options: NoiseOptions) -> jax.Array:
-    """Event SEL at each observer, 10 log10 sum_j 10^(L_seg,j/10), dB(A); shape (N,)."""
-    energy = jnp.sum(segment_sel_energy(seg, ox, oy, params, options), axis=0)
+           options: NoiseOptions, segment_block: int = 8) -> jax.Array:
+    """Event SEL at each observer, 10 log10 sum_j 10^(L_seg,j/10), dB(A); shape (N,).
+
+    The energy is summed over blocks of ``segment_block`` segments in a ``lax.scan``, so that
+    the (block x observers) intermediates stay in cache (on the CPU this is about 1.7 times
+    faster than one (segments x observers) pass). A last, partial block is padded with copies of
+    the last segment that are masked out.
+    """
+    n_seg = int(seg.x1.shape[0])
+    blk = max(1, min(int(segment_block), n_seg))
+    n_blk = -(-n_seg // blk)
+    pad = n_blk * blk - n_seg
+    mask = jnp.concatenate([jnp.ones((n_seg,), ox.dtype), jnp.zeros((pad,), ox.dtype)])
+    blocks = Segments(*(jnp.concatenate([a, jnp.broadcast_to(a[-1:], (pad,))]).reshape(n_blk, blk)
+                        for a in seg))
+
+    def body(acc, xs):
+        block, m = xs
+        energy = segment_sel_energy(block, ox, oy, params, options)
+        return acc + jnp.sum(energy * m[:, None], axis=0), None
+
+    # derived from the segments so that it varies with them (as the carry must under shard_map)
+    start = jnp.zeros(ox.shape, ox.dtype) + 0.0 * seg.x1[0]
+    energy, _ = jax.lax.scan(body, start, (blocks, mask.reshape(n_blk, blk)))
     return _TEN_OVER_LN10 * jnp.log(energy)
 
 

@@ -323,3 +323,21 @@ def test_changing_numeric_params_does_not_recompile(setup):
     s3, _ = ga.run_chunk(s2, other._replace(crossover_eta=7), 5)  # a Python number is cast
     assert calls["n"] == before
     assert not np.array_equal(np.asarray(s2.population), np.asarray(ga.run_chunk(s, setup["params"], 5)[0].population))
+
+
+def test_compare_de_script_runs(capsys):
+    """scripts/compare_de.py end to end on a tiny problem (the examples run in the suite)."""
+    import importlib.util
+
+    path = pathlib.Path(__file__).resolve().parents[1] / "scripts" / "compare_de.py"
+    spec = importlib.util.spec_from_file_location("compare_de", path)
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    rc = script.main(["--population", "case2", "--generations", "4", "--population-size", "8",
+                      "--restarts", "2", "--chunk", "2", "--quiet",
+                      f"parameterization.order={ORDER}", f"parameterization.nodes={NODES}"])
+    assert rc == 0
+    out = capsys.readouterr().out
+    rows = [line for line in out.splitlines() if line.strip().startswith(("ga |", "de |"))]
+    assert len(rows) == 2
+    assert "80 evaluations" in out.replace("evaluations per method", "evaluations")
