@@ -368,7 +368,7 @@ class OptimizerCfg:
     mutation_prob: Optional[float] = None
     mutation_eta: float = 20.0
     seed_straight_line: bool = True
-    eval_chunk: int = 4
+    eval_chunk: int = 2
     polish: PolishCfg = field(default_factory=PolishCfg)
 
 

@@ -228,7 +228,7 @@ class BatchEvaluator(NamedTuple):
 
 
 def make_batch_evaluator(order: int, nodes: int, observers, model: Model, dtype=jnp.float32,
-                         chunk: int = 4, observer_tile: int = 2048, devices=None) -> BatchEvaluator:
+                         chunk: int = 2, observer_tile: int = 2048, devices=None) -> BatchEvaluator:
     """Build the batched population evaluator once; every call is ONE jitted call.
 
     The population axis is sharded over ``devices`` (default: every JAX device of the default

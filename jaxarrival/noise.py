@@ -353,7 +353,7 @@ def segment_sel_levels(seg: Segments, ox: jax.Array, oy: jax.Array, params: Nois
 
 
 def sel_db(seg: Segments, ox: jax.Array, oy: jax.Array, params: NoiseParams,
-           options: NoiseOptions, segment_block: int = 8) -> jax.Array:
+           options: NoiseOptions, segment_block: int = 4) -> jax.Array:
     """Event SEL at each observer, 10 log10 sum_j 10^(L_seg,j/10), dB(A); shape (N,).
 
     The energy is summed over blocks of ``segment_block`` segments in a ``lax.scan``, so that

@@ -12,7 +12,7 @@ crossover_eta: 15.0       # SBX distribution index
 mutation_prob: null       # per gene; null: 1 / number of free parameters
 mutation_eta: 20.0        # polynomial-mutation distribution index
 seed_straight_line: true  # put the straight-line trajectory into every initial population
-eval_chunk: 4             # trajectories per vectorised step of the evaluator (memory)
+eval_chunk: 2             # trajectories per vectorised step of the evaluator (memory)
 polish:
   enabled: true
   steps: 300
