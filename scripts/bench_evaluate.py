@@ -36,7 +36,7 @@ def main() -> None:
     ap.add_argument("--sizes", type=int, nargs="+", default=[64, 256, 1024, 4096])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--numpy-trajectories", type=int, default=8)
-    ap.add_argument("--chunk", type=int, default=4)
+    ap.add_argument("--chunk", type=int, default=2)
     ap.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. noise.model=simple")
     args = ap.parse_args()
 
