@@ -227,6 +227,17 @@ def test_init(setup):
     np.testing.assert_array_equal(np.asarray(s.violation).ravel(), np.asarray(v))
 
 
+def test_seed_cloud():
+    point = np.array([0.0, 0.5, 1.0, 0.3])
+    cloud = G.seed_cloud(7, point, 20, 0.1)
+    assert cloud.shape == (20, 4)
+    np.testing.assert_array_equal(cloud[0], point)
+    assert np.all((cloud >= 0.0) & (cloud <= 1.0))
+    assert 0.03 < np.std(cloud[1:, 1]) < 0.2
+    np.testing.assert_array_equal(cloud, G.seed_cloud(7, point, 20, 0.1))
+    assert not np.array_equal(cloud, G.seed_cloud(8, point, 20, 0.1))
+
+
 def test_init_rejects_bad_seeds(setup):
     with pytest.raises(ValueError, match="seeds"):
         setup["ga"].init(0, setup["params"], seeds=np.zeros((P + 1, setup["ev"].n_free)))
