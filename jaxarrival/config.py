@@ -349,7 +349,7 @@ def check_model_config(cfg: ModelConfig) -> None:
 @dataclass
 class PolishCfg:
     enabled: bool = True
-    steps: int = 300
+    steps: int = 200
     learning_rate: float = 0.003
     penalty: float = 1000.0
 
@@ -368,6 +368,9 @@ class OptimizerCfg:
     mutation_prob: Optional[float] = None
     mutation_eta: float = 20.0
     seed_straight_line: bool = True
+    variation: str = "differential"
+    differential_weight: float = 0.5
+    survival: str = "plus"
     eval_chunk: int = 2
     polish: PolishCfg = field(default_factory=PolishCfg)
 
@@ -402,6 +405,12 @@ def check_optimizer_config(opt: OptimizerCfg) -> None:
         v = getattr(opt, key)
         _check(_finite(v) and v >= 0.0, f"optimizer.{key}", v, "must be a non-negative distribution index")
     _check(opt.eval_chunk >= 1, "optimizer.eval_chunk", opt.eval_chunk, "must be at least 1")
+    _check(opt.variation in ("sbx", "differential"), "optimizer.variation", opt.variation,
+           "must be sbx or differential")
+    _check(opt.survival in ("plus", "comma"), "optimizer.survival", opt.survival,
+           "must be plus or comma")
+    _check(_finite(opt.differential_weight) and 0.0 < opt.differential_weight <= 2.0,
+           "optimizer.differential_weight", opt.differential_weight, "must be in (0, 2]")
     pol = opt.polish
     _check(pol.steps >= 0, "optimizer.polish.steps", pol.steps, "must be >= 0")
     _check(_finite(pol.learning_rate) and pol.learning_rate > 0, "optimizer.polish.learning_rate",

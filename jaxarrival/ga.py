@@ -46,6 +46,7 @@ class GAParams(NamedTuple):
     crossover_eta: jax.Array   # () SBX distribution index (larger: children nearer the parents)
     mutation_prob: jax.Array   # () probability that a gene is mutated (default 1/D)
     mutation_eta: jax.Array    # () polynomial-mutation distribution index
+    differential_weight: jax.Array = 0.5  # () F of the differential variation (variation="differential")
 
 
 class GAState(NamedTuple):
@@ -335,7 +336,7 @@ def _raw_key(key) -> jax.Array:
 
 def make_ga(evaluate, *, restarts: int, population_size: int, n_free: int, elite: int = 2,
             tournament: int = 2, tol: float = FEASIBILITY_TOLERANCE, dtype=None,
-            devices=None) -> GA:
+            devices=None, survival: str = "plus", variation: str = "sbx") -> GA:
     """Build the GA's jitted functions around a batched evaluator.
 
     Args:
@@ -348,6 +349,12 @@ def make_ga(evaluate, *, restarts: int, population_size: int, n_free: int, elite
         elite: how many of the best parents survive each generation (0 <= elite < P).
         tournament: tournament size (>= 1; 1 is random selection).
         tol: feasibility tolerance on max_violation (MODEL.md section 6: 1e-9).
+        variation: "sbx" (simulated-binary crossover + polynomial mutation) or "differential"
+            (DE-style difference vectors from tournament-selected bases, binomial crossover,
+            then polynomial mutation; see :func:`make_ga`'s ``_differential``).
+        survival: "plus" (mu + lambda: the best P of parents and children; the default, see
+            scripts/compare_de.py for the measured comparison) or "comma" (the ``elite`` best
+            parents and the best P - elite children).
         dtype: population dtype (default: the BatchEvaluator's, else float32).
         devices: the devices the evaluator shards over (default: every device, as the
             evaluator's default); the state is kept replicated over them.
@@ -368,6 +375,10 @@ def make_ga(evaluate, *, restarts: int, population_size: int, n_free: int, elite
                              ("tournament", tournament, 1)):
         if value < low:
             raise ValueError(f"optimizer.{name}: must be at least {low}, got {value!r}")
+    if variation not in ("sbx", "differential"):
+        raise ValueError(f"optimizer.variation: must be sbx or differential, got {variation!r}")
+    if survival not in ("plus", "comma"):
+        raise ValueError(f"optimizer.survival: must be plus or comma, got {survival!r}")
     if not 0 <= elite < P:
         raise ValueError(f"optimizer.elite: must be in [0, population_size) = [0, {P}), got {elite!r}")
     n_pairs = (P + 1) // 2
@@ -421,7 +432,8 @@ def make_ga(evaluate, *, restarts: int, population_size: int, n_free: int, elite
     # random numbers of one restart and generation, in this order
     n_tour = 2 * n_pairs * size
     layout = (("tournament", n_tour), ("pair", n_pairs), ("gene", n_pairs * D),
-              ("beta", n_pairs * D), ("swap", n_pairs * D), ("mask", P * D), ("mutation", P * D))
+              ("beta", n_pairs * D), ("swap", n_pairs * D), ("mask", P * D), ("mutation", P * D),
+              ("de_cr", P * D), ("de_idx", 3 * P))
     n_random = sum(n for _, n in layout)
 
     def _offspring(u, pop, awak, viol, params: GAParams):
@@ -431,6 +443,8 @@ def make_ga(evaluate, *, restarts: int, population_size: int, n_free: int, elite
             parts[name] = u[at: at + n]
             at += n
         parents = _winners(parts["tournament"].reshape(2 * n_pairs, size), awak, viol, tol)
+        if variation == "differential":
+            return _differential(parts, pop, parents[:P], params)
         mates = pop[parents].reshape(n_pairs, 2, D)
         genes = lambda name: parts[name].reshape(n_pairs, D)  # noqa: E731
         c1, c2 = _sbx(parts["pair"].reshape(n_pairs, 1), genes("gene"), genes("beta"),
@@ -440,8 +454,39 @@ def make_ga(evaluate, *, restarts: int, population_size: int, n_free: int, elite
         return _mutation(parts["mask"].reshape(P, D), parts["mutation"].reshape(P, D), children,
                          params.mutation_prob, params.mutation_eta)
 
+    def _differential(parts, pop, base_idx, params: GAParams):
+        """Differential variation: child c = x_b + F (x_r1 - x_r2), binomially crossed with x_c.
+
+        The base b is a tournament winner (feasibility rules), r1 and r2 are uniform random
+        members; each gene comes from the mutant with probability ``crossover_prob`` and one
+        random gene always does (DE's binomial crossover). A mutant gene beyond a bound is put
+        half-way between the base and that bound. Polynomial mutation follows.
+        """
+        idx = jnp.minimum((parts["de_idx"].reshape(3, P) * P).astype(jnp.int32), P - 1)
+        r1, r2 = idx[0], idx[1]
+        j_rand = jnp.minimum((parts["de_idx"].reshape(3, P)[2] * D).astype(jnp.int32), D - 1)
+        base = pop[base_idx]
+        mutant = base + params.differential_weight * (pop[r1] - pop[r2])
+        mutant = jnp.where(mutant < 0.0, 0.5 * base, mutant)
+        mutant = jnp.where(mutant > 1.0, 0.5 * (base + 1.0), mutant)
+        take = (parts["de_cr"].reshape(P, D) < params.crossover_prob) | (
+            jnp.arange(D)[None, :] == j_rand[:, None])
+        trial = jnp.clip(jnp.where(take, mutant, pop), 0.0, 1.0)
+        return _mutation(parts["mask"].reshape(P, D), parts["mutation"].reshape(P, D), trial,
+                         params.mutation_prob, params.mutation_eta)
+
     def _survivors(pop, fit, child, child_fit):
-        """Elite best parents + best P - elite children, sorted best first (one restart)."""
+        """The next population of one restart, sorted best first.
+
+        ``plus`` (mu + lambda, the default): the best P of parents and children together by the
+        feasibility rules, so no good individual is lost. ``comma``: the ``elite`` best parents
+        and the best P - elite children.
+        """
+        if survival == "plus":
+            both = jnp.concatenate([pop, child])
+            both_fit = tuple(jnp.concatenate([f, c]) for f, c in zip(fit, child_fit))
+            order = ranking(both_fit[0], both_fit[1], tol)[:P]
+            return both[order], tuple(f[order] for f in both_fit)
         order_p = ranking(fit[0], fit[1], tol)[:elite]
         order_c = ranking(child_fit[0], child_fit[1], tol)[: P - elite]
         new_pop = jnp.concatenate([pop[order_p], child[order_c]])

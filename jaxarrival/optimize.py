@@ -148,7 +148,8 @@ def _ga_params(opt, n_free: int):
     mut = opt.mutation_prob if opt.mutation_prob is not None else 1.0 / n_free
     f = lambda v: jnp.asarray(v, jnp.float32)  # noqa: E731
     return GAParams(crossover_prob=f(opt.crossover_prob), crossover_eta=f(opt.crossover_eta),
-                    mutation_prob=f(mut), mutation_eta=f(opt.mutation_eta))
+                    mutation_prob=f(mut), mutation_eta=f(opt.mutation_eta),
+                    differential_weight=f(opt.differential_weight))
 
 
 def optimize(typed, out_dir: Path, config_dict: dict, resume_dir: Path | None = None) -> dict:
@@ -198,7 +199,8 @@ def optimize(typed, out_dir: Path, config_dict: dict, resume_dir: Path | None = 
 
     ev = make_batch_evaluator(order, nodes, pop, model, chunk=opt.eval_chunk)
     ga = make_ga(ev.evaluate, restarts=opt.restarts, population_size=opt.population_size,
-                 n_free=ev.n_free, elite=opt.elite, tournament=opt.tournament)
+                 n_free=ev.n_free, elite=opt.elite, tournament=opt.tournament,
+                 survival=opt.survival, variation=opt.variation)
     params = _ga_params(opt, ev.n_free)
     per_gen = opt.restarts * opt.population_size
 

@@ -148,8 +148,12 @@ def main(argv=None) -> int:
                     help="seed this many points round the straight line (1: the line only)")
     ap.add_argument("--cloud-sigma", type=float, default=0.05)
     ap.add_argument("--methods", default="ga,de")
+    ap.add_argument("--survival", default="plus", choices=["plus", "comma"])
+    ap.add_argument("--variation", default="sbx", choices=["sbx", "differential"])
     ap.add_argument("--polish-steps", type=int, default=0, help="polish the GA's best (0: off)")
     ap.add_argument("--quiet", action="store_true")
+    ap.add_argument("--save", default=None,
+                    help="write each method's best point per restart to this .npz (p_<method>)")
     ap.add_argument("overrides", nargs="*", help="Hydra overrides of conf/evaluate.yaml")
     args = ap.parse_args(argv)
 
@@ -158,7 +162,7 @@ def main(argv=None) -> int:
     ev = make_batch_evaluator(order, nodes, pop, model)
     R, P, D = args.restarts, args.population_size, ev.n_free
     ga = G.make_ga(ev, restarts=R, population_size=P, n_free=D, elite=args.elite,
-                   tournament=args.tournament)
+                   tournament=args.tournament, survival=args.survival, variation=args.variation)
     params = G.ga_params(D, args.crossover_prob, args.crossover_eta, args.mutation_prob,
                          args.mutation_eta)
     line = normalised_from_control_points(straight_line_control_points(model, order), model)
@@ -171,7 +175,7 @@ def main(argv=None) -> int:
           f"R {R} x P {P}, {args.generations} generations, {evals} evaluations per method "
           f"(init {t_init:.1f}s incl. compile); {len(jax.devices())} devices", flush=True)
 
-    rows = []
+    rows, saved = [], {}
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
     for name in methods:
         if name == "ga":
@@ -182,6 +186,10 @@ def main(argv=None) -> int:
             raise SystemExit(f"error: --methods: unknown method {name!r} (known: ga, de)")
         state, wall, _ = run_method(name, fn, state0, args.generations, args.chunk, not args.quiet)
         rows.append(summary_row(name, state, wall + t_init, evals))
+        best_idx = G.best_of(state)
+        saved[f"p_{name}"] = np.asarray(state.population[jnp.arange(R), best_idx])
+        saved[f"awakenings_{name}"] = np.asarray(state.awakenings[jnp.arange(R), best_idx])
+        saved[f"violation_{name}"] = np.asarray(state.violation[jnp.arange(R), best_idx])
         if name == "ga" and args.polish_steps > 0:
             from jaxarrival.polish import make_polisher
 
@@ -191,11 +199,15 @@ def main(argv=None) -> int:
             best = state.population[jnp.arange(R), G.best_of(state)]
             res = jax.block_until_ready(polish(best))
             t_pol = time.perf_counter() - t1
+            saved["p_ga_polished"] = np.asarray(res.p_best)
+            saved["awakenings_ga_polished"] = np.asarray(res.awakenings)
             print(f"  polish ({args.polish_steps} steps, {t_pol:.1f}s): awakenings "
                   + " ".join(f"{a:.1f}" for a in np.asarray(res.awakenings))
                   + "  max_violation " + " ".join(f"{v:.2e}" for v in np.asarray(res.violation))
                   + "  gain " + " ".join(f"{g:.1f}" for g in np.asarray(res.gain)), flush=True)
 
+    if args.save:
+        np.savez(args.save, **saved)
     print()
     print("method |  best     |  median   |  worst    | feas.   | t_f (s) |    evals  | wall (s) | per restart")
     for row in rows:

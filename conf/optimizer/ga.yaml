@@ -1,20 +1,28 @@
-# Real-coded genetic algorithm (MODEL.md section 11): tournament selection, simulated-binary
-# crossover, polynomial mutation, elitism, feasibility rules; R restarts side by side.
-population_size: 128      # individuals per restart
-generations: 250
-restarts: 4               # independent populations evolved in the same call
+# Real-coded genetic algorithm (MODEL.md section 11): tournament selection, variation, polynomial
+# mutation, elitist (mu + lambda) survival by the feasibility rules; R restarts side by side.
+population_size: 48       # individuals per restart
+generations: 400
+restarts: 8               # independent populations evolved in the same call
 seed: 0
 checkpoint_every: 25      # generations per chunk: a progress line and a checkpoint after each
-elite: 2                  # best individuals copied unchanged into the next generation
-tournament: 2             # tournament size
-crossover_prob: 0.9
+# Variation: "differential" (default): child = x_b + F (x_r1 - x_r2) with a tournament-selected
+# base b, binomially crossed (probability crossover_prob per gene) with the population member it
+# replaces; "sbx": simulated-binary crossover (index crossover_eta). Both are followed by
+# polynomial mutation. scripts/compare_de.py measured SBX well behind a plain DE on this problem
+# (README, "Optimiser"), hence the default.
+variation: differential
+differential_weight: 0.5  # F
+crossover_prob: 0.9       # SBX: pair probability; differential: per-gene crossover rate (CR)
 crossover_eta: 15.0       # SBX distribution index
 mutation_prob: null       # per gene; null: 1 / number of free parameters
 mutation_eta: 20.0        # polynomial-mutation distribution index
+survival: plus            # plus: best P of parents + children; comma: elite parents + best children
+elite: 2                  # parents kept under comma survival
+tournament: 2             # tournament size
 seed_straight_line: true  # put the straight-line trajectory into every initial population
 eval_chunk: 2             # trajectories per vectorised step of the evaluator (memory)
 polish:
   enabled: true
-  steps: 300
+  steps: 200
   learning_rate: 0.003
   penalty: 1000.0
