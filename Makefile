@@ -1,5 +1,6 @@
 # make test: create .venv if needed, install the project, run the whole test suite.
-# make run:  create .venv if needed, install, run the default optimisation (results under outputs/).
+# make run:  create .venv if needed, install, run the default optimisation (baseline population;
+#            results and figures under outputs/).
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
@@ -19,7 +20,7 @@ test: $(STAMP)
 	$(PY) -m pytest -q
 
 run: $(STAMP)
-	$(PY) scripts/evaluate_default.py
+	$(PY) -m jaxarrival.optimize
 
 bench: $(STAMP)
 	$(PY) scripts/bench_evaluate.py
