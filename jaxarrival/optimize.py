@@ -252,7 +252,8 @@ def optimize(typed, out_dir: Path, config_dict: dict, resume_dir: Path | None = 
         from jaxarrival.polish import make_polisher
 
         polish = make_polisher(order, nodes, as_observers(pop), model, steps=opt.polish.steps,
-                               learning_rate=opt.polish.learning_rate, penalty=opt.polish.penalty)
+                               learning_rate=opt.polish.learning_rate, penalty=opt.polish.penalty,
+                               evaluator=ev)
         p_new, j_new, v_new, gain = (np.asarray(a) for a in polish(jnp.asarray(best_p)))
         polish_gain = gain
         best_p, best_j, best_v = p_new, j_new, v_new

@@ -143,6 +143,7 @@ def main(argv=None) -> int:
     ap.add_argument("--crossover-eta", type=float, default=15.0)
     ap.add_argument("--mutation-prob", type=float, default=None, help="default 1/D")
     ap.add_argument("--mutation-eta", type=float, default=20.0)
+    ap.add_argument("--differential-weight", type=float, default=0.5)
     ap.add_argument("--no-line", action="store_true", help="do not seed the straight line")
     ap.add_argument("--cloud", type=int, default=1,
                     help="seed this many points round the straight line (1: the line only)")
@@ -164,7 +165,7 @@ def main(argv=None) -> int:
     ga = G.make_ga(ev, restarts=R, population_size=P, n_free=D, elite=args.elite,
                    tournament=args.tournament, survival=args.survival, variation=args.variation)
     params = G.ga_params(D, args.crossover_prob, args.crossover_eta, args.mutation_prob,
-                         args.mutation_eta)
+                         args.mutation_eta)._replace(differential_weight=args.differential_weight)
     line = normalised_from_control_points(straight_line_control_points(model, order), model)
     seeds = None if args.no_line else G.seed_cloud(args.seed + 1, line, args.cloud, args.cloud_sigma)
     t0 = time.perf_counter()

@@ -352,3 +352,26 @@ def test_compare_de_script_runs(capsys):
     rows = [line for line in out.splitlines() if line.strip().startswith(("ga |", "de |"))]
     assert len(rows) == 2
     assert "80 evaluations" in out.replace("evaluations per method", "evaluations")
+
+
+@pytest.mark.parametrize("survival, variation", [("comma", "sbx"), ("plus", "differential")])
+def test_other_survival_and_variation(setup, survival, variation):
+    """Each survival and variation keeps the bounds and never loses the best individual."""
+    ev = setup["ev"]
+    ga = G.make_ga(ev, restarts=2, population_size=P, n_free=ev.n_free, elite=2,
+                   survival=survival, variation=variation)
+    params = setup["params"]
+    s0 = ga.init(5, params, seeds=setup["line"][None])
+    s, m = ga.run_chunk(s0, params, 4)
+    pop = np.asarray(s.population)
+    assert np.all(np.isfinite(pop)) and np.all((pop >= 0.0) & (pop <= 1.0))
+    b0 = G.best_of(s0)
+    j = [np.asarray(s0.awakenings[jnp.arange(2), b0])]
+    v = [np.asarray(s0.violation[jnp.arange(2), b0])]
+    feasible = np.isfinite(np.asarray(m.best_feasible))
+    j += list(np.where(feasible, np.asarray(m.best_feasible), np.inf))
+    v += list(np.where(feasible, 0.0, np.asarray(m.best_violation)))
+    j, v = np.array(j), np.array(v)
+    assert not np.asarray(G.compare(j[:-1], v[:-1], j[1:], v[1:])).any()
+    again, _ = ga.run_chunk(s0, params, 4)
+    assert tree_equal(again, s)
