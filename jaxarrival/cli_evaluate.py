@@ -25,6 +25,7 @@ import numpy as np
 
 from jaxarrival.cli_common import atomic_write_json, compose_config, run_cli
 from jaxarrival.errors import InputError
+from jaxarrival.units import KT_TO_MS, LBF_TO_N
 
 log = logging.getLogger("jaxarrival.evaluate")
 
@@ -87,10 +88,10 @@ def report_dict(report, population, model, config: dict) -> dict:
         by_kind[kind] = None if worst == -math.inf else worst
     histories = {
         "t_s": st.t_s, "x_m": st.x_m, "y_m": st.y_m, "h_m": st.h_m,
-        "v_i_kt": st.v_i_ms / 0.514444, "v_t_kt": st.v_t_ms / 0.514444,
+        "v_i_kt": st.v_i_ms / KT_TO_MS, "v_t_kt": st.v_t_ms / KT_TO_MS,
         "gamma_deg": np.degrees(st.gamma_rad), "chi_deg": np.degrees(st.chi_rad),
         "alpha_deg": st.alpha_deg, "mu_deg": np.degrees(st.mu_rad),
-        "thrust_per_engine_lbf": st.thrust_n / (model.aircraft.engines * 4.448222),
+        "thrust_per_engine_lbf": st.thrust_n / (model.aircraft.engines * LBF_TO_N),
         "cl": st.cl, "cd": st.cd,
         "configuration": [conf_names[int(c)] for c in st.configuration],
     }

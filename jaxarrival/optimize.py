@@ -381,7 +381,8 @@ def _write_trajectory_csv(path: Path, rep, model) -> None:
     seg = np.sqrt(np.diff(st.x_m) ** 2 + np.diff(st.y_m) ** 2 + np.diff(st.h_m) ** 2)
     dist = np.concatenate([[0.0], np.cumsum(seg)])
     names = model.configuration_names
-    kt, lbf = 0.514444, 4.448222
+    from jaxarrival.units import KT_TO_MS as kt, LBF_TO_N as lbf
+
     cols = [st.t_s, dist, st.x_m, st.y_m, st.h_m, st.v_i_ms / kt, st.v_t_ms / kt,
             np.degrees(st.gamma_rad), np.degrees(st.chi_rad), st.alpha_deg, np.degrees(st.mu_rad),
             st.thrust_n / (model.aircraft.engines * lbf), st.cl, st.cd]
