@@ -372,6 +372,7 @@ class OptimizerCfg:
     differential_weight: float = 0.5
     survival: str = "plus"
     eval_chunk: int = 2
+    observer_tile: int = 2048
     polish: PolishCfg = field(default_factory=PolishCfg)
 
 
@@ -405,10 +406,13 @@ def check_optimizer_config(opt: OptimizerCfg) -> None:
         v = getattr(opt, key)
         _check(_finite(v) and v >= 0.0, f"optimizer.{key}", v, "must be a non-negative distribution index")
     _check(opt.eval_chunk >= 1, "optimizer.eval_chunk", opt.eval_chunk, "must be at least 1")
+    _check(opt.observer_tile >= 1, "optimizer.observer_tile", opt.observer_tile, "must be at least 1")
     _check(opt.variation in ("sbx", "differential"), "optimizer.variation", opt.variation,
            "must be sbx or differential")
-    _check(opt.survival in ("plus", "comma"), "optimizer.survival", opt.survival,
-           "must be plus or comma")
+    _check(opt.survival in ("plus", "comma", "one_to_one"), "optimizer.survival", opt.survival,
+           "must be plus, comma or one_to_one")
+    _check(opt.survival != "one_to_one" or opt.variation == "differential", "optimizer.survival",
+           opt.survival, "one_to_one needs optimizer.variation=differential")
     _check(_finite(opt.differential_weight) and 0.0 < opt.differential_weight <= 2.0,
            "optimizer.differential_weight", opt.differential_weight, "must be in (0, 2]")
     pol = opt.polish

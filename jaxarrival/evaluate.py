@@ -85,6 +85,32 @@ class _Kernel(NamedTuple):
     model: Model  # cast to the kernel's dtype
 
 
+def tile_observers(obs: Observers, tile: int) -> Observers:
+    """Observers cut into tiles of ``tile`` for memory-bounded maps over the observer axis.
+
+    Args:
+        obs: (N,) observers.
+        tile: observers per tile (>= 1; more than N gives one tile of N).
+
+    Returns:
+        Observers of shape (T, tile), T = ceil(N / tile), row-major in the original order. The
+        padding repeats the first observer with no residents, so it adds nothing to awakenings;
+        ``.reshape(-1)[:N]`` of a per-tile result gives the per-observer result.
+    """
+    n_obs = int(obs.x_m.shape[0])
+    if int(tile) < 1:
+        raise InputError(f"observer_tile: must be at least 1, got {tile!r}")
+    tile = min(int(tile), n_obs)
+    n_tiles = -(-n_obs // tile)
+    pad = n_tiles * tile - n_obs
+
+    def cut(a, fill):
+        return jnp.concatenate([a, jnp.broadcast_to(fill, (pad,))]).reshape(n_tiles, tile)
+
+    return Observers(cut(obs.x_m, obs.x_m[0]), cut(obs.y_m, obs.y_m[0]),
+                     cut(obs.residents, jnp.zeros((), obs.residents.dtype)))
+
+
 def _kernel(model: Model, order: int, nodes: int, dtype) -> _Kernel:
     return _Kernel(
         basis=make_basis(order, nodes, dtype),
@@ -143,23 +169,33 @@ def normalised_from_control_points(control_points_m: np.ndarray, model: Model) -
 
 
 def make_trajectory_evaluator(order: int, nodes: int, observers: Observers, model: Model,
-                              dtype=None) -> Callable[[jax.Array], dict]:
+                              dtype=None, observer_tile: int = 16384) -> Callable[[jax.Array], dict]:
     """Jitted single-trajectory evaluator returning every quantity of the report as arrays.
 
     Args:
         dtype: float32 or float64 (default: float64 when x64 is enabled, else float32).
+        observer_tile: observers per step of the map over observers (memory is bounded by
+            segments x tile whatever the number of observers).
     """
     dtype = dtype or (jnp.float64 if jax.config.jax_enable_x64 else jnp.float32)
     k = _kernel(model, order, nodes, dtype)
     obs = Observers(*(jnp.asarray(a, dtype) for a in observers))
+    n_obs = int(obs.x_m.shape[0])
+    tiles = tile_observers(obs, observer_tile)
     opts = model.noise_options
+
+    def levels(seg):  # (N,) SEL and LAmax, one observer tile at a time (memory)
+        def one(t):
+            return (sel_db(seg, t[0], t[1], k.model.noise, opts),
+                    lamax_db(seg, t[0], t[1], k.model.noise, opts))
+        sel, lmax = jax.lax.map(one, (tiles.x_m, tiles.y_m))
+        return sel.reshape(-1)[:n_obs], lmax.reshape(-1)[:n_obs]
 
     @jax.jit
     def run(control_points_m):
         cp = jnp.asarray(control_points_m, dtype)
         st, viol, finite, seg = _physics(k, cp)
-        sel = sel_db(seg, obs.x_m, obs.y_m, k.model.noise, opts)
-        lmax = lamax_db(seg, obs.x_m, obs.y_m, k.model.noise, opts)
+        sel, lmax = levels(seg)
         j, mv, tf = _finish(k, st, viol, finite, sel, obs.residents)
         ok = jnp.isfinite(j)
         sel = jnp.where(ok & jnp.isfinite(sel), sel, jnp.inf)
@@ -257,14 +293,7 @@ def make_batch_evaluator(order: int, nodes: int, observers, model: Model, dtype=
     n_dev = len(devices)
     n_free = 3 * (order - 1)
 
-    n_obs = int(obs.x_m.shape[0])
-    tile = max(1, min(int(observer_tile), n_obs))
-    n_tiles = -(-n_obs // tile)
-    pad = n_tiles * tile - n_obs
-    # padded observers repeat the first one with no residents: they add nothing to the cost
-    tiles_x = jnp.concatenate([obs.x_m, jnp.broadcast_to(obs.x_m[:1], (pad,))]).reshape(n_tiles, tile)
-    tiles_y = jnp.concatenate([obs.y_m, jnp.broadcast_to(obs.y_m[:1], (pad,))]).reshape(n_tiles, tile)
-    tiles_r = jnp.concatenate([obs.residents, jnp.zeros((pad,), dtype)]).reshape(n_tiles, tile)
+    tiles_x, tiles_y, tiles_r = tile_observers(obs, observer_tile)
 
     def one(p):
         cp = control_points_from_normalised(p, model, order)

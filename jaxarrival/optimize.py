@@ -197,7 +197,8 @@ def optimize(typed, out_dir: Path, config_dict: dict, resume_dir: Path | None = 
     else:
         atomic_write_json(out_dir / CONFIG_JSON, compare_cfg)
 
-    ev = make_batch_evaluator(order, nodes, pop, model, chunk=opt.eval_chunk)
+    ev = make_batch_evaluator(order, nodes, pop, model, chunk=opt.eval_chunk,
+                              observer_tile=opt.observer_tile)
     ga = make_ga(ev.evaluate, restarts=opt.restarts, population_size=opt.population_size,
                  n_free=ev.n_free, elite=opt.elite, tournament=opt.tournament,
                  survival=opt.survival, variation=opt.variation)
@@ -253,7 +254,7 @@ def optimize(typed, out_dir: Path, config_dict: dict, resume_dir: Path | None = 
 
         polish = make_polisher(order, nodes, as_observers(pop), model, steps=opt.polish.steps,
                                learning_rate=opt.polish.learning_rate, penalty=opt.polish.penalty,
-                               evaluator=ev)
+                               evaluator=ev, observer_tile=opt.observer_tile)
         p_new, j_new, v_new, gain = (np.asarray(a) for a in polish(jnp.asarray(best_p)))
         polish_gain = gain
         best_p, best_j, best_v = p_new, j_new, v_new

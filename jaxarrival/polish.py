@@ -37,7 +37,7 @@ import optax
 from jaxarrival.dynamics import Violations, max_violation
 from jaxarrival.evaluate import (
     Observers, _kernel, _physics, as_observers, awakenings_of, control_points_from_normalised,
-    make_batch_evaluator, sel_db,
+    make_batch_evaluator, sel_db, tile_observers,
 )
 from jaxarrival.ga import FEASIBILITY_TOLERANCE, compare
 
@@ -51,14 +51,20 @@ class Objective(NamedTuple):
     finite: jax.Array         # () bool: states and awakenings finite
 
 
-def make_objective(order: int, nodes: int, observers, model, dtype=jnp.float32) -> Callable:
+def make_objective(order: int, nodes: int, observers, model, dtype=jnp.float32,
+                   observer_tile: int = 2048) -> Callable:
     """A differentiable single-trajectory objective of the normalised free control points.
+
+    The awakenings are summed over observer tiles, each tile under ``jax.checkpoint``: the
+    gradient recomputes a tile's levels instead of storing them, so its memory is bounded by
+    segments x tile whatever the number of observers (at one more forward pass of cost).
 
     Args:
         order, nodes: n and K.
         observers: Observers, Population, or (N, 3) array.
         model: the model.
         dtype: kernel precision.
+        observer_tile: observers per tile.
 
     Returns:
         ``objective(p (D,)) -> Objective``; not jitted, for use under jit/grad/vmap.
@@ -66,13 +72,18 @@ def make_objective(order: int, nodes: int, observers, model, dtype=jnp.float32) 
     k = _kernel(model, order, nodes, dtype)
     obs = observers if isinstance(observers, Observers) else as_observers(observers, dtype)
     obs = Observers(*(jnp.asarray(a, dtype) for a in obs))
+    tiles = tile_observers(obs, observer_tile)
     opts = model.noise_options
+
+    @jax.checkpoint
+    def tile_awakenings(seg, t):
+        sel = sel_db(seg, t[0], t[1], k.model.noise, opts)
+        return awakenings_of(sel, t[2], k.model.dose, k.model.cost_options)
 
     def objective(p):
         cp = control_points_from_normalised(p, model, order)
         st, viol, finite, seg = _physics(k, cp)
-        sel = sel_db(seg, obs.x_m, obs.y_m, k.model.noise, opts)
-        j = awakenings_of(sel, obs.residents, k.model.dose, k.model.cost_options)
+        j = jnp.sum(jax.lax.map(lambda t: tile_awakenings(seg, t), tuple(tiles)))
         ok = finite & jnp.isfinite(j)
         return Objective(awakenings=j, violations=viol, max_violation=max_violation(viol, ok),
                          finite=ok)
@@ -99,7 +110,7 @@ class PolishResult(NamedTuple):
 def make_polisher(order: int, nodes: int, observers, model, *, steps: int = 200,
                   learning_rate: float = 2e-3, penalty: float = 1e3, dtype=jnp.float32,
                   margin: float = 1e-3, tol: float = FEASIBILITY_TOLERANCE,
-                  evaluator=None, devices=None) -> Callable:
+                  evaluator=None, devices=None, observer_tile: int = 2048) -> Callable:
     """Build the polisher once; each call polishes R points in one jitted call.
 
     Args:
@@ -112,6 +123,7 @@ def make_polisher(order: int, nodes: int, observers, model, *, steps: int = 200,
         tol: feasibility tolerance for the final check (MODEL.md: 1e-9).
         evaluator: a BatchEvaluator to re-check with (default: one built here with ``dtype``).
         devices: devices to shard the R points over (default: every device, as the evaluator).
+        observer_tile: observers per tile of the objective and of the evaluator built here.
 
     Returns:
         ``polish(p0 (R, D)) -> PolishResult(p_best, awakenings, violation, gain)``, unpackable as
@@ -127,9 +139,9 @@ def make_polisher(order: int, nodes: int, observers, model, *, steps: int = 200,
             raise ValueError(f"optimizer.polish.{name}: must be >= 0, got {value!r}")
     steps = int(steps)
     n_free = 3 * (order - 1)
-    objective = make_objective(order, nodes, observers, model, dtype)
+    objective = make_objective(order, nodes, observers, model, dtype, observer_tile)
     ev = evaluator or make_batch_evaluator(order, nodes, observers, model, dtype=dtype,
-                                           devices=devices)
+                                           devices=devices, observer_tile=observer_tile)
     schedule = optax.cosine_decay_schedule(learning_rate, steps, alpha=0.01)
     opt = optax.adam(schedule)
 

@@ -32,13 +32,15 @@ def individuals(model, trajectories):
 @pytest.fixture(scope="module")
 def small(model, few_observers):
     """Batched and single evaluators in both precisions at K = 41 on 47 observers; the float64
-    batch evaluator goes over the observers in three tiles of 20 (the last one padded)."""
+    batch evaluator goes over the observers in three tiles of 20 (the last one padded), the
+    float64 single evaluator in four tiles of 13, the float32 ones in one tile."""
     out = {}
-    for dt, tile in ((jnp.float32, 2048), (jnp.float64, 20)):
+    for dt, tile, single_tile in ((jnp.float32, 2048, 16384), (jnp.float64, 20, 13)):
         obs = as_observers(few_observers, dt)
         out[dt] = (make_batch_evaluator(ORDER, SMALL_K, obs, model, dtype=dt, chunk=4,
                                         observer_tile=tile),
-                   make_trajectory_evaluator(ORDER, SMALL_K, obs, model, dtype=dt))
+                   make_trajectory_evaluator(ORDER, SMALL_K, obs, model, dtype=dt,
+                                             observer_tile=single_tile))
     return out
 
 

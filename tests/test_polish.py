@@ -109,6 +109,18 @@ def test_objective_matches_batch_evaluator(setup):
     np.testing.assert_array_equal(sv[rows] == 0.0, v[rows] <= 0.0)
 
 
+def test_objective_over_observer_tiles_equals_one_tile(setup):
+    """30 observers in tiles of 7 (the last padded): same awakenings and gradient as one tile."""
+    whole = make_objective(ORDER, NODES, setup["obs"], setup["model"])
+    tiled = make_objective(ORDER, NODES, setup["obs"], setup["model"], observer_tile=7)
+    p = setup["first"].p_best[0]
+    (j1, g1), (j2, g2) = (jax.jit(jax.value_and_grad(lambda q, f=f: f(q).awakenings))(p)
+                          for f in (whole, tiled))
+    assert float(j2) == pytest.approx(float(j1), rel=1e-5)
+    np.testing.assert_allclose(np.asarray(g2), np.asarray(g1), rtol=1e-4, atol=1e-4 * float(
+        np.max(np.abs(np.asarray(g1)))))
+
+
 def test_objective_gradient_float64_matches_finite_differences(setup):
     with jax.enable_x64(True):
         objective = make_objective(ORDER, NODES, setup["obs"], setup["model"], dtype=jnp.float64)

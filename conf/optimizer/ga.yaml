@@ -21,6 +21,8 @@ elite: 2                  # parents kept under comma survival
 tournament: 2             # tournament size
 seed_straight_line: true  # put the straight-line trajectory into every initial population
 eval_chunk: 2             # trajectories per vectorised step of the evaluator (memory)
+observer_tile: 2048       # observers per step of the evaluator and the polish (memory: bounded by
+                          # eval_chunk x segments x observer_tile floats, whatever the population)
 polish:
   enabled: true
   steps: 200
