@@ -377,8 +377,11 @@ def make_ga(evaluate, *, restarts: int, population_size: int, n_free: int, elite
             raise ValueError(f"optimizer.{name}: must be at least {low}, got {value!r}")
     if variation not in ("sbx", "differential"):
         raise ValueError(f"optimizer.variation: must be sbx or differential, got {variation!r}")
-    if survival not in ("plus", "comma"):
-        raise ValueError(f"optimizer.survival: must be plus or comma, got {survival!r}")
+    if survival not in ("plus", "comma", "one_to_one"):
+        raise ValueError(f"optimizer.survival: must be plus, comma or one_to_one, got {survival!r}")
+    if survival == "one_to_one" and variation != "differential":
+        raise ValueError("optimizer.survival: one_to_one needs optimizer.variation=differential "
+                         f"(each child is the trial of one member), got variation {variation!r}")
     if not 0 <= elite < P:
         raise ValueError(f"optimizer.elite: must be in [0, population_size) = [0, {P}), got {elite!r}")
     n_pairs = (P + 1) // 2
@@ -480,8 +483,14 @@ def make_ga(evaluate, *, restarts: int, population_size: int, n_free: int, elite
 
         ``plus`` (mu + lambda, the default): the best P of parents and children together by the
         feasibility rules, so no good individual is lost. ``comma``: the ``elite`` best parents
-        and the best P - elite children.
+        and the best P - elite children. ``one_to_one`` (DE's selection): child i replaces member
+        i unless member i is strictly better; the population keeps its order (not sorted), keeps
+        its diversity longer, and never loses its best.
         """
+        if survival == "one_to_one":
+            keep = compare(fit[0], fit[1], child_fit[0], child_fit[1], tol)
+            new_pop = jnp.where(keep[:, None], pop, child)
+            return new_pop, tuple(jnp.where(keep, f, c) for f, c in zip(fit, child_fit))
         if survival == "plus":
             both = jnp.concatenate([pop, child])
             both_fit = tuple(jnp.concatenate([f, c]) for f, c in zip(fit, child_fit))

@@ -149,7 +149,7 @@ def main(argv=None) -> int:
                     help="seed this many points round the straight line (1: the line only)")
     ap.add_argument("--cloud-sigma", type=float, default=0.05)
     ap.add_argument("--methods", default="ga,de")
-    ap.add_argument("--survival", default="plus", choices=["plus", "comma"])
+    ap.add_argument("--survival", default="plus", choices=["plus", "comma", "one_to_one"])
     ap.add_argument("--variation", default="sbx", choices=["sbx", "differential"])
     ap.add_argument("--polish-steps", type=int, default=0, help="polish the GA's best (0: off)")
     ap.add_argument("--quiet", action="store_true")

@@ -354,7 +354,8 @@ def test_compare_de_script_runs(capsys):
     assert "80 evaluations" in out.replace("evaluations per method", "evaluations")
 
 
-@pytest.mark.parametrize("survival, variation", [("comma", "sbx"), ("plus", "differential")])
+@pytest.mark.parametrize("survival, variation", [("comma", "sbx"), ("plus", "differential"),
+                                                 ("one_to_one", "differential")])
 def test_other_survival_and_variation(setup, survival, variation):
     """Each survival and variation keeps the bounds and never loses the best individual."""
     ev = setup["ev"]
@@ -375,3 +376,25 @@ def test_other_survival_and_variation(setup, survival, variation):
     assert not np.asarray(G.compare(j[:-1], v[:-1], j[1:], v[1:])).any()
     again, _ = ga.run_chunk(s0, params, 4)
     assert tree_equal(again, s)
+
+
+def test_one_to_one_survival_never_makes_a_member_worse(setup):
+    """DE's selection: member i is replaced only by its own trial, and only when not worse."""
+    ev = setup["ev"]
+    ga = G.make_ga(ev, restarts=2, population_size=P, n_free=ev.n_free, survival="one_to_one",
+                   variation="differential")
+    s = ga.init(3, setup["params"], seeds=setup["line"][None])
+    replaced = 0
+    for _ in range(3):
+        new, _ = ga.step(s, setup["params"])
+        worse = np.asarray(G.compare(s.awakenings, s.violation, new.awakenings, new.violation))
+        assert not worse.any(), "one_to_one survival made a member worse"
+        changed = np.any(np.asarray(new.population) != np.asarray(s.population), axis=-1)
+        kept = ~changed
+        np.testing.assert_array_equal(np.asarray(new.awakenings)[kept], np.asarray(s.awakenings)[kept])
+        replaced += int(changed.sum())
+        s = new
+    assert replaced > 0
+    with pytest.raises(ValueError, match="one_to_one"):
+        G.make_ga(ev, restarts=1, population_size=P, n_free=ev.n_free, survival="one_to_one",
+                  variation="sbx")
