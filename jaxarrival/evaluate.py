@@ -86,22 +86,23 @@ class _Kernel(NamedTuple):
 
 
 def tile_observers(obs: Observers, tile: int) -> Observers:
-    """Observers cut into tiles of ``tile`` for memory-bounded maps over the observer axis.
+    """Observers cut into tiles of at most ``tile`` for memory-bounded maps over the observers.
 
     Args:
         obs: (N,) observers.
-        tile: observers per tile (>= 1; more than N gives one tile of N).
+        tile: most observers per tile (>= 1; more than N gives one tile of N).
 
     Returns:
-        Observers of shape (T, tile), T = ceil(N / tile), row-major in the original order. The
+        Observers of shape (T, t), T = ceil(N / tile) tiles of t = ceil(N / T) observers,
+        row-major in the original order. The
         padding repeats the first observer with no residents, so it adds nothing to awakenings;
         ``.reshape(-1)[:N]`` of a per-tile result gives the per-observer result.
     """
     n_obs = int(obs.x_m.shape[0])
     if int(tile) < 1:
         raise InputError(f"observer_tile: must be at least 1, got {tile!r}")
-    tile = min(int(tile), n_obs)
-    n_tiles = -(-n_obs // tile)
+    n_tiles = -(-n_obs // min(int(tile), n_obs))
+    tile = -(-n_obs // n_tiles)  # tiles as even as can be: at most n_tiles - 1 padded observers
     pad = n_tiles * tile - n_obs
 
     def cut(a, fill):

@@ -12,6 +12,7 @@ from jaxarrival.errors import InputError
 from jaxarrival.evaluate import (
     as_observers, control_points_from_normalised, evaluate_trajectory, make_batch_evaluator,
     make_trajectory_evaluator, normalised_from_control_points, straight_line_control_points,
+    tile_observers,
 )
 
 ORDER, SMALL_K = 6, 41
@@ -32,8 +33,8 @@ def individuals(model, trajectories):
 @pytest.fixture(scope="module")
 def small(model, few_observers):
     """Batched and single evaluators in both precisions at K = 41 on 47 observers; the float64
-    batch evaluator goes over the observers in three tiles of 20 (the last one padded), the
-    float64 single evaluator in four tiles of 13, the float32 ones in one tile."""
+    batch evaluator goes over the observers in three tiles of 16 (the last one padded), the
+    float64 single evaluator in four tiles of 12 (one padded), the float32 ones in one tile."""
     out = {}
     for dt, tile, single_tile in ((jnp.float32, 2048, 16384), (jnp.float64, 20, 13)):
         obs = as_observers(few_observers, dt)
@@ -192,3 +193,19 @@ def test_bad_inputs_raise_input_error(model, small):
         batch.evaluate(np.zeros((3, 9)))
     with pytest.raises(InputError, match=r"\(P, 15\)"):
         batch.evaluate(np.zeros(15))
+
+
+@pytest.mark.parametrize("n, tile, shape", [(47, 20, (3, 16)), (47, 13, (4, 12)), (47, 47, (1, 47)),
+                                            (47, 10**6, (1, 47)), (1, 5, (1, 1)), (12, 4, (3, 4))])
+def test_tile_observers_even_tiles_and_empty_padding(n, tile, shape):
+    rng = np.random.default_rng(n + tile)
+    obs = as_observers(np.stack([rng.uniform(-5e4, 0, n), rng.uniform(-2e4, 2e4, n),
+                                 rng.uniform(1, 9, n)], 1), jnp.float64)
+    tiles = tile_observers(obs, tile)
+    assert tiles.x_m.shape == tiles.y_m.shape == tiles.residents.shape == shape
+    for field, whole in zip(tiles, obs):
+        np.testing.assert_array_equal(np.asarray(field).reshape(-1)[:n], np.asarray(whole))
+    pad = np.asarray(tiles.residents).reshape(-1)[n:]
+    assert pad.size < shape[0] and np.all(pad == 0.0)
+    with pytest.raises(InputError, match="observer_tile"):
+        tile_observers(obs, 0)

@@ -110,9 +110,9 @@ def test_objective_matches_batch_evaluator(setup):
 
 
 def test_objective_over_observer_tiles_equals_one_tile(setup):
-    """30 observers in tiles of 7 (the last padded): same awakenings and gradient as one tile."""
+    """30 observers in 4 tiles of 8 (2 padded): same awakenings and gradient as one tile."""
     whole = make_objective(ORDER, NODES, setup["obs"], setup["model"])
-    tiled = make_objective(ORDER, NODES, setup["obs"], setup["model"], observer_tile=7)
+    tiled = make_objective(ORDER, NODES, setup["obs"], setup["model"], observer_tile=8)
     p = setup["first"].p_best[0]
     (j1, g1), (j2, g2) = (jax.jit(jax.value_and_grad(lambda q, f=f: f(q).awakenings))(p)
                           for f in (whole, tiled))
