@@ -9,8 +9,10 @@ Usage::
 The trajectory file is ``{"x_m": [...], "y_m": [...], "h_m": [...]}``: n+1 control points each,
 end points included; the order n is the length minus one. Without ``trajectory=`` the default
 straight-line trajectory of order ``parameterization.order`` is evaluated. Without
-``population=file`` the named population is used (baseline, case1, case2, or ``population=map``
-with ``population.path=`` a map text file). Bad input: one line on stderr, exit status 2.
+``population=file`` the named population is used (baseline, case1, case2, ``population=map``
+with ``population.path=`` a map text file, or ``population=raster`` with ``population.path=`` a
+census raster, .asc or GeoTIFF, and ``population.threshold_x_m=``, ``population.threshold_y_m=``,
+``population.runway_heading_deg=``). Bad input: one line on stderr, exit status 2.
 """
 
 from __future__ import annotations

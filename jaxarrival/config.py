@@ -152,6 +152,9 @@ class PopulationCfg:
     cell_dx_m: Optional[float] = None
     cell_dy_m: Optional[float] = None
     symbols: Optional[Dict[str, float]] = None
+    threshold_x_m: Optional[float] = None  # raster only: the threshold's easting, metres
+    threshold_y_m: Optional[float] = None  # raster only: the threshold's northing, metres
+    runway_heading_deg: Optional[float] = None  # raster only: landing direction from grid north
     margin_m: float = 5000.0
 
 

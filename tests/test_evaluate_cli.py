@@ -92,4 +92,4 @@ def test_unknown_population_name(files):
     res = run([f"trajectory={traj}", "population=nowhere"], tmp)
     assert res.returncode == 2
     assert res.stderr.strip() == ("error: population: unknown option 'nowhere' "
-                                  "(known: baseline, case1, case2, file, map)")
+                                  "(known: baseline, case1, case2, file, map, raster)")
