@@ -300,13 +300,15 @@ def check_model_config(cfg: ModelConfig) -> None:
            confs[-1].v_min_kt, f"must cover scenario.final.v_kt = {sc.final.v_kt}")
 
     co = cfg.constraints
-    _check(_finite(co.bank_max_deg) and co.bank_max_deg > 0, "constraints.bank_max_deg",
-           co.bank_max_deg, "must be positive")
+    _check(_finite(co.bank_max_deg) and 0 < co.bank_max_deg < 90, "constraints.bank_max_deg",
+           co.bank_max_deg, "must be positive and below 90")
     _check(_finite(co.gamma_min_deg) and co.gamma_min_deg < 0, "constraints.gamma_min_deg",
            co.gamma_min_deg, "must be negative (a descent)")
     _check(_finite(co.gamma_max_deg) and co.gamma_min_deg < co.gamma_max_deg,
            "constraints.gamma_max_deg", co.gamma_max_deg,
            f"must be above gamma_min_deg = {co.gamma_min_deg}")
+    _check(co.gamma_max_deg <= 0, "constraints.gamma_max_deg", co.gamma_max_deg,
+           "must be <= 0 (no climbing on arrival)")
     if co.flight_time_max_s is not None:
         _check(_finite(co.flight_time_max_s) and co.flight_time_max_s > 0,
                "constraints.flight_time_max_s", co.flight_time_max_s, "must be positive (or null)")
@@ -325,6 +327,11 @@ def check_model_config(cfg: ModelConfig) -> None:
     for key in ("reference_speed_kt", "min_distance_m", "noise_fraction_floor"):
         _check(_finite(getattr(nz, key)) and getattr(nz, key) > 0, f"noise.{key}",
                getattr(nz, key), "must be positive")
+    for group in ("lateral", "installation"):
+        sub = getattr(nz, group)
+        for key in sub.__dataclass_fields__:
+            _check(_finite(getattr(sub, key)), f"noise.{group}.{key}", getattr(sub, key),
+                   "must be finite")
     _check(_finite(nz.indoor_reduction_db) and nz.indoor_reduction_db >= 0,
            "noise.indoor_reduction_db", nz.indoor_reduction_db, "must be >= 0")
     npd = nz.npd
@@ -347,6 +354,18 @@ def check_model_config(cfg: ModelConfig) -> None:
     dr = cfg.dose_response
     _check(dr.kind in ("fican1997", "ansi2008"), "dose_response.kind", dr.kind,
            "must be fican1997 or ansi2008")
+    # each coefficient that is set (unset ones take the published defaults): percentages stay in
+    # [0, 100] and grow with the level, so awakenings never exceed the residents
+    for key, ok, why in (
+            ("coeff", lambda v: v > 0, "must be positive"),
+            ("threshold_db", lambda v: True, "must be finite"),
+            ("exponent", lambda v: v > 0, "must be positive"),
+            ("cap_percent", lambda v: 0 < v <= 100, "must be in (0, 100]"),
+            ("intercept", lambda v: True, "must be finite"),
+            ("slope_per_db", lambda v: v > 0, "must be positive")):
+        v = getattr(dr, key)
+        if v is not None:
+            _check(_finite(v) and ok(v), f"dose_response.{key}", v, why)
 
 
 @dataclass
@@ -393,6 +412,7 @@ def check_optimizer_config(opt: OptimizerCfg) -> None:
     _check(opt.population_size >= 4, "optimizer.population_size", opt.population_size,
            "must be at least 4")
     _check(opt.generations >= 1, "optimizer.generations", opt.generations, "must be at least 1")
+    _check(0 <= opt.seed < 2**63, "optimizer.seed", opt.seed, "must be an integer in [0, 2**63)")
     _check(opt.restarts >= 1, "optimizer.restarts", opt.restarts, "must be at least 1")
     _check(opt.checkpoint_every >= 1, "optimizer.checkpoint_every", opt.checkpoint_every,
            "must be at least 1")
