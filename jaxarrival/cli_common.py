@@ -47,6 +47,13 @@ def _missing_option(err, overrides: list[str]) -> str:
     return " ".join(str(err).split())
 
 
+def default_file_mode() -> int:
+    """The mode ``open()`` would give a new file under the current umask (mkstemp gives 0o600)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
     """Write a file through a temporary file in the same folder and a rename: never half-written."""
     path = Path(path)
@@ -57,6 +64,7 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
             f.write(text)
             f.flush()
             os.fsync(f.fileno())
+        os.chmod(tmp, default_file_mode())
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

@@ -108,11 +108,18 @@ def _first_difference(a, b, prefix="") -> str | None:
     return None if a == b else f"{prefix} ({b!r} in the run, {a!r} now)"
 
 
+def _remove_stale_temporaries(out_dir: Path) -> None:
+    """Delete the temporary files (``.<name>*.tmp``) that a killed run left behind."""
+    for tmp in out_dir.glob(".*.tmp"):
+        if tmp.is_file():
+            tmp.unlink(missing_ok=True)
+
+
 def check_writable(out_dir: Path) -> None:
     """Fail before the long run if the output directory cannot be written."""
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
-        probe = out_dir / ".write-test"
+        probe = out_dir / ".write-test.tmp"
         probe.write_text("ok")
         probe.unlink()
     except OSError as err:
@@ -184,6 +191,7 @@ def optimize(typed, out_dir: Path, config_dict: dict, resume_dir: Path | None = 
     warn_if_box_uncovered(pop, box, typed.population.margin_m)
 
     check_writable(out_dir)
+    _remove_stale_temporaries(out_dir)
     ckpt_path = out_dir / CHECKPOINT
     compare_cfg = _config_for_compare(config_dict)
     if resume_dir is not None:
@@ -359,7 +367,8 @@ def _result_dict(typed, config_dict, model, pop, rep, p_best, finalists, best_r,
         "ga_time_s": ga_seconds,
         "evals_per_s": (gens_here * per_gen / ga_seconds) if ga_seconds > 0 and gens_here else None,
         "population": {
-            "name": pop.name, "observers": int(len(pop.x_m)), "residents": float(np.sum(pop.residents)),
+            "name": pop.name, "path": typed.population.path,
+            "observers": int(len(pop.x_m)), "residents": float(np.sum(pop.residents)),
             "grid_shape": list(pop.grid_shape) if pop.grid_shape else None,
             "cell_dx_m": getattr(typed.population, "cell_dx_m", None),
             "cell_dy_m": getattr(typed.population, "cell_dy_m", None),
@@ -422,9 +431,15 @@ def run_job(cfg) -> dict | None:
     """The Hydra task: validate, optimise, write. Bad input: one line, exit status 2.
 
     In a multirun sweep a job with bad input fails alone: its error goes to ``error.txt`` in its
-    directory and the log, and the other jobs go on.
+    directory and the log, and the other jobs go on. Any other exception is also written to
+    ``error.txt`` (type and message) before Hydra reports it. File paths in the config
+    (``population.path``, ``resume``) are taken from the directory the command was started in,
+    also with ``hydra.job.chdir=true``.
     """
+    import dataclasses
+
     from hydra.core.hydra_config import HydraConfig
+    from hydra.utils import to_absolute_path
     from omegaconf import OmegaConf
 
     from jaxarrival.config import OptimizeConfig, check_model_config, check_optimizer_config, typed_config
@@ -434,11 +449,13 @@ def run_job(cfg) -> dict | None:
         typed = typed_config(cfg, OptimizeConfig)
         check_model_config(typed)
         check_optimizer_config(typed.optimizer)
+        if typed.population.path is not None:
+            # the typed copy only: config.json and result.json's config keep the path as given
+            typed.population = dataclasses.replace(
+                typed.population, path=to_absolute_path(str(typed.population.path)))
         resume_dir = None
         if typed.resume:
-            resume_dir = Path(typed.resume)
-            if not resume_dir.is_absolute():
-                resume_dir = Path(HydraConfig.get().runtime.cwd) / resume_dir
+            resume_dir = Path(to_absolute_path(str(typed.resume)))
             if not resume_dir.is_dir():
                 raise InputError(f"resume: {typed.resume} is not a directory")
         config_dict = OmegaConf.to_container(cfg, resolve=True)
@@ -450,6 +467,12 @@ def run_job(cfg) -> dict | None:
             return None
         print(f"error: {err}", file=sys.stderr)
         sys.exit(2)
+    except Exception as err:
+        if _is_multirun():
+            message = " ".join(f"{type(err).__name__}: {err}".split())
+            log.error("job failed: %s", message)
+            atomic_write_text(out_dir / "error.txt", f"{message}\n")
+        raise
 
 
 def _overrides_to_check(argv: list[str]) -> list[list[str]]:

@@ -49,6 +49,7 @@ from matplotlib.ticker import MaxNLocator
 # Registers the "3d" projection on older matplotlib releases (a no-op on newer ones).
 from mpl_toolkits.mplot3d import Axes3D  # noqa: F401
 
+from jaxarrival.cli_common import default_file_mode
 from jaxarrival.errors import InputError
 
 __all__ = [
@@ -1146,6 +1147,9 @@ def _save_png(fig: Figure, path: Path, dpi: float) -> Path:
     try:
         with os.fdopen(fd, "wb") as fh:
             fig.savefig(fh, format="png", dpi=dpi)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, default_file_mode())
         os.replace(tmp, path)
     except BaseException:
         try:

@@ -1,14 +1,15 @@
-"""End to end through the Hydra entry point: a small optimisation, kill and resume, bad input."""
+"""End to end through the Hydra entry point: a small optimisation, resume checks, bad input.
+
+Killing runs at random moments and resuming them: tests/test_reliability.py.
+"""
 
 from __future__ import annotations
 
 import csv
 import json
 import os
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -45,14 +46,6 @@ def run_optimize(args, cwd=REPO, wait=True, timeout=240):
         return subprocess.Popen(cmd, cwd=cwd, env=env, stdout=subprocess.PIPE,
                                 stderr=subprocess.STDOUT, text=True)
     return subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
-
-
-def _generation(ckpt: Path) -> int:
-    try:
-        with np.load(ckpt, allow_pickle=False) as d:
-            return int(d["generation"])
-    except Exception:  # noqa: BLE001  (being written by the other process; a rename makes it whole)
-        return -1
 
 
 @pytest.fixture(scope="module")
@@ -92,33 +85,6 @@ def test_run_writes_every_file(uninterrupted):
     with open(out / "trajectory.csv") as f:
         traj = list(csv.DictReader(f))
     assert len(traj) == 21 and float(traj[0]["t_s"]) == 0.0
-
-
-def test_killed_run_resumes_bit_identically(tmp_path, uninterrupted, small_population):
-    full, args, _ = uninterrupted
-    out = tmp_path / "killed"
-    run_args = [a for a in args if not a.startswith("hydra.run.dir=")] + [f"hydra.run.dir={out}"]
-    proc = run_optimize(run_args, wait=False)
-    ckpt = out / "checkpoint.npz"
-    deadline = time.time() + 180
-    while time.time() < deadline and _generation(ckpt) < 4:
-        assert proc.poll() is None, proc.stdout.read()
-        time.sleep(0.02)
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
-    gen_at_kill = _generation(ckpt)
-    assert 4 <= gen_at_kill < 12
-    assert not (out / "result.json").exists()
-    # every file left behind parses
-    json.loads((out / "config.json").read_text())
-    res = run_optimize(run_args[:-1] + [f"resume={out}", f"hydra.run.dir={tmp_path / 'resumer'}"])
-    assert res.returncode == 0, res.stdout + res.stderr
-    a = json.loads((full / "result.json").read_text())
-    b = json.loads((out / "result.json").read_text())
-    for key in ("awakenings", "flight_time_s", "feasible", "max_violation", "control_points_m",
-                "control_points_normalised", "restarts", "polish_gain", "evaluations"):
-        assert a[key] == b[key], key
-    assert (full / "convergence.csv").read_text() == (out / "convergence.csv").read_text()
 
 
 def test_resume_rejects_another_config(tmp_path, uninterrupted):
