@@ -181,10 +181,27 @@ class EvaluateConfig(ModelConfig):
     precision: str = "float64"
 
 
-def _one_line(err: OmegaConfBaseException) -> str:
+def _one_line(err: OmegaConfBaseException, data: Any = None) -> str:
     key = getattr(err, "full_key", None)
     msg = str(err).splitlines()[0] if str(err) else type(err).__name__
+    if key and "." not in key and data is not None:
+        # inside a list of structured configs OmegaConf names only the last key: find the path
+        key = _path_of(data, key, getattr(err, "value", None)) or key
     return f"{key}: {msg}" if key else msg
+
+
+def _path_of(data: Any, key: str, value: Any, prefix: str = "") -> str | None:
+    """The first ``a.b[i].key`` in ``data`` (nested dicts and lists) where ``key`` holds ``value``."""
+    items = (data.items() if isinstance(data, dict)
+             else enumerate(data) if isinstance(data, list) else ())
+    for k, v in items:
+        here = f"{prefix}[{k}]" if isinstance(data, list) else (f"{prefix}.{k}" if prefix else str(k))
+        if k == key and isinstance(data, dict) and v == value and prefix:
+            return here
+        found = _path_of(v, key, value, here)
+        if found:
+            return found
+    return None
 
 
 def typed_config(cfg: DictConfig | dict, schema: type = EvaluateConfig, *, drop=("hydra",)) -> Any:
@@ -215,7 +232,7 @@ def typed_config(cfg: DictConfig | dict, schema: type = EvaluateConfig, *, drop=
             raise InputError(f"{missing[0]}: missing value")
         return OmegaConf.to_object(merged)
     except OmegaConfBaseException as err:
-        raise InputError(_one_line(err)) from None
+        raise InputError(_one_line(err, data)) from None
 
 
 def _check(ok: bool, setting: str, value, why: str) -> None:
@@ -260,8 +277,9 @@ def check_model_config(cfg: ModelConfig) -> None:
         for ax, val in (("x", pt.x_m), ("y", pt.y_m), ("h", pt.h_ft * ft)):
             lo, hi = getattr(box, f"{ax}_min_m"), getattr(box, f"{ax}_max_m")
             key = "h_ft" if ax == "h" else f"{ax}_m"
+            in_m = f"in metres ({val:.1f} m) " if ax == "h" else ""
             _check(lo <= val <= hi, f"scenario.{end}.{key}", getattr(pt, key),
-                   f"must lie inside the search box [{lo}, {hi}] m")
+                   f"{in_m}must lie inside the search box [{lo}, {hi}] m")
     _check(sc.final.v_kt < sc.initial.v_kt, "scenario.final.v_kt", sc.final.v_kt,
            f"must be below scenario.initial.v_kt = {sc.initial.v_kt} (an arrival decelerates)")
 
@@ -348,8 +366,9 @@ def check_model_config(cfg: ModelConfig) -> None:
         got = (len(rows), tuple(len(r) for r in rows))
         _check(len(rows) == shape[0] and all(len(r) == shape[1] for r in rows),
                f"noise.npd.{key}", got, f"must be {shape[0]} rows of {shape[1]} levels")
-        _check(all(_finite(v) for r in rows for v in r), f"noise.npd.{key}",
-               "a non-finite level", "every level must be finite")
+        for i, r in enumerate(rows):
+            for j, v in enumerate(r):
+                _check(_finite(v), f"noise.npd.{key}[{i}][{j}]", v, "must be finite")
 
     dr = cfg.dose_response
     _check(dr.kind in ("fican1997", "ansi2008"), "dose_response.kind", dr.kind,

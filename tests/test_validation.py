@@ -64,7 +64,7 @@ MODEL_CASES = [
     ("initial_point_outside_box_x", lambda t: setattr(t.scenario.initial, "x_m", -80000.0),
      "scenario.initial.x_m", "got -80000.0"),
     ("final_point_outside_box_h", lambda t: setattr(t.scenario.final, "h_ft", 20000.0),
-     "scenario.final.h_ft", "got 20000.0"),
+     "scenario.final.h_ft", "(6096.0 m) must lie inside the search box [0.0, 3500.0] m, got 20000.0"),
     ("final_point_outside_box_y", lambda t: setattr(t.scenario.final, "y_m", 30000.0),
      "scenario.final.y_m", "got 30000.0"),
     ("empty_box_x", lambda t: setattr(t.parameterization.box, "x_max_m", -75000.0),
@@ -100,9 +100,9 @@ MODEL_CASES = [
     ("npd_thrusts_not_increasing", lambda t: t.noise.npd.thrusts_lbf.__setitem__(2, 10000.0),
      "noise.npd.thrusts_lbf", "10000.0"),
     ("npd_sel_nan_level", lambda t: t.noise.npd.sel_db[0].__setitem__(4, NAN),
-     "noise.npd.sel_db", "non-finite"),
+     "noise.npd.sel_db[0][4]", "must be finite, got nan"),
     ("npd_lamax_inf_level", lambda t: t.noise.npd.lamax_db[2].__setitem__(0, INF),
-     "noise.npd.lamax_db", "non-finite"),
+     "noise.npd.lamax_db[2][0]", "must be finite, got inf"),
     ("indoor_reduction_negative", lambda t: setattr(t.noise, "indoor_reduction_db", -1.0),
      "noise.indoor_reduction_db", "got -1.0"),
     ("lateral_coefficient_nan", lambda t: setattr(t.noise.lateral, "gamma_a", NAN),
@@ -148,11 +148,13 @@ def test_optimizer_value_check(typed, key, value, words):
 
 
 STRUCTURE_CASES = [
-    ("unknown_key", lambda c: c["parameterization"].__setitem__("ordr", 6), "ordr"),
-    ("wrong_type", lambda c: c["parameterization"].__setitem__("order", "six"), "parameterization.order"),
-    ("missing_value", lambda c: c["aircraft"].pop("mass_kg"), "aircraft.mass_kg"),
-    ("wrong_type_in_list", lambda c: c["aircraft"]["configurations"][0].__setitem__("v_max_kt", "fast"),
-     "v_max_kt"),
+    ("unknown_key", lambda c: c["parameterization"].__setitem__("ordr", 6), "parameterization.ordr: "),
+    ("wrong_type", lambda c: c["parameterization"].__setitem__("order", "six"),
+     "parameterization.order: "),
+    ("missing_value", lambda c: c["aircraft"].pop("mass_kg"), "aircraft.mass_kg: missing value"),
+    # OmegaConf names only "v_max_kt" inside a list: typed_config finds the path
+    ("wrong_type_in_list", lambda c: c["aircraft"]["configurations"][3].__setitem__("v_max_kt", "fast"),
+     "aircraft.configurations[3].v_max_kt: "),
 ]
 
 
@@ -164,7 +166,7 @@ def test_structure_check(composed, mutate, words):
     with pytest.raises(InputError) as e:
         typed_config(c, OptimizeConfig)
     msg = str(e.value)
-    assert "\n" not in msg and words in msg, msg
+    assert "\n" not in msg and msg.startswith(words), msg
 
 
 # --------------------------------------------------------------------------------------------
