@@ -9,38 +9,22 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from hydra import compose, initialize_config_dir
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from helpers import small_model, small_observers
 from jaxarrival import ga as G
-from jaxarrival.config import typed_config
 from jaxarrival.evaluate import (
     make_batch_evaluator, normalised_from_control_points, straight_line_control_points,
 )
-from jaxarrival.model import build_model
 
-CONF = str(pathlib.Path(__file__).resolve().parents[1] / "conf")
 ORDER, NODES = 4, 21
 R, P = 3, 8
 
 
-def small_model():
-    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
-        cfg = compose("evaluate", overrides=[f"parameterization.order={ORDER}",
-                                             f"parameterization.nodes={NODES}"])
-    return build_model(typed_config(cfg))
-
-
-def small_observers(n=30, seed=0):
-    rng = np.random.default_rng(seed)
-    return np.stack([rng.uniform(-70e3, 0.0, n), rng.uniform(-20e3, 20e3, n),
-                     rng.choice([3000.0, 6000.0], n)], axis=1)
-
-
 @pytest.fixture(scope="module")
 def setup():
-    model = small_model()
+    model = small_model(ORDER, NODES)
     ev = make_batch_evaluator(ORDER, NODES, small_observers(), model)
     calls = {"n": 0}
 

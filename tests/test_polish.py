@@ -2,43 +2,25 @@
 
 from __future__ import annotations
 
-import pathlib
-
 import jaxarrival  # noqa: F401  (before jax: one CPU device per core)
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from hydra import compose, initialize_config_dir
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
+from helpers import small_model, small_observers
 from jaxarrival import ga as G
-from jaxarrival.config import typed_config
 from jaxarrival.evaluate import (
     make_batch_evaluator, normalised_from_control_points, straight_line_control_points,
 )
-from jaxarrival.model import build_model
 from jaxarrival.polish import make_objective, make_polisher, smooth_violation
 
-CONF = str(pathlib.Path(__file__).resolve().parents[1] / "conf")
 ORDER, NODES, N_FREE = 4, 21, 9
 R = 4  # rows per polish call (one compiled shape for every test)
 TOL = 1e-9
-
-
-def small_model():
-    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
-        cfg = compose("evaluate", overrides=[f"parameterization.order={ORDER}",
-                                             f"parameterization.nodes={NODES}"])
-    return build_model(typed_config(cfg))
-
-
-def small_observers(n=30, seed=0):
-    rng = np.random.default_rng(seed)
-    return np.stack([rng.uniform(-70e3, 0.0, n), rng.uniform(-20e3, 20e3, n),
-                     rng.choice([3000.0, 6000.0], n)], axis=1)
 
 
 def degenerate_point(model) -> np.ndarray:
@@ -50,7 +32,7 @@ def degenerate_point(model) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def setup():
-    model = small_model()
+    model = small_model(ORDER, NODES)
     obs = small_observers()
     ev = make_batch_evaluator(ORDER, NODES, obs, model)
     polish = make_polisher(ORDER, NODES, obs, model, steps=50, learning_rate=5e-3, penalty=1e3,

@@ -1,0 +1,28 @@
+"""Small builders shared by the GA and polish tests (imported as ``helpers``; tests/ is on the path)."""
+
+from __future__ import annotations
+
+import pathlib
+
+import numpy as np
+from hydra import compose, initialize_config_dir
+
+from jaxarrival.config import typed_config
+from jaxarrival.model import build_model
+
+CONF = str(pathlib.Path(__file__).resolve().parents[1] / "conf")
+
+
+def small_model(order: int, nodes: int):
+    """The default model at another order and number of nodes."""
+    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
+        cfg = compose("evaluate", overrides=[f"parameterization.order={order}",
+                                             f"parameterization.nodes={nodes}"])
+    return build_model(typed_config(cfg))
+
+
+def small_observers(n: int = 30, seed: int = 0) -> np.ndarray:
+    """(n, 3) random observers (x_m, y_m, residents) over the approach."""
+    rng = np.random.default_rng(seed)
+    return np.stack([rng.uniform(-70e3, 0.0, n), rng.uniform(-20e3, 20e3, n),
+                     rng.choice([3000.0, 6000.0], n)], axis=1)
