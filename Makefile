@@ -24,6 +24,8 @@ run: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) scripts/bench_evaluate.py
+	$(PY) scripts/bench_optimize.py
+	$(PY) scripts/bench_scale.py
 
 clean:
 	rm -rf $(VENV) outputs multirun .pytest_cache

@@ -24,11 +24,8 @@ import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
 import numpy_reference as ref  # noqa: E402
-from jaxarrival.cli_common import compose_config  # noqa: E402
-from jaxarrival.config import EvaluateConfig, check_model_config, typed_config  # noqa: E402
+from _setup import load_setup  # noqa: E402
 from jaxarrival.evaluate import make_batch_evaluator  # noqa: E402
-from jaxarrival.model import build_model  # noqa: E402
-from jaxarrival.population import load_population  # noqa: E402
 
 
 def main() -> None:
@@ -40,10 +37,7 @@ def main() -> None:
     ap.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. noise.model=simple")
     args = ap.parse_args()
 
-    typed = typed_config(compose_config("evaluate", args.overrides), EvaluateConfig)
-    check_model_config(typed)
-    model = build_model(typed)
-    pop = load_population(typed.population)
+    typed, model, pop = load_setup("evaluate", args.overrides)
     order, nodes = typed.parameterization.order, typed.parameterization.nodes
     n_obs, n_seg = len(pop.x_m), nodes - 1
 

@@ -13,17 +13,18 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import sys
 import time
 
-import jaxarrival  # noqa: F401  (before jax)
-import jax
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from jaxarrival.cli_common import compose_config
-from jaxarrival.config import OptimizeConfig, check_model_config, typed_config
-from jaxarrival.evaluate import make_batch_evaluator
-from jaxarrival.ga import ga_params, make_ga
-from jaxarrival.model import build_model
-from jaxarrival.population import load_population
+from _setup import load_setup  # noqa: E402  (imports jaxarrival before jax)
+import jax  # noqa: E402
+
+from jaxarrival.evaluate import make_batch_evaluator  # noqa: E402
+from jaxarrival.ga import make_ga  # noqa: E402
+from jaxarrival.optimize import _ga_params  # noqa: E402
 
 
 def _best_time(fn, repeats: int) -> float:
@@ -44,15 +45,16 @@ def main() -> None:
     ap.add_argument("overrides", nargs="*")
     args = ap.parse_args()
 
-    typed = typed_config(compose_config("config", args.overrides), OptimizeConfig)
-    check_model_config(typed)
-    model = build_model(typed)
-    pop = load_population(typed.population)
+    typed, model, pop = load_setup("config", args.overrides)
+    opt = typed.optimizer
     order, nodes = typed.parameterization.order, typed.parameterization.nodes
-    ev = make_batch_evaluator(order, nodes, pop, model, chunk=typed.optimizer.eval_chunk)
+    ev = make_batch_evaluator(order, nodes, pop, model, chunk=opt.eval_chunk,
+                              observer_tile=opt.observer_tile)
+    # the configured GA (conf/optimizer: variation, survival, ...) at the benchmark's size
     ga = make_ga(ev.evaluate, restarts=args.restarts, population_size=args.population_size,
-                 n_free=ev.n_free, elite=typed.optimizer.elite, tournament=typed.optimizer.tournament)
-    params = ga_params(ev.n_free)
+                 n_free=ev.n_free, elite=opt.elite, tournament=opt.tournament,
+                 survival=opt.survival, variation=opt.variation)
+    params = _ga_params(opt, ev.n_free)
     m = args.restarts * args.population_size
 
     state = ga.init(jax.random.PRNGKey(0), params)
@@ -81,6 +83,7 @@ def main() -> None:
         "ga_overhead_pct": round(100.0 * (t_gen - t_eval) / t_gen, 2),
         "first_chunk_s_with_compile": round(compile_s, 2),
         "nodes": nodes, "observers": int(len(pop.x_m)), "devices": len(jax.devices()),
+        "variation": opt.variation, "survival": opt.survival,
     }), flush=True)
 
 

@@ -72,17 +72,11 @@ def one(observers: int, population: int, nodes: int, repeats: int, tile: int) ->
     import jax
     import numpy as np
 
-    from jaxarrival.cli_common import compose_config
-    from jaxarrival.config import EvaluateConfig, check_model_config, typed_config
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    from _setup import load_setup
     from jaxarrival.evaluate import make_batch_evaluator
-    from jaxarrival.model import build_model
-    from jaxarrival.population import load_population
 
-    typed = typed_config(compose_config("evaluate", [f"parameterization.nodes={nodes}"]),
-                         EvaluateConfig)
-    check_model_config(typed)
-    model = build_model(typed)
-    pop = load_population(typed.population)
+    typed, model, pop = load_setup("evaluate", [f"parameterization.nodes={nodes}"])
     obs = (np.stack([pop.x_m, pop.y_m, pop.residents], 1) if observers == BASELINE_CELLS
            else grid_observers(observers, pop))
     order = typed.parameterization.order

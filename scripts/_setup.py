@@ -1,0 +1,20 @@
+"""What the benchmark scripts share: the typed config, the model and the population of a config."""
+
+from __future__ import annotations
+
+import jaxarrival  # noqa: F401  (before jax: one CPU device per core)
+from jaxarrival.cli_common import compose_config
+from jaxarrival.config import EvaluateConfig, OptimizeConfig, check_model_config, typed_config
+from jaxarrival.model import build_model
+from jaxarrival.population import load_population
+
+
+def load_setup(config_name: str, overrides: list[str]):
+    """(typed config, Model, Population) of ``conf/<config_name>.yaml`` with overrides.
+
+    config_name: "evaluate" (the model only) or "config" (model and optimiser).
+    """
+    schema = OptimizeConfig if config_name == "config" else EvaluateConfig
+    typed = typed_config(compose_config(config_name, list(overrides)), schema)
+    check_model_config(typed)
+    return typed, build_model(typed), load_population(typed.population)
