@@ -20,7 +20,7 @@ from pathlib import Path
 
 import yaml
 
-from jaxarrival.cli_common import atomic_write_text
+from jaxarrival.cli_common import atomic_write_bytes, atomic_write_text
 from jaxarrival.errors import InputError
 
 # The paper's results (its section V; MODEL.md section 12), on its own lost grids.
@@ -178,9 +178,7 @@ def main(argv=None) -> int:
         fig = figure(rows)
         buf = io.BytesIO()
         fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
-        tmp = args.sweep_dir / ".summary.png.tmp"
-        tmp.write_bytes(buf.getvalue())
-        tmp.replace(args.sweep_dir / "summary.png")
+        atomic_write_bytes(args.sweep_dir / "summary.png", buf.getvalue())
     print(md)
     return 0
 

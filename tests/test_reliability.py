@@ -369,6 +369,8 @@ def test_summarize_sweep_lists_the_failed_jobs(sweep):
                                                          "3": "failed"}
     assert rows["1"]["error"].startswith("optimizer.population_size")
     assert float(rows["0"]["awakenings"]) > 0
+    _check_png(sweep_dir / "summary.png")
+    assert not list(sweep_dir.glob(".*.tmp"))
 
 
 def test_same_config_and_seed_bit_identical_other_seed_differs(sweep, uninterrupted):
