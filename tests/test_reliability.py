@@ -427,7 +427,7 @@ def test_multirun_unexpected_exception_recorded_in_error_txt(tmp_path, work):
             f"hydra.sweep.dir={sweep_dir}", "hydra.sweep.subdir=${hydra:job.num}"]
     res = subprocess.run([sys.executable, "-c", code, *args], cwd=work, env=_env(),
                          capture_output=True, text=True, timeout=120)
-    assert res.returncode != 0  # Hydra reports the exception after the whole sweep
+    assert res.returncode == 2  # Hydra reports the exception after the whole sweep (its 1 -> 2)
     assert (sweep_dir / "0" / "result.json").is_file() and (sweep_dir / "2" / "result.json").is_file()
     assert (sweep_dir / "1" / "error.txt").read_text() == "RuntimeError: boom in job second line\n"
     sys.path.insert(0, str(REPO / "scripts"))
