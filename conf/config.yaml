@@ -15,6 +15,9 @@ resume: null       # a previous run's output directory: continue it (same config
 figures: true      # write the PNG figures
 
 hydra:
+  callbacks:
+    sweep_status:     # a sweep with a failed job ends with one line and exit status 2
+      _target_: jaxarrival.optimize.SweepStatus
   run:
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${hydra:runtime.choices.population}_n${parameterization.order}
   sweep:

@@ -194,6 +194,10 @@ def optimize(typed, out_dir: Path, config_dict: dict, resume_dir: Path | None = 
     _remove_stale_temporaries(out_dir)
     ckpt_path = out_dir / CHECKPOINT
     compare_cfg = _config_for_compare(config_dict)
+    if typed.population.path is not None and isinstance(compare_cfg.get("population"), dict):
+        # the file itself, not the path as given: a resume from another working directory with
+        # the same relative path must not read another file unnoticed
+        compare_cfg["population"]["path"] = str(typed.population.path)
     if resume_dir is not None:
         saved_cfg_path = resume_dir / CONFIG_JSON
         if not (resume_dir / CHECKPOINT).is_file() or not saved_cfg_path.is_file():
@@ -473,6 +477,33 @@ def run_job(cfg) -> dict | None:
             log.error("job failed: %s", message)
             atomic_write_text(out_dir / "error.txt", f"{message}\n")
         raise
+
+
+class SweepStatus:
+    """Hydra callback (``hydra.callbacks.sweep_status`` in conf/config.yaml): a sweep in which a
+    job failed ends with one line naming the failed jobs and exit status 2, after every other job
+    has finished (with any launcher: it reads the jobs' ``error.txt`` in the sweep directory)."""
+
+    def on_multirun_start(self, config, **kwargs) -> None:
+        self._started = time.time()
+
+    def on_multirun_end(self, config, **kwargs) -> None:
+        sweep = Path(str(config.hydra.sweep.dir))
+        started = getattr(self, "_started", 0.0) - 1.0
+        failed = sorted((p.parent.name for p in sweep.glob("*/error.txt")
+                         if p.stat().st_mtime >= started), key=lambda n: (len(n), n))
+        if failed:
+            first = (sweep / failed[0] / "error.txt").read_text().strip()
+            print(f"error: {len(failed)} job(s) of the sweep failed ({', '.join(failed)}); "
+                  f"{failed[0]}: {first}", file=sys.stderr)
+            sys.exit(2)
+
+    # the other hooks of hydra.experimental.callback.Callback do nothing
+    def on_run_start(self, config, **kwargs) -> None: ...
+    def on_run_end(self, config, **kwargs) -> None: ...
+    def on_job_start(self, config, **kwargs) -> None: ...
+    def on_job_end(self, config, job_return, **kwargs) -> None: ...
+    def on_compose_config(self, config, config_name, overrides) -> None: ...
 
 
 def _overrides_to_check(argv: list[str]) -> list[list[str]]:

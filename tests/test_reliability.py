@@ -340,8 +340,12 @@ def test_result_feasibility_and_awakenings_are_the_float64_values(work, uninterr
 
 def test_multirun_bad_job_fails_alone(sweep):
     sweep_dir, res = sweep
-    assert res.returncode == 0, res.stdout + res.stderr
+    # every job ran; then one line names the failed ones, and the sweep's status is 2
+    assert res.returncode == 2, res.stdout + res.stderr
     assert "Traceback" not in res.stdout + res.stderr
+    assert res.stderr.strip().splitlines()[-1] == (
+        "error: 2 job(s) of the sweep failed (1, 3); 1: optimizer.population_size: must be at "
+        "least 4, got 3")
     for job in ("0", "2"):
         names = check_run_dir(sweep_dir / job, allow_temporaries=False)
         assert "result.json" in names and "error.txt" not in names, job
