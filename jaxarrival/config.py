@@ -411,7 +411,7 @@ class OptimizerCfg:
     seed_straight_line: bool = True
     variation: str = "differential"
     differential_weight: float = 0.5
-    survival: str = "plus"
+    survival: str = "one_to_one"
     eval_chunk: int = 2
     observer_tile: int = 2048
     polish: PolishCfg = field(default_factory=PolishCfg)
@@ -454,7 +454,8 @@ def check_optimizer_config(opt: OptimizerCfg) -> None:
     _check(opt.survival in ("plus", "comma", "one_to_one"), "optimizer.survival", opt.survival,
            "must be plus, comma or one_to_one")
     _check(opt.survival != "one_to_one" or opt.variation == "differential", "optimizer.survival",
-           opt.survival, "one_to_one needs optimizer.variation=differential")
+           opt.survival, "one_to_one needs optimizer.variation=differential (with sbx, set "
+           "optimizer.survival=plus or comma)")
     _check(_finite(opt.differential_weight) and 0.0 < opt.differential_weight <= 2.0,
            "optimizer.differential_weight", opt.differential_weight, "must be in (0, 2]")
     pol = opt.polish

@@ -55,9 +55,9 @@ def make_objective(order: int, nodes: int, observers, model, dtype=jnp.float32,
                    observer_tile: int = 2048) -> Callable:
     """A differentiable single-trajectory objective of the normalised free control points.
 
-    The awakenings are summed over observer tiles, each tile under ``jax.checkpoint``: the
-    gradient recomputes a tile's levels instead of storing them, so its memory is bounded by
-    segments x tile whatever the number of observers (at one more forward pass of cost).
+    The awakenings are summed over observer tiles, each tile under ``jax.checkpoint`` when there
+    are several: the gradient recomputes a tile's levels instead of storing them, so its memory
+    is bounded by segments x tile whatever the number of observers (at one more forward pass).
 
     Args:
         order, nodes: n and K.
@@ -75,10 +75,12 @@ def make_objective(order: int, nodes: int, observers, model, dtype=jnp.float32,
     tiles = tile_observers(obs, observer_tile)
     opts = model.noise_options
 
-    @jax.checkpoint
     def tile_awakenings(seg, t):
         sel = sel_db(seg, t[0], t[1], k.model.noise, opts)
         return awakenings_of(sel, t[2], k.model.dose, k.model.cost_options)
+
+    if tiles.x_m.shape[0] > 1:  # one tile: nothing to save by recomputing
+        tile_awakenings = jax.checkpoint(tile_awakenings)
 
     def objective(p):
         cp = control_points_from_normalised(p, model, order)

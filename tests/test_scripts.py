@@ -29,6 +29,6 @@ def test_bench_scale_prints_one_json_line_per_setting():
 def test_bench_optimize_runs_the_configured_ga():
     (row,) = _json_lines([str(SCRIPTS_DIR / "bench_optimize.py"), "--population-size", "8",
                           "--restarts", "2", "--generations", "1", "--repeats", "1",
-                          "parameterization.nodes=21", "optimizer.survival=one_to_one"])
-    assert row["evaluations_per_generation"] == 16 and row["survival"] == "one_to_one"
+                          "parameterization.nodes=21", "optimizer.survival=plus"])
+    assert row["evaluations_per_generation"] == 16 and row["survival"] == "plus"
     assert row["variation"] == "differential" and row["generations_per_s"] > 0

@@ -133,6 +133,9 @@ OPTIMIZER_CASES = [
     ("seed_too_large", "seed", 2**63, f"got {2**63}"),
     ("population_size_3", "population_size", 3, "got 3"),
     ("elite_not_below_population", "elite", 48, "got 48"),
+    ("survival_unknown", "survival", "best", "got 'best'"),
+    ("variation_unknown", "variation", "pso", "got 'pso'"),
+    ("observer_tile_0", "observer_tile", 0, "got 0"),
 ]
 
 
@@ -145,6 +148,16 @@ def test_optimizer_value_check(typed, key, value, words):
         check_optimizer_config(opt)
     msg = str(e.value)
     assert "\n" not in msg and msg.startswith(f"optimizer.{key}: ") and words in msg, msg
+
+
+def test_one_to_one_survival_needs_differential_variation(typed):
+    opt = copy.deepcopy(typed.optimizer)
+    opt.variation = "sbx"  # with the default survival (one_to_one)
+    with pytest.raises(InputError, match=r"^optimizer.survival: one_to_one needs "
+                                         r"optimizer.variation=differential .*got 'one_to_one'$"):
+        check_optimizer_config(opt)
+    opt.survival = "plus"
+    check_optimizer_config(opt)
 
 
 STRUCTURE_CASES = [

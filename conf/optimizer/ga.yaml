@@ -1,5 +1,5 @@
 # Real-coded genetic algorithm (MODEL.md section 11): tournament selection, variation, polynomial
-# mutation, elitist (mu + lambda) survival by the feasibility rules; R restarts side by side.
+# mutation, elitist survival by the feasibility rules; R restarts side by side.
 population_size: 48       # individuals per restart
 generations: 400
 restarts: 8               # independent populations evolved in the same call
@@ -16,7 +16,11 @@ crossover_prob: 0.9       # SBX: pair probability; differential: per-gene crosso
 crossover_eta: 15.0       # SBX distribution index
 mutation_prob: null       # per gene; null: 1 / number of free parameters
 mutation_eta: 20.0        # polynomial-mutation distribution index
-survival: plus            # plus: best P of parents + children; comma: elite parents + best children
+# Survival: "one_to_one" (default; needs variation=differential): each child against the member
+# it was crossed with (DE's selection), which keeps the population diverse and the restarts in
+# agreement; "plus": best P of parents + children (converges faster, more restarts get stuck);
+# "comma": elite parents + best children. Measured in README, "Optimiser".
+survival: one_to_one
 elite: 2                  # parents kept under comma survival
 tournament: 2             # tournament size
 seed_straight_line: true  # put the straight-line trajectory into every initial population
