@@ -27,7 +27,7 @@ import numpy as np
 
 from jaxarrival.cli_common import atomic_write_json, compose_config, run_cli
 from jaxarrival.errors import InputError
-from jaxarrival.units import KT_TO_MS, LBF_TO_N
+from jaxarrival.report import trajectory_columns
 
 log = logging.getLogger("jaxarrival.evaluate")
 
@@ -82,23 +82,13 @@ def report_dict(report, population, model, config: dict) -> dict:
     from jaxarrival.dynamics import VIOLATION_KINDS
 
     st, viol = report.states, report.violations
-    conf_names = model.configuration_names
     by_kind = {}
     for kind in VIOLATION_KINDS:
         v = np.asarray(getattr(viol, kind))
         worst = float(np.max(v))
         by_kind[kind] = None if worst == -math.inf else worst
-    histories = {
-        "t_s": st.t_s, "x_m": st.x_m, "y_m": st.y_m, "h_m": st.h_m,
-        "v_i_kt": st.v_i_ms / KT_TO_MS, "v_t_kt": st.v_t_ms / KT_TO_MS,
-        "gamma_deg": np.degrees(st.gamma_rad), "chi_deg": np.degrees(st.chi_rad),
-        "alpha_deg": st.alpha_deg, "mu_deg": np.degrees(st.mu_rad),
-        "thrust_per_engine_lbf": st.thrust_n / (model.aircraft.engines * LBF_TO_N),
-        "cl": st.cl, "cd": st.cd,
-        "configuration": [conf_names[int(c)] for c in st.configuration],
-    }
-    histories.update({f"violation_{k}": np.broadcast_to(getattr(viol, k), st.t_s.shape)
-                      for k in VIOLATION_KINDS})
+    # every column of trajectory.csv (jaxarrival.report), as lists
+    histories = {k: np.asarray(v).tolist() for k, v in trajectory_columns(report, model).items()}
     return {
         "awakenings": report.awakenings,
         "flight_time_s": report.flight_time_s,
@@ -113,8 +103,7 @@ def report_dict(report, population, model, config: dict) -> dict:
         "sel_db": report.sel_db.tolist(),
         "lamax_db": report.lamax_db.tolist(),
         "observers": np.stack([population.x_m, population.y_m, population.residents], 1).tolist(),
-        "node_histories": {k: (list(v) if isinstance(v, list) else np.asarray(v, float).tolist())
-                           for k, v in histories.items()},
+        "node_histories": histories,
         "config": config,
     }
 

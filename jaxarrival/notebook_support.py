@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from jaxarrival.errors import InputError
-from jaxarrival.units import KT_TO_MS, LBF_TO_N
+from jaxarrival.report import observer_columns, trajectory_columns
 
 __all__ = [
     "FEASIBLE_EXAMPLE_CP",
@@ -209,61 +209,19 @@ def markdown_table(rows: Iterable[Mapping[str, Any]], columns: Sequence[tuple[st
 
 
 def report_trajectory(rep, model) -> dict[str, np.ndarray]:
-    """The node histories of a report as a trajectory.csv-like dict (the columns plots reads).
-
-    Args:
-        rep: :class:`jaxarrival.evaluate.TrajectoryReport`.
-        model: the :class:`jaxarrival.model.Model` it was evaluated with.
-
-    Returns:
-        {column: (K,) array}: t_s, distance_m, x_m, y_m, h_m, v_i_kt, v_t_kt, gamma_deg, chi_deg,
-        alpha_deg, mu_deg, thrust_per_engine_lbf, cl, cd, configuration (names),
-        configuration_index, violation_<kind> per constraint kind.
-    """
-    st, viol = rep.states, rep.violations
-    x, y, h = (np.asarray(a, float) for a in (st.x_m, st.y_m, st.h_m))
-    seg = np.sqrt(np.diff(x) ** 2 + np.diff(y) ** 2 + np.diff(h) ** 2)
-    idx = np.asarray(st.configuration).astype(np.int64)
-    names = list(model.configuration_names)
-    out = {
-        "t_s": np.asarray(st.t_s, float),
-        "distance_m": np.concatenate([[0.0], np.cumsum(seg)]),
-        "x_m": x, "y_m": y, "h_m": h,
-        "v_i_kt": np.asarray(st.v_i_ms, float) / KT_TO_MS,
-        "v_t_kt": np.asarray(st.v_t_ms, float) / KT_TO_MS,
-        "gamma_deg": np.degrees(np.asarray(st.gamma_rad, float)),
-        "chi_deg": np.degrees(np.asarray(st.chi_rad, float)),
-        "alpha_deg": np.asarray(st.alpha_deg, float),
-        "mu_deg": np.degrees(np.asarray(st.mu_rad, float)),
-        "thrust_per_engine_lbf": np.asarray(st.thrust_n, float) / (float(model.aircraft.engines) * LBF_TO_N),
-        "cl": np.asarray(st.cl, float),
-        "cd": np.asarray(st.cd, float),
-        "configuration": np.array([names[i] if 0 <= i < len(names) else f"configuration {i}" for i in idx]),
-        "configuration_index": idx,
-    }
-    for kind in viol._fields:
-        out[f"violation_{kind}"] = np.asarray(getattr(viol, kind), float)
-    return out
+    """The node histories of a report as a trajectory.csv-like dict (the columns plots reads);
+    see :func:`jaxarrival.report.trajectory_columns`."""
+    return trajectory_columns(rep, model)
 
 
 def report_observers(rep, pop, model) -> dict[str, Any]:
     """The noise at the observers of a report as an observers.csv-like dict, with the map geometry.
 
     Returns:
-        {x_m, y_m, residents, sel_db, lamax_db, percent_awakened, awakenings: (N,) arrays; name,
-        grid_shape, extent_m: the population's} (percent and awakenings from
-        :func:`jaxarrival.cost.percent_awakened` with the model's dose-response and indoor
-        reduction).
+        :func:`jaxarrival.report.observer_columns` plus the population's name, grid_shape and
+        extent_m.
     """
-    from jaxarrival.cost import percent_awakened
-
-    sel = np.asarray(rep.sel_db, float)
-    pct = np.asarray(percent_awakened(sel - model.cost_options.indoor_reduction_db, model.dose,
-                                      model.cost_options.dose_response), float)
-    res = np.asarray(pop.residents, float)
-    return {"x_m": np.asarray(pop.x_m, float), "y_m": np.asarray(pop.y_m, float), "residents": res,
-            "sel_db": sel, "lamax_db": np.asarray(rep.lamax_db, float), "percent_awakened": pct,
-            "awakenings": res * pct / 100.0, "name": pop.name, "grid_shape": pop.grid_shape,
+    return {**observer_columns(rep, pop, model), "name": pop.name, "grid_shape": pop.grid_shape,
             "extent_m": pop.extent_m}
 
 

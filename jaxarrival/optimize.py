@@ -39,12 +39,6 @@ CHECKPOINT = "checkpoint.npz"
 CONFIG_JSON = "config.json"
 CONVERGENCE_COLUMNS = ("generation", "restart", "best_feasible", "median_feasible",
                        "feasible_share", "best_violation")
-TRAJECTORY_COLUMNS = (
-    "t_s", "distance_m", "x_m", "y_m", "h_m", "v_i_kt", "v_t_kt", "gamma_deg", "chi_deg",
-    "alpha_deg", "mu_deg", "thrust_per_engine_lbf", "cl", "cd", "configuration",
-    "configuration_index", "violation_alpha", "violation_thrust", "violation_bank",
-    "violation_gamma",
-)
 
 
 # --------------------------------------------------------------------------------------------
@@ -391,33 +385,21 @@ def _result_dict(typed, config_dict, model, pop, rep, p_best, finalists, best_r,
 
 
 def _write_trajectory_csv(path: Path, rep, model) -> None:
-    st, viol = rep.states, rep.violations
-    seg = np.sqrt(np.diff(st.x_m) ** 2 + np.diff(st.y_m) ** 2 + np.diff(st.h_m) ** 2)
-    dist = np.concatenate([[0.0], np.cumsum(seg)])
-    names = model.configuration_names
-    from jaxarrival.units import KT_TO_MS as kt, LBF_TO_N as lbf
+    from jaxarrival.report import TRAJECTORY_COLUMNS, trajectory_columns
 
-    cols = [st.t_s, dist, st.x_m, st.y_m, st.h_m, st.v_i_ms / kt, st.v_t_ms / kt,
-            np.degrees(st.gamma_rad), np.degrees(st.chi_rad), st.alpha_deg, np.degrees(st.mu_rad),
-            st.thrust_n / (model.aircraft.engines * lbf), st.cl, st.cd]
-    rows = []
-    for k in range(len(st.t_s)):
-        c = int(st.configuration[k])
-        rows.append([_fmt(a[k]) for a in cols] + [names[c], str(c)]
-                    + [_fmt(np.asarray(getattr(viol, kind))[k]) for kind in
-                       ("alpha", "thrust", "bank", "gamma")])
+    cols = trajectory_columns(rep, model)
+    text = {"configuration", "configuration_index"}
+    rows = [[str(cols[c][k]) if c in text else _fmt(cols[c][k]) for c in TRAJECTORY_COLUMNS]
+            for k in range(len(cols["t_s"]))]
     atomic_write_text(path, _csv_text(TRAJECTORY_COLUMNS, rows))
 
 
 def _write_observers_csv(path: Path, rep, pop, model) -> None:
-    from jaxarrival.cost import percent_awakened
+    from jaxarrival.report import OBSERVER_COLUMNS, observer_columns
 
-    sel_in = rep.sel_db - model.cost_options.indoor_reduction_db
-    pct = np.asarray(percent_awakened(sel_in, model.dose, model.cost_options.dose_response))
-    rows = [[_fmt(v) for v in r] for r in zip(pop.x_m, pop.y_m, pop.residents, rep.sel_db,
-                                              rep.lamax_db, pct, pop.residents * pct / 100.0)]
-    atomic_write_text(path, _csv_text(("x_m", "y_m", "residents", "sel_db", "lamax_db",
-                                       "percent_awakened", "awakenings"), rows))
+    cols = observer_columns(rep, pop, model)
+    rows = [[_fmt(v) for v in r] for r in zip(*(cols[c] for c in OBSERVER_COLUMNS))]
+    atomic_write_text(path, _csv_text(OBSERVER_COLUMNS, rows))
 
 
 # --------------------------------------------------------------------------------------------
