@@ -26,3 +26,17 @@ def small_observers(n: int = 30, seed: int = 0) -> np.ndarray:
     rng = np.random.default_rng(seed)
     return np.stack([rng.uniform(-70e3, 0.0, n), rng.uniform(-20e3, 20e3, n),
                      rng.choice([3000.0, 6000.0], n)], axis=1)
+
+
+def write_small_grid(path) -> None:
+    """A 7 x 9 grid of observers (CSV) covering the search box with margin, empty round the runway."""
+    import csv
+
+    xs = np.linspace(-80e3, 5e3, 9)
+    ys = np.linspace(-30e3, 30e3, 7)
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["x_m", "y_m", "residents"])
+        for y in ys:
+            for x in xs:
+                w.writerow([x, y, 0 if abs(x) < 10e3 and abs(y) < 5e3 else 4000])

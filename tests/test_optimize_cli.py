@@ -12,8 +12,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
+
+from helpers import write_small_grid
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -28,14 +29,7 @@ SMALL = [
 def small_population(tmp_path_factory) -> Path:
     """A 7 x 9 grid of observers covering the search box with margin."""
     path = tmp_path_factory.mktemp("pop") / "grid.csv"
-    xs = np.linspace(-80e3, 5e3, 9)
-    ys = np.linspace(-30e3, 30e3, 7)
-    with open(path, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["x_m", "y_m", "residents"])
-        for y in ys:
-            for x in xs:
-                w.writerow([x, y, 0 if abs(x) < 10e3 and abs(y) < 5e3 else 4000])
+    write_small_grid(path)
     return path
 
 

@@ -28,6 +28,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from helpers import write_small_grid
+
 REPO = Path(__file__).resolve().parent.parent
 GENERATIONS = 60
 SMALL = [
@@ -191,14 +193,7 @@ def _args_for(run_dir: Path, *extra: str) -> list[str]:
 def work(tmp_path_factory) -> Path:
     """The directory runs start from, holding grid.csv: a 7 x 9 grid round the search box."""
     work = tmp_path_factory.mktemp("work")
-    xs = np.linspace(-80e3, 5e3, 9)
-    ys = np.linspace(-30e3, 30e3, 7)
-    with open(work / "grid.csv", "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["x_m", "y_m", "residents"])
-        for y in ys:
-            for x in xs:
-                w.writerow([x, y, 0 if abs(x) < 10e3 and abs(y) < 5e3 else 4000])
+    write_small_grid(work / "grid.csv")
     return work
 
 
