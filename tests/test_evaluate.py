@@ -209,3 +209,28 @@ def test_tile_observers_even_tiles_and_empty_padding(n, tile, shape):
     assert pad.size < shape[0] and np.all(pad == 0.0)
     with pytest.raises(InputError, match="observer_tile"):
         tile_observers(obs, 0)
+
+
+@pytest.mark.parametrize("n_obs", [10, 200_000])
+def test_any_number_of_observers_in_bounded_tiles(model, individuals, n_obs):
+    """10 to 200 000 observers (K = 21, tiles of 4 096): awakenings are additive over observers,
+    so the whole set equals the sum of its two halves evaluated apart, and the tiled single
+    trajectory evaluator agrees with the batch one."""
+    rng = np.random.default_rng(n_obs)
+    obs = np.stack([rng.uniform(-80e3, 5e3, n_obs), rng.uniform(-30e3, 30e3, n_obs),
+                    rng.uniform(0.0, 50.0, n_obs)], axis=1)
+    p = jnp.asarray(individuals[:3], jnp.float64)
+    half = n_obs // 2
+
+    def awakenings(o):
+        ev = make_batch_evaluator(ORDER, 21, o, model, dtype=jnp.float64, observer_tile=4096)
+        return np.asarray(ev.evaluate(p)[0])
+
+    whole, first, second = awakenings(obs), awakenings(obs[:half]), awakenings(obs[half:])
+    assert np.all(np.isfinite(whole)) and np.all(whole >= 0.0)
+    np.testing.assert_allclose(whole, first + second, rtol=1e-10)
+    single = make_trajectory_evaluator(ORDER, 21, as_observers(obs, jnp.float64), model,
+                                       dtype=jnp.float64, observer_tile=4096)
+    out = single(np.asarray(control_points_from_normalised(p[0], model, ORDER)))
+    assert out["sel_db"].shape == (n_obs,)
+    assert float(out["awakenings"]) == pytest.approx(float(whole[0]), rel=1e-10)
