@@ -31,10 +31,10 @@ dashed (paper figures 3-5).
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import os
-import tempfile
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -49,7 +49,7 @@ from matplotlib.ticker import MaxNLocator
 # Registers the "3d" projection on older matplotlib releases (a no-op on newer ones).
 from mpl_toolkits.mplot3d import Axes3D  # noqa: F401
 
-from jaxarrival.cli_common import default_file_mode
+from jaxarrival.cli_common import atomic_write_bytes
 from jaxarrival.errors import InputError
 
 __all__ = [
@@ -1142,21 +1142,10 @@ def population_map(observers, result=None, start=None, end=None) -> Figure:
 
 
 def _save_png(fig: Figure, path: Path, dpi: float) -> Path:
-    """Write atomically: a reader never sees half a PNG."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fig.savefig(fh, format="png", dpi=dpi)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, default_file_mode())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    """Write atomically (cli_common.atomic_write_bytes): a reader never sees half a PNG."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    atomic_write_bytes(path, buf.getvalue())
     return path
 
 
