@@ -94,8 +94,7 @@ def tile_observers(obs: Observers, tile: int) -> Observers:
 
     Returns:
         Observers of shape (T, t), T = ceil(N / tile) tiles of t = ceil(N / T) observers,
-        row-major in the original order. The
-        padding repeats the first observer with no residents, so it adds nothing to awakenings;
+        row-major in the original order. The padding repeats the first observer with no residents, so it adds nothing to awakenings;
         ``.reshape(-1)[:N]`` of a per-tile result gives the per-observer result.
     """
     n_obs = int(obs.x_m.shape[0])

@@ -352,9 +352,10 @@ def make_ga(evaluate, *, restarts: int, population_size: int, n_free: int, elite
         variation: "sbx" (simulated-binary crossover + polynomial mutation) or "differential"
             (DE-style difference vectors from tournament-selected bases, binomial crossover,
             then polynomial mutation; see :func:`make_ga`'s ``_differential``).
-        survival: "plus" (mu + lambda: the best P of parents and children; the default, see
-            scripts/compare_de.py for the measured comparison) or "comma" (the ``elite`` best
-            parents and the best P - elite children).
+        survival: "plus" (mu + lambda: the best P of parents and children; this function's
+            default), "comma" (the ``elite`` best parents and the best P - elite children) or
+            "one_to_one" (child i against member i, DE's selection; needs "differential"; the
+            default of conf/optimizer/ga.yaml, measured with scripts/compare_de.py).
         dtype: population dtype (default: the BatchEvaluator's, else float32).
         devices: the devices the evaluator shards over (default: every device, as the
             evaluator's default); the state is kept replicated over them.

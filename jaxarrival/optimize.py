@@ -29,6 +29,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from hydra.experimental.callback import Callback
 
 from jaxarrival.cli_common import CONF_DIR, atomic_write_json, atomic_write_text, compose_config
 from jaxarrival.errors import InputError
@@ -436,7 +437,8 @@ def run_job(cfg) -> dict | None:
         check_model_config(typed)
         check_optimizer_config(typed.optimizer)
         if typed.population.path is not None:
-            # the typed copy only: config.json and result.json's config keep the path as given
+            # the typed copy (read, compared on resume, result.json's population.path);
+            # result.json's config keeps the path as given
             typed.population = dataclasses.replace(
                 typed.population, path=to_absolute_path(str(typed.population.path)))
         resume_dir = None
@@ -461,7 +463,7 @@ def run_job(cfg) -> dict | None:
         raise
 
 
-class SweepStatus:
+class SweepStatus(Callback):
     """Hydra callback (``hydra.callbacks.sweep_status`` in conf/config.yaml): a sweep in which a
     job failed ends with one line naming the failed jobs and exit status 2, after every other job
     has finished (with any launcher: it reads the jobs' ``error.txt`` in the sweep directory)."""
@@ -479,13 +481,6 @@ class SweepStatus:
             print(f"error: {len(failed)} job(s) of the sweep failed ({', '.join(failed)}); "
                   f"{failed[0]}: {first}", file=sys.stderr)
             sys.exit(2)
-
-    # the other hooks of hydra.experimental.callback.Callback do nothing
-    def on_run_start(self, config, **kwargs) -> None: ...
-    def on_run_end(self, config, **kwargs) -> None: ...
-    def on_job_start(self, config, **kwargs) -> None: ...
-    def on_job_end(self, config, job_return, **kwargs) -> None: ...
-    def on_compose_config(self, config, config_name, overrides) -> None: ...
 
 
 def _overrides_to_check(argv: list[str]) -> list[list[str]]:
