@@ -1,25 +1,54 @@
 """jaxarrival: noise-optimal arrival trajectories (Bernstein paths, Doc 29 noise, FICAN awakenings).
 
 On the CPU, XLA shows one device unless told otherwise; jaxarrival asks for one host device per
-core (before JAX is imported) so that the batched evaluator can shard a GA population over every
-core. Set ``JAXARRIVAL_CPU_DEVICES=1`` (or your own ``--xla_force_host_platform_device_count`` in
-``XLA_FLAGS``) to opt out; it has no effect once JAX has been imported.
+core so that the batched evaluator can shard a population over every core. XLA reads the request
+(``--xla_force_host_platform_device_count`` in ``XLA_FLAGS``) when JAX starts its CPU backend, at
+the first JAX computation, not at ``import jax``: so ``import jax`` before ``import jaxarrival`` is
+fine. Only if JAX has already computed something is it too late; jaxarrival then says so once
+(a :class:`UserWarning` naming the setting) and works on the devices JAX has.
+
+Set ``JAXARRIVAL_CPU_DEVICES=1`` (or your own ``--xla_force_host_platform_device_count`` in
+``XLA_FLAGS``) to opt out.
 """
 
 import os as _os
 import sys as _sys
+import warnings as _warnings
 
 __version__ = "0.1.0"
 
 
+def _cpu_count() -> int:
+    if hasattr(_os, "sched_getaffinity"):
+        return len(_os.sched_getaffinity(0))
+    return _os.cpu_count() or 1
+
+
+def _jax_backend_started() -> bool:
+    """Whether JAX has already created its backends (then XLA_FLAGS is read and fixed)."""
+    if "jax" not in _sys.modules:
+        return False
+    try:
+        from jax._src import xla_bridge
+    except ImportError:  # a JAX without this module: assume the worst
+        return True
+    return bool(getattr(xla_bridge, "_backends", None))
+
+
 def _request_cpu_devices() -> None:
     flags = _os.environ.get("XLA_FLAGS", "")
-    if "jax" in _sys.modules or "xla_force_host_platform_device_count" in flags:
+    if "xla_force_host_platform_device_count" in flags:
         return
-    count = _os.environ.get("JAXARRIVAL_CPU_DEVICES") or str(
-        len(_os.sched_getaffinity(0)) if hasattr(_os, "sched_getaffinity") else (_os.cpu_count() or 1)
-    )
-    _os.environ["XLA_FLAGS"] = f"{flags} --xla_force_host_platform_device_count={int(count)}".strip()
+    count = int(_os.environ.get("JAXARRIVAL_CPU_DEVICES") or _cpu_count())
+    if _jax_backend_started():
+        if count > 1:
+            _warnings.warn(
+                f"jaxarrival: JAX had started before jaxarrival was imported, so it keeps the CPU "
+                f"devices it has; for one CPU device per core ({count}), set XLA_FLAGS="
+                f"--xla_force_host_platform_device_count={count} before the first JAX "
+                f"computation, or import jaxarrival first", stacklevel=3)
+        return
+    _os.environ["XLA_FLAGS"] = f"{flags} --xla_force_host_platform_device_count={count}".strip()
 
 
 _request_cpu_devices()

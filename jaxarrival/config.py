@@ -8,14 +8,15 @@ Library code takes these typed objects, never a DictConfig.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Dict, List, Optional
 
 from omegaconf import MISSING, DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from jaxarrival.errors import InputError
+from jaxarrival.parsing import is_finite_number
 
 
 @dataclass
@@ -240,13 +241,6 @@ def _check(ok: bool, setting: str, value, why: str) -> None:
         raise InputError(f"{setting}: {why}, got {value!r}")
 
 
-def _finite(x) -> bool:
-    try:
-        return math.isfinite(float(x))
-    except (TypeError, ValueError):
-        return False
-
-
 def _increasing(values) -> bool:
     return all(b > a for a, b in zip(values, values[1:]))
 
@@ -264,14 +258,14 @@ def check_model_config(cfg: ModelConfig) -> None:
     box = par.box
     for ax in ("x", "y", "h"):
         lo, hi = getattr(box, f"{ax}_min_m"), getattr(box, f"{ax}_max_m")
-        _check(_finite(lo) and _finite(hi) and hi > lo, f"parameterization.box.{ax}_max_m", hi,
+        _check(is_finite_number(lo) and is_finite_number(hi) and hi > lo, f"parameterization.box.{ax}_max_m", hi,
                f"must be finite and above {ax}_min_m = {lo}")
 
     sc = cfg.scenario
     for end in ("initial", "final"):
         pt = getattr(sc, end)
         for key in ("x_m", "y_m", "h_ft", "v_kt"):
-            _check(_finite(getattr(pt, key)), f"scenario.{end}.{key}", getattr(pt, key), "must be finite")
+            _check(is_finite_number(getattr(pt, key)), f"scenario.{end}.{key}", getattr(pt, key), "must be finite")
         _check(pt.v_kt > 0, f"scenario.{end}.v_kt", pt.v_kt, "must be positive")
         ft = 0.3048
         for ax, val in (("x", pt.x_m), ("y", pt.y_m), ("h", pt.h_ft * ft)):
@@ -285,10 +279,10 @@ def check_model_config(cfg: ModelConfig) -> None:
 
     ac = cfg.aircraft
     for key in ("mass_kg", "wing_area_m2"):
-        _check(_finite(getattr(ac, key)) and getattr(ac, key) > 0, f"aircraft.{key}",
+        _check(is_finite_number(getattr(ac, key)) and getattr(ac, key) > 0, f"aircraft.{key}",
                getattr(ac, key), "must be positive")
     _check(ac.engines >= 1, "aircraft.engines", ac.engines, "must be at least 1")
-    _check(_finite(ac.thrust_per_engine_min_lbf) and _finite(ac.thrust_per_engine_max_lbf)
+    _check(is_finite_number(ac.thrust_per_engine_min_lbf) and is_finite_number(ac.thrust_per_engine_max_lbf)
            and ac.thrust_per_engine_min_lbf < ac.thrust_per_engine_max_lbf,
            "aircraft.thrust_per_engine_min_lbf", ac.thrust_per_engine_min_lbf,
            f"must be below thrust_per_engine_max_lbf = {ac.thrust_per_engine_max_lbf}")
@@ -298,14 +292,14 @@ def check_model_config(cfg: ModelConfig) -> None:
         where = f"aircraft.configurations[{i}]"
         for key in ("v_max_kt", "v_min_kt", "cl_slope_per_deg", "cl_offset", "alpha_min_deg",
                     "alpha_max_deg"):
-            _check(_finite(getattr(c, key)), f"{where}.{key}", getattr(c, key), "must be finite")
+            _check(is_finite_number(getattr(c, key)), f"{where}.{key}", getattr(c, key), "must be finite")
         _check(c.v_min_kt < c.v_max_kt, f"{where}.v_min_kt", c.v_min_kt,
                f"must be below v_max_kt = {c.v_max_kt}")
         _check(c.alpha_min_deg < c.alpha_max_deg, f"{where}.alpha_min_deg", c.alpha_min_deg,
                f"must be below alpha_max_deg = {c.alpha_max_deg}")
         _check(c.cl_slope_per_deg > 0, f"{where}.cl_slope_per_deg", c.cl_slope_per_deg,
                "must be positive")
-        _check(len(c.cd) == 3 and all(_finite(v) for v in c.cd), f"{where}.cd", list(c.cd),
+        _check(len(c.cd) == 3 and all(is_finite_number(v) for v in c.cd), f"{where}.cd", list(c.cd),
                "must be three finite coefficients [C_L^2, C_L, 1]")
         if i > 0:
             prev = confs[i - 1]
@@ -318,24 +312,24 @@ def check_model_config(cfg: ModelConfig) -> None:
            confs[-1].v_min_kt, f"must cover scenario.final.v_kt = {sc.final.v_kt}")
 
     co = cfg.constraints
-    _check(_finite(co.bank_max_deg) and 0 < co.bank_max_deg < 90, "constraints.bank_max_deg",
+    _check(is_finite_number(co.bank_max_deg) and 0 < co.bank_max_deg < 90, "constraints.bank_max_deg",
            co.bank_max_deg, "must be positive and below 90")
-    _check(_finite(co.gamma_min_deg) and co.gamma_min_deg < 0, "constraints.gamma_min_deg",
+    _check(is_finite_number(co.gamma_min_deg) and co.gamma_min_deg < 0, "constraints.gamma_min_deg",
            co.gamma_min_deg, "must be negative (a descent)")
-    _check(_finite(co.gamma_max_deg) and co.gamma_min_deg < co.gamma_max_deg,
+    _check(is_finite_number(co.gamma_max_deg) and co.gamma_min_deg < co.gamma_max_deg,
            "constraints.gamma_max_deg", co.gamma_max_deg,
            f"must be above gamma_min_deg = {co.gamma_min_deg}")
     _check(co.gamma_max_deg <= 0, "constraints.gamma_max_deg", co.gamma_max_deg,
            "must be <= 0 (no climbing on arrival)")
     if co.flight_time_max_s is not None:
-        _check(_finite(co.flight_time_max_s) and co.flight_time_max_s > 0,
+        _check(is_finite_number(co.flight_time_max_s) and co.flight_time_max_s > 0,
                "constraints.flight_time_max_s", co.flight_time_max_s, "must be positive (or null)")
-    _check(_finite(co.feasibility_tolerance) and co.feasibility_tolerance >= 0,
+    _check(is_finite_number(co.feasibility_tolerance) and co.feasibility_tolerance >= 0,
            "constraints.feasibility_tolerance", co.feasibility_tolerance, "must be >= 0")
 
     at = cfg.atmosphere
     for key in ("k_coeff", "t0", "lapse_per_m", "exponent", "rho0_kg_m3", "g_m_s2"):
-        _check(_finite(getattr(at, key)) and getattr(at, key) > 0, f"atmosphere.{key}",
+        _check(is_finite_number(getattr(at, key)) and getattr(at, key) > 0, f"atmosphere.{key}",
                getattr(at, key), "must be positive")
 
     nz = cfg.noise
@@ -343,21 +337,21 @@ def check_model_config(cfg: ModelConfig) -> None:
     _check(nz.scaled_distance in ("dp", "doc29"), "noise.scaled_distance", nz.scaled_distance,
            "must be dp or doc29")
     for key in ("reference_speed_kt", "min_distance_m", "noise_fraction_floor"):
-        _check(_finite(getattr(nz, key)) and getattr(nz, key) > 0, f"noise.{key}",
+        _check(is_finite_number(getattr(nz, key)) and getattr(nz, key) > 0, f"noise.{key}",
                getattr(nz, key), "must be positive")
     for group in ("lateral", "installation"):
         sub = getattr(nz, group)
         for key in sub.__dataclass_fields__:
-            _check(_finite(getattr(sub, key)), f"noise.{group}.{key}", getattr(sub, key),
+            _check(is_finite_number(getattr(sub, key)), f"noise.{group}.{key}", getattr(sub, key),
                    "must be finite")
-    _check(_finite(nz.indoor_reduction_db) and nz.indoor_reduction_db >= 0,
+    _check(is_finite_number(nz.indoor_reduction_db) and nz.indoor_reduction_db >= 0,
            "noise.indoor_reduction_db", nz.indoor_reduction_db, "must be >= 0")
     npd = nz.npd
     _check(len(npd.thrusts_lbf) >= 2 and _increasing(npd.thrusts_lbf)
-           and all(_finite(t) for t in npd.thrusts_lbf),
+           and all(is_finite_number(t) for t in npd.thrusts_lbf),
            "noise.npd.thrusts_lbf", list(npd.thrusts_lbf), "must be at least 2 increasing thrusts")
     _check(len(npd.distances_ft) >= 2 and _increasing(npd.distances_ft)
-           and all(_finite(d) and d > 0 for d in npd.distances_ft),
+           and all(is_finite_number(d) and d > 0 for d in npd.distances_ft),
            "noise.npd.distances_ft", list(npd.distances_ft),
            "must be at least 2 increasing positive distances")
     shape = (len(npd.thrusts_lbf), len(npd.distances_ft))
@@ -368,7 +362,7 @@ def check_model_config(cfg: ModelConfig) -> None:
                f"noise.npd.{key}", got, f"must be {shape[0]} rows of {shape[1]} levels")
         for i, r in enumerate(rows):
             for j, v in enumerate(r):
-                _check(_finite(v), f"noise.npd.{key}[{i}][{j}]", v, "must be finite")
+                _check(is_finite_number(v), f"noise.npd.{key}[{i}][{j}]", v, "must be finite")
 
     dr = cfg.dose_response
     _check(dr.kind in ("fican1997", "ansi2008"), "dose_response.kind", dr.kind,
@@ -384,7 +378,7 @@ def check_model_config(cfg: ModelConfig) -> None:
             ("slope_per_db", lambda v: v > 0, "must be positive")):
         v = getattr(dr, key)
         if v is not None:
-            _check(_finite(v) and ok(v), f"dose_response.{key}", v, why)
+            _check(is_finite_number(v) and ok(v), f"dose_response.{key}", v, why)
 
 
 @dataclass
@@ -443,10 +437,10 @@ def check_optimizer_config(opt: OptimizerCfg) -> None:
         v = getattr(opt, key)
         if v is None and key == "mutation_prob":
             continue
-        _check(_finite(v) and 0.0 <= v <= 1.0, f"optimizer.{key}", v, "must be in [0, 1]")
+        _check(is_finite_number(v) and 0.0 <= v <= 1.0, f"optimizer.{key}", v, "must be in [0, 1]")
     for key in ("crossover_eta", "mutation_eta"):
         v = getattr(opt, key)
-        _check(_finite(v) and v >= 0.0, f"optimizer.{key}", v, "must be a non-negative distribution index")
+        _check(is_finite_number(v) and v >= 0.0, f"optimizer.{key}", v, "must be a non-negative distribution index")
     _check(opt.eval_chunk >= 1, "optimizer.eval_chunk", opt.eval_chunk, "must be at least 1")
     _check(opt.observer_tile >= 1, "optimizer.observer_tile", opt.observer_tile, "must be at least 1")
     _check(opt.variation in ("sbx", "differential"), "optimizer.variation", opt.variation,
@@ -456,11 +450,83 @@ def check_optimizer_config(opt: OptimizerCfg) -> None:
     _check(opt.survival != "one_to_one" or opt.variation == "differential", "optimizer.survival",
            opt.survival, "one_to_one needs optimizer.variation=differential (with sbx, set "
            "optimizer.survival=plus or comma)")
-    _check(_finite(opt.differential_weight) and 0.0 < opt.differential_weight <= 2.0,
+    _check(is_finite_number(opt.differential_weight) and 0.0 < opt.differential_weight <= 2.0,
            "optimizer.differential_weight", opt.differential_weight, "must be in (0, 2]")
     pol = opt.polish
     _check(pol.steps >= 0, "optimizer.polish.steps", pol.steps, "must be >= 0")
-    _check(_finite(pol.learning_rate) and pol.learning_rate > 0, "optimizer.polish.learning_rate",
+    _check(is_finite_number(pol.learning_rate) and pol.learning_rate > 0, "optimizer.polish.learning_rate",
            pol.learning_rate, "must be positive")
-    _check(_finite(pol.penalty) and pol.penalty > 0, "optimizer.polish.penalty", pol.penalty,
+    _check(is_finite_number(pol.penalty) and pol.penalty > 0, "optimizer.polish.penalty", pol.penalty,
            "must be positive")
+
+
+# --------------------------------------------------------------------------------------------
+# Composing: conf/ (package data) + overrides -> typed, checked config
+
+CONF_MODULE = "jaxarrival.conf"
+"""The Hydra config groups, shipped inside the package (a wheel works from any directory)."""
+CONF_PATH = f"pkg://{CONF_MODULE}"
+CONF_DIR = str(Path(__file__).resolve().parent / "conf")
+"""The same folder on disk (to list a group's options in an error message)."""
+
+
+def compose_config(config_name: str, overrides: list[str]):
+    """Compose ``conf/<config_name>.yaml`` with command-line overrides (Hydra's compose API).
+
+    Raises:
+        InputError: a malformed override, an unknown key or an unknown group option, in one line.
+    """
+    from hydra import compose, initialize_config_module
+    from hydra.errors import HydraException, MissingConfigException
+    from omegaconf.errors import OmegaConfBaseException
+
+    try:
+        with initialize_config_module(config_module=CONF_MODULE, version_base="1.3"):
+            return compose(config_name, overrides=overrides)
+    except MissingConfigException as err:
+        raise InputError(_missing_option(err, overrides)) from None
+    except (HydraException, OmegaConfBaseException) as err:
+        if "Could not find" in str(err):  # an unknown group option (pkg:// search path)
+            raise InputError(_missing_option(err, overrides)) from None
+        raise InputError(" ".join(str(err).split())) from None
+
+
+def _missing_option(err, overrides: list[str]) -> str:
+    options = list(getattr(err, "options", None) or [])
+    group = None
+    for ov in overrides:
+        key, _, value = ov.partition("=")
+        key = key.lstrip("+~")
+        if "." not in key and (Path(CONF_DIR) / key).is_dir():
+            known = sorted(p.stem for p in (Path(CONF_DIR) / key).glob("*.yaml"))
+            if value not in known:
+                group, options = key, known
+                return f"{group}: unknown option '{value}' (known: {', '.join(options)})"
+    return " ".join(str(err).split())
+
+
+def load_config(config_name: str = "config", overrides=()):
+    """Compose ``conf/<config_name>.yaml`` with overrides, type it and check its values.
+
+    The one path from a config name and overrides to a validated config, for the scripts, the
+    notebooks and the tests (the Hydra apps get their DictConfig from Hydra and type and check it
+    the same way).
+
+    Args:
+        config_name: "config" (model and optimiser: :class:`OptimizeConfig`) or "evaluate"
+            (the model: :class:`EvaluateConfig`).
+        overrides: Hydra overrides (``key=value``, ``group=option``).
+
+    Returns:
+        (typed config, resolved plain dict).
+
+    Raises:
+        InputError: a bad override, key, type or value, in one line.
+    """
+    schema = OptimizeConfig if config_name == "config" else EvaluateConfig
+    cfg = compose_config(config_name, list(overrides))
+    typed = typed_config(cfg, schema)
+    check_model_config(typed)
+    if schema is OptimizeConfig:
+        check_optimizer_config(typed.optimizer)
+    return typed, OmegaConf.to_container(cfg, resolve=True)

@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import jaxarrival  # noqa: F401  (before jax: one CPU device per core)
-from jaxarrival.cli_common import compose_config
-from jaxarrival.config import EvaluateConfig, OptimizeConfig, check_model_config, typed_config
+from jaxarrival.config import load_config
 from jaxarrival.model import build_model
-from jaxarrival.population import load_population
+from jaxarrival.populations import load_population
 
 
 def load_setup(config_name: str, overrides: list[str]):
@@ -14,7 +13,5 @@ def load_setup(config_name: str, overrides: list[str]):
 
     config_name: "evaluate" (the model only) or "config" (model and optimiser).
     """
-    schema = OptimizeConfig if config_name == "config" else EvaluateConfig
-    typed = typed_config(compose_config(config_name, list(overrides)), schema)
-    check_model_config(typed)
+    typed, _ = load_config(config_name, overrides)
     return typed, build_model(typed), load_population(typed.population)

@@ -42,7 +42,7 @@ def main() -> None:
     n_obs, n_seg = len(pop.x_m), nodes - 1
 
     # NumPy float64 baseline, one trajectory at a time, on random trajectories of the box.
-    rcfg = ref.load_config(os.path.join(os.path.dirname(__file__), "..", "conf"),
+    rcfg = ref.load_config(os.path.join(os.path.dirname(__file__), "..", "jaxarrival", "conf"),
                            noise=typed.noise.model, dose_response=typed.dose_response.kind)
     rcfg["noise"]["scaled_distance"] = typed.noise.scaled_distance
     observers = np.stack([pop.x_m, pop.y_m, pop.residents], 1)

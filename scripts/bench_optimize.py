@@ -23,8 +23,8 @@ from _setup import load_setup  # noqa: E402  (imports jaxarrival before jax)
 import jax  # noqa: E402
 
 from jaxarrival.evaluate import make_batch_evaluator  # noqa: E402
-from jaxarrival.ga import make_ga  # noqa: E402
-from jaxarrival.optimize import _ga_params  # noqa: E402
+from jaxarrival.search.ga import make_ga  # noqa: E402
+from jaxarrival.search.driver import ga_params as _ga_params  # noqa: E402
 
 
 def _best_time(fn, repeats: int) -> float:

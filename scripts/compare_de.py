@@ -27,15 +27,15 @@ import jax.numpy as jnp
 import numpy as np
 from hydra import compose, initialize_config_dir
 
-from jaxarrival import ga as G
+from jaxarrival.search import ga as G
 from jaxarrival.config import typed_config
 from jaxarrival.evaluate import (
     make_batch_evaluator, normalised_from_control_points, straight_line_control_points,
 )
 from jaxarrival.model import build_model
-from jaxarrival.population import load_population
+from jaxarrival.populations import load_population
 
-CONF = pathlib.Path(__file__).resolve().parents[1] / "conf"
+CONF = pathlib.Path(__file__).resolve().parents[1] / "jaxarrival" / "conf"
 
 
 def make_de(evaluate, *, restarts: int, population_size: int, n_free: int, f: float = 0.5,
@@ -192,7 +192,7 @@ def main(argv=None) -> int:
         saved[f"awakenings_{name}"] = np.asarray(state.awakenings[jnp.arange(R), best_idx])
         saved[f"violation_{name}"] = np.asarray(state.violation[jnp.arange(R), best_idx])
         if name == "ga" and args.polish_steps > 0:
-            from jaxarrival.polish import make_polisher
+            from jaxarrival.search.polish import make_polisher
 
             t1 = time.perf_counter()
             polish = make_polisher(order, nodes, pop, model, steps=args.polish_steps,

@@ -16,14 +16,14 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-from jaxarrival.cli_common import compose_config, run_cli  # noqa: E402
-from jaxarrival.cli_evaluate import SUMMARY_HEADER, summary_lines  # noqa: E402
+from jaxarrival.cli.common import compose_config, run_cli  # noqa: E402
+from jaxarrival.cli.evaluate import SUMMARY_HEADER, summary_lines  # noqa: E402
 from jaxarrival.config import EvaluateConfig, check_model_config, typed_config  # noqa: E402
 from jaxarrival.evaluate import (  # noqa: E402
     as_observers, evaluate_trajectory, make_trajectory_evaluator, straight_line_control_points,
 )
 from jaxarrival.model import build_model  # noqa: E402
-from jaxarrival.population import load_population  # noqa: E402
+from jaxarrival.populations import load_population  # noqa: E402
 
 
 def main(argv: list[str]) -> int:

@@ -8,7 +8,7 @@ tests. The specification is ``shared/MODEL.md`` sections 1-9; the numbers come f
 
 API::
 
-    cfg = load_config("conf", noise="doc29", dose_response="fican1997")
+    cfg = load_config("jaxarrival/conf", noise="doc29", dose_response="fican1997")
     P = straight_line_control_points(cfg, order=6)          # (3, 7) metres
     out = evaluate(P, observers, cfg, nodes=201)            # observers: (N, 3) [x_m, y_m, residents]
     out["awakenings"], out["flight_time_s"], out["max_violation"], out["feasible"]
@@ -103,7 +103,7 @@ def _load_group(conf_dir: str, group: str, name: str) -> dict:
     return merged
 
 
-def load_config(conf_dir: str = "conf", noise: str = "doc29", dose_response: str = "fican1997") -> dict:
+def load_config(conf_dir: str = "jaxarrival/conf", noise: str = "doc29", dose_response: str = "fican1997") -> dict:
     """Read the YAML configuration into one nested dict.
 
     Args:

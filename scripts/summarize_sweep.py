@@ -20,7 +20,7 @@ from pathlib import Path
 
 import yaml
 
-from jaxarrival.cli_common import atomic_write_bytes, atomic_write_text
+from jaxarrival.io.atomic import atomic_write_bytes, atomic_write_text
 from jaxarrival.errors import InputError
 
 # The paper's results (its section V; MODEL.md section 12), on its own lost grids.
@@ -184,6 +184,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    from jaxarrival.cli_common import run_cli
+    from jaxarrival.cli.common import run_cli
 
     run_cli(main, sys.argv[1:])

@@ -24,7 +24,7 @@ jax.config.update("jax_enable_x64", True)
 
 TESTS_DIR = pathlib.Path(__file__).resolve().parent
 REPO = TESTS_DIR.parent
-CONF_DIR = REPO / "conf"
+CONF_DIR = REPO / "jaxarrival" / "conf"
 SCRIPTS_DIR = REPO / "scripts"
 
 # --------------------------------------------------------------------------------------------
@@ -52,15 +52,9 @@ CURVED_CP[2, 2:5] += [-300.0, 200.0, -100.0]
 
 def compose_typed(*overrides: str):
     """The typed, checked EvaluateConfig for the given Hydra overrides."""
-    from hydra import compose, initialize_config_dir
+    from jaxarrival.config import load_config
 
-    from jaxarrival.config import check_model_config, typed_config
-
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose("evaluate", overrides=list(overrides))
-    tc = typed_config(cfg)
-    check_model_config(tc)
-    return tc
+    return load_config("evaluate", overrides)[0]
 
 
 @functools.lru_cache(maxsize=None)
@@ -86,7 +80,7 @@ def model(model_for):
 @pytest.fixture(scope="session")
 def baseline():
     """The built-in uniform population map (1 728 observers)."""
-    from jaxarrival.population import builtin_map
+    from jaxarrival.populations import builtin_map
 
     return builtin_map("baseline")
 

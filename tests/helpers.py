@@ -2,23 +2,17 @@
 
 from __future__ import annotations
 
-import pathlib
-
 import numpy as np
-from hydra import compose, initialize_config_dir
 
-from jaxarrival.config import typed_config
+from jaxarrival.config import load_config
 from jaxarrival.model import build_model
-
-CONF = str(pathlib.Path(__file__).resolve().parents[1] / "conf")
 
 
 def small_model(order: int, nodes: int):
     """The default model at another order and number of nodes."""
-    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
-        cfg = compose("evaluate", overrides=[f"parameterization.order={order}",
-                                             f"parameterization.nodes={nodes}"])
-    return build_model(typed_config(cfg))
+    typed, _ = load_config("evaluate", [f"parameterization.order={order}",
+                                        f"parameterization.nodes={nodes}"])
+    return build_model(typed)
 
 
 def small_observers(n: int = 30, seed: int = 0) -> np.ndarray:

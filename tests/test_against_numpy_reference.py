@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from jaxarrival.evaluate import as_observers, evaluate_trajectory, make_trajectory_evaluator
-from jaxarrival.population import load_population
+from jaxarrival.populations import load_population
 
 NODES = 101
 ORDER = 6
@@ -43,7 +43,7 @@ def reference_config(nr, conf_dir, noise, dose, scaled):
 def observers(few_observers, feasible_cp):
     """47 map observers plus 16 close to the banked path's ground track (where the lateral
     attenuation and the bank matter most), (N, 3)."""
-    from jaxarrival.bernstein import basis_matrices
+    from jaxarrival.model.bernstein import basis_matrices
 
     _, value, first, _ = basis_matrices(ORDER, 9)
     r, r1 = feasible_cp @ value.T, feasible_cp @ first.T

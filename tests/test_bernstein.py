@@ -9,7 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxarrival.bernstein import basis_matrices, make_basis
+from jaxarrival.model.bernstein import basis_matrices, make_basis
 
 
 @pytest.mark.parametrize("order", [2, 3, 4, 6, 9])

@@ -8,7 +8,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxarrival.cost import CostOptions, DoseResponse, awakenings, percent_awakened
+from jaxarrival.model.cost import CostOptions, DoseResponse, awakenings, percent_awakened
 
 
 def test_fican1997_by_hand():

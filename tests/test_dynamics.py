@@ -10,9 +10,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxarrival.aircraft import configuration_index, node_configuration
-from jaxarrival.bernstein import make_basis
-from jaxarrival.dynamics import (
+from jaxarrival.model.aircraft import configuration_index, node_configuration
+from jaxarrival.model.bernstein import make_basis
+from jaxarrival.model.dynamics import (
     Constraints, NodeStates, make_node_grid, max_violation, node_states, states_finite, violations,
 )
 

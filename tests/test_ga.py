@@ -1,4 +1,4 @@
-"""Tests for jaxarrival.ga: feasibility rules, bounded operators, elitism, determinism, resume."""
+"""Tests for jaxarrival.search.ga: feasibility rules, bounded operators, elitism, determinism, resume."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from helpers import small_model, small_observers
-from jaxarrival import ga as G
+from jaxarrival.search import ga as G
 from jaxarrival.evaluate import (
     make_batch_evaluator, normalised_from_control_points, straight_line_control_points,
 )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import re
 from datetime import datetime
 from pathlib import Path
@@ -34,12 +35,24 @@ def test_joblib_launcher_runs_two_jobs_at_once(tmp_path, small_population):  # n
     seeds, spans = [], []
     for job in jobs:
         result = json.loads((job / "result.json").read_text())
-        assert result["feasible"] in (True, False) and result["awakenings"] > 0
+        assert isinstance(result["feasible"], bool) and math.isfinite(result["awakenings"])
         seeds.append(result["seed"])
         for name in ("trajectory.csv", "convergence.csv", "checkpoint.npz"):
             assert (job / name).is_file(), f"{job.name} lacks {name}"
         spans.append(_log_span(next(job.glob("*.log"))))
     assert seeds == [0, 1]
+    # the launcher changes nothing in a job's result: job 1 equals a plain run with seed 1
+    plain = tmp_path / "plain"
+    res = run_optimize(["optimizer.seed=1", *SMALL, "optimizer.generations=16", "figures=false",
+                        "population=file", f"population.path={small_population}",
+                        f"hydra.run.dir={plain}"], timeout=400)
+    assert res.returncode == 0, res.stdout + res.stderr
+    a = json.loads((jobs[1] / "result.json").read_text())
+    b = json.loads((plain / "result.json").read_text())
+    for r in (a, b):
+        for key in ("wall_time_s", "ga_time_s", "evals_per_s", "config"):
+            r.pop(key)
+    assert a == b
     # the two jobs ran at the same time (joblib's worker processes), not one after the other
     (a0, a1), (b0, b1) = spans
     assert a0 < b1 and b0 < a1, f"jobs did not overlap: {spans}"

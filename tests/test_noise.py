@@ -13,8 +13,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxarrival.dynamics import NodeStates
-from jaxarrival.noise import (
+from jaxarrival.model.dynamics import NodeStates
+from jaxarrival.model.noise import (
     NoiseOptions, Segments, lamax_db, make_segments, npd_level, segment_sel_levels, sel_db,
 )
 

@@ -3,7 +3,7 @@
 Each notebook is executed with nbclient in a fresh kernel of this interpreter (a ``python3``
 kernelspec written into a temporary JUPYTER_PATH, so no user kernelspec can stand in for it), with
 the small settings (``JAXARRIVAL_NOTEBOOK_SMALL=1``). Each notebook prints one last line,
-``NOTEBOOK_SUMMARY {json}`` (:func:`jaxarrival.notebook_support.summary_line`): the figures it
+``NOTEBOOK_SUMMARY {json}`` (``notebooks/_support.py: summary_line``): the figures it
 showed and the numbers it displayed, which the tests compare with the package's own.
 """
 
@@ -19,11 +19,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from jaxarrival import notebook_support as nbs
 from jaxarrival.errors import InputError
 
 REPO = Path(__file__).resolve().parent.parent
 NOTEBOOKS = REPO / "notebooks"
+sys.path.insert(0, str(NOTEBOOKS))
+import _support as nbs  # noqa: E402  (notebooks/_support.py, the notebooks' helpers)
 TOUR = NOTEBOOKS / "01_model_tour.ipynb"
 RESULTS = NOTEBOOKS / "02_results.ipynb"
 K = 41  # the notebooks' small setting
@@ -211,9 +212,9 @@ def test_model_tour_draws_every_figure(tour):
 def test_model_tour_numbers_come_from_the_package(tour, evaluator, feasible_cp):
     import jax.numpy as jnp
 
-    from jaxarrival.cost import percent_awakened
+    from jaxarrival.model.cost import percent_awakened
     from jaxarrival.evaluate import straight_line_control_points
-    from jaxarrival.population import builtin_map
+    from jaxarrival.populations import builtin_map
 
     nb, summary = tour
     model = evaluator[0]
@@ -272,7 +273,7 @@ def results_run(kernel_env, tmp_path_factory):
 def test_results_optimises_when_given_nothing(results_run, evaluator):
     import jax.numpy as jnp
 
-    from jaxarrival import plots
+    from jaxarrival import viz as plots
     from jaxarrival.evaluate import control_points_from_normalised
 
     out, nb, summary = results_run

@@ -13,7 +13,7 @@ _spec = importlib.util.spec_from_file_location("numpy_reference", _PATH)
 nr = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(nr)
 
-CONF = os.path.join(os.path.dirname(__file__), os.pardir, "conf")
+CONF = os.path.join(os.path.dirname(__file__), os.pardir, "jaxarrival", "conf")
 
 
 @pytest.fixture(scope="module")

@@ -18,11 +18,7 @@ from helpers import write_small_grid
 
 REPO = Path(__file__).resolve().parent.parent
 
-SMALL = [
-    "parameterization.order=4", "parameterization.nodes=21",
-    "optimizer.population_size=8", "optimizer.restarts=2", "optimizer.generations=12",
-    "optimizer.checkpoint_every=2", "optimizer.polish.steps=5", "optimizer.eval_chunk=2",
-]
+SMALL = ["optimizer=small"]  # jaxarrival/conf/optimizer/small.yaml
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""Tests for jaxarrival.plots: readers round-trip, every figure's titles / labels / aspect, PNGs."""
+"""Tests for jaxarrival.viz: readers round-trip, every figure's titles / labels / aspect, PNGs."""
 
 from __future__ import annotations
 
@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from jaxarrival import plots
+from jaxarrival import viz as plots
+from jaxarrival.viz import style
 from jaxarrival.errors import InputError
 
 NAMES = ["flaps up, gear up", "flaps 1", "flaps 5", "flaps 10", "flaps 20, gear down"]
@@ -164,26 +165,26 @@ def test_readers_reject_bad_files(tmp_path):
 
 def test_configuration_runs_join_and_colours():
     idx = np.array([0, 0, 1, 1, 1, 4])
-    assert plots._runs(idx) == [(0, 0, 3), (1, 2, 6), (4, 5, 6)]
+    assert style._runs(idx) == [(0, 0, 3), (1, 2, 6), (4, 5, 6)]
     assert [plots.configuration_colour(i) for i in range(5)] == ["red", "gold", "blue", "green", "black"]
     # indices are recovered from names when the index column is missing
     traj = {k: v for k, v in synthetic_trajectory().items() if k != "configuration_index"}
-    np.testing.assert_array_equal(plots._configuration_indices(traj, NAMES),
+    np.testing.assert_array_equal(style._configuration_indices(traj, NAMES),
                                   synthetic_trajectory()["configuration_index"])
 
 
 def test_grid_detection(run_dir):
     obs = plots.read_observers_csv(run_dir)
     meta = synthetic_result()["population"]
-    rows, cols, extent = plots._grid(obs, meta)
+    rows, cols, extent = style._grid(obs, meta)
     assert (rows, cols) == (ROWS, COLS)
     assert extent == pytest.approx((-60.0, 0.0, -5.0, 15.0))
     # without an extent it is rebuilt from the cell centres
-    assert plots._grid(obs, {"grid_shape": [ROWS, COLS]})[2] == pytest.approx(extent)
+    assert style._grid(obs, {"grid_shape": [ROWS, COLS]})[2] == pytest.approx(extent)
     # scrambled order is not drawn as a grid
     shuffled = {k: v[::-1] for k, v in obs.items()}
-    assert plots._grid(shuffled, meta) is None
-    assert plots._grid(obs, {"grid_shape": None}) is None
+    assert style._grid(shuffled, meta) is None
+    assert style._grid(obs, {"grid_shape": None}) is None
 
 
 # --------------------------------------------------------------------------------------------
@@ -351,7 +352,7 @@ def test_population_map(run_dir):
 
 
 def test_population_map_from_population():
-    from jaxarrival.population import builtin_map
+    from jaxarrival.populations import builtin_map
 
     fig = plots.population_map(builtin_map("case1"))
     (ax,) = map_axes(fig)
@@ -379,11 +380,18 @@ def test_save_run_figures(run_dir, tmp_path):
     assert all((out / n).exists() for n in names)
 
 
-def test_no_global_pyplot_state(run_dir):
-    import sys
+def test_no_global_pyplot_state(run_dir, tmp_path):
+    """The figures never go through pyplot: no pyplot figure, no rcParams or backend change."""
+    import matplotlib
+    import matplotlib.pyplot as plt
 
-    plots.ground_track_map(synthetic_trajectory(), synthetic_observers(), synthetic_result())
-    if "matplotlib.pyplot" in sys.modules:  # another test may have imported it; then no figures leak
-        import matplotlib.pyplot as plt
-
-        assert plt.get_fignums() == []
+    before = plt.get_fignums()
+    backend = matplotlib.get_backend()
+    rc = dict(matplotlib.rcParams)
+    figs = [plots.ground_track_map(synthetic_trajectory(), synthetic_observers(), synthetic_result()),
+            plots.profiles(synthetic_trajectory(), synthetic_result())]
+    plots.save_run_figures(run_dir, dpi=30, out_dir=tmp_path / "figs")
+    assert all(f.axes for f in figs)  # real figures were drawn...
+    assert plt.get_fignums() == before  # ...none of them through pyplot
+    assert matplotlib.get_backend() == backend
+    assert dict(matplotlib.rcParams) == rc

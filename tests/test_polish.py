@@ -1,4 +1,4 @@
-"""Tests for jaxarrival.polish: the differentiable objective and the never-worse, never-NaN polish."""
+"""Tests for jaxarrival.search.polish: the differentiable objective and the never-worse, never-NaN polish."""
 
 from __future__ import annotations
 
@@ -12,11 +12,11 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from helpers import small_model, small_observers
-from jaxarrival import ga as G
+from jaxarrival.search import ga as G
 from jaxarrival.evaluate import (
     make_batch_evaluator, normalised_from_control_points, straight_line_control_points,
 )
-from jaxarrival.polish import make_objective, make_polisher, smooth_violation
+from jaxarrival.search.polish import make_objective, make_polisher, smooth_violation
 
 ORDER, NODES, N_FREE = 4, 21, 9
 R = 4  # rows per polish call (one compiled shape for every test)

@@ -1,4 +1,4 @@
-"""Tests for jaxarrival.population: maps, CSV observers, config dispatch, search-box coverage."""
+"""Tests for jaxarrival.populations: maps, CSV observers, config dispatch, search-box coverage."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from omegaconf import OmegaConf
 
 from jaxarrival.errors import InputError
-from jaxarrival.population import (
+from jaxarrival.populations import (
     BUILTIN_MAPS,
     CoverageWarning,
     Population,
@@ -25,7 +25,7 @@ from jaxarrival.population import (
     warn_if_box_uncovered,
 )
 
-CONF = pathlib.Path(__file__).resolve().parents[1] / "conf" / "population"
+CONF = pathlib.Path(__file__).resolve().parents[1] / "jaxarrival" / "conf" / "population"
 DEFAULT_BOX = {"x_min_m": -75000.0, "x_max_m": 0.0, "y_min_m": -25000.0, "y_max_m": 25000.0}
 SYMBOLS = {".": 3000.0, "#": 6000.0, "o": 0.0}
 

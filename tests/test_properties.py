@@ -21,7 +21,7 @@ from jaxarrival.evaluate import (
     as_observers, control_points_from_normalised, evaluate_trajectory, make_batch_evaluator,
     make_trajectory_evaluator,
 )
-from jaxarrival.noise import NoiseOptions, Segments, lamax_db, sel_db
+from jaxarrival.model.noise import NoiseOptions, Segments, lamax_db, sel_db
 
 ORDER, NODES, BATCH = 4, 21, 6
 N_FREE = 3 * (ORDER - 1)

@@ -23,7 +23,7 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from jaxarrival.cost import CostOptions, DoseResponse, awakenings
+from jaxarrival.model.cost import CostOptions, DoseResponse, awakenings
 from jaxarrival.evaluate import (
     as_observers, control_points_from_normalised, evaluate_trajectory,
     make_batch_evaluator, make_trajectory_evaluator, normalised_from_control_points,
@@ -133,17 +133,17 @@ def awakenings_for(setup):
     The batch evaluator's per-trajectory body (evaluate.py's ``one``) with the observers passed in
     rather than compiled in, so that every random population reuses one compilation.
     """
-    from jaxarrival import evaluate as ev_mod
-    from jaxarrival.noise import sel_db
+    from jaxarrival.evaluate import kernel as ev_mod
+    from jaxarrival.model.noise import sel_db
 
     _, model, _, _ = setup
-    k = ev_mod._kernel(model, ORDER, NODES, jnp.float64)
+    k = ev_mod.make_kernel(model, ORDER, NODES, jnp.float64)
 
     @jax.jit
     def run(cp, x, y, r):
-        st_, viol, finite, seg = ev_mod._physics(k, cp)
+        st_, viol, finite, seg = ev_mod.physics(k, cp)
         sel = sel_db(seg, x, y, k.model.noise, model.noise_options)
-        return ev_mod._finish(k, st_, viol, finite, sel, r)[0]
+        return ev_mod.finish(k, st_, viol, finite, sel, r)[0]
 
     return lambda cp, x, y, r: float(run(*(jnp.asarray(a, jnp.float64) for a in (cp, x, y, r))))
 

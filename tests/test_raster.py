@@ -20,7 +20,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from jaxarrival.errors import InputError
-from jaxarrival.population import (
+from jaxarrival.populations import (
     Population,
     coverage_shortfall,
     load_population,
@@ -33,7 +33,7 @@ from jaxarrival.population import (
 )
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
-CONF = REPO / "conf" / "population"
+CONF = REPO / "jaxarrival" / "conf" / "population"
 
 # A 2 x 3 raster, lower-left corner (1000, 2000), 100 m cells; one NODATA and one empty cell.
 SMALL = """ncols 3
@@ -479,7 +479,7 @@ def test_plots_fall_back_to_scatter(raster_and_csv, feasible_cp):
     from matplotlib.collections import PathCollection
     from matplotlib.image import AxesImage
 
-    from jaxarrival import plots
+    from jaxarrival import viz as plots
 
     _, asc, _ = raster_and_csv
     pop = read_raster(asc, threshold_x_m=E0, threshold_y_m=N0, runway_heading_deg=HEADING)

@@ -33,9 +33,7 @@ from helpers import write_small_grid
 REPO = Path(__file__).resolve().parent.parent
 GENERATIONS = 60
 SMALL = [
-    "parameterization.order=4", "parameterization.nodes=21",
-    "optimizer.population_size=8", "optimizer.restarts=2", f"optimizer.generations={GENERATIONS}",
-    "optimizer.checkpoint_every=2", "optimizer.polish.enabled=false", "optimizer.eval_chunk=2",
+    "optimizer=small", f"optimizer.generations={GENERATIONS}", "optimizer.polish.enabled=false",
     "population=file", "population.path=grid.csv",
 ]
 # fields that measure the machine, not the result
@@ -280,7 +278,7 @@ def test_uninterrupted_run_files_parse_and_are_readable(uninterrupted):
     assert {"result.json", "checkpoint.npz", "convergence.csv", "trajectory_3d.png"} <= names
     assert _check_csv(full / "convergence.csv") == GENERATIONS * 2
     # written through temporary files, yet with the mode an ordinary open() gives (not 0600)
-    from jaxarrival.cli_common import default_file_mode
+    from jaxarrival.io.atomic import default_file_mode
 
     for name in ("result.json", "convergence.csv", "profiles.png"):
         assert (full / name).stat().st_mode & 0o777 == default_file_mode(), name
@@ -312,7 +310,7 @@ def test_result_feasibility_and_awakenings_are_the_float64_values(work, uninterr
     from jaxarrival.config import OptimizeConfig, typed_config
     from jaxarrival.evaluate import evaluate_trajectory
     from jaxarrival.model import build_model
-    from jaxarrival.population import read_csv
+    from jaxarrival.populations import read_csv
 
     r = json.loads((uninterrupted[0] / "result.json").read_text())
     typed = typed_config(r["config"], OptimizeConfig)
@@ -411,7 +409,7 @@ def test_multirun_unexpected_exception_recorded_in_error_txt(tmp_path, work):
     """A job that raises something other than bad input: error.txt too, the other jobs still run."""
     code = (
         "import json, sys\n"
-        "import jaxarrival.optimize as o\n"
+        "import jaxarrival.cli.optimize as o\n"
         "def fake(typed, out_dir, config_dict, resume_dir=None):\n"
         "    if typed.optimizer.seed == 1:\n"
         "        raise RuntimeError('boom in job\\nsecond line')\n"

@@ -20,12 +20,12 @@ import pytest
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
-from jaxarrival.cli_evaluate import read_trajectory
+from jaxarrival.cli.evaluate import read_trajectory
 from jaxarrival.config import (
     OptimizeConfig, check_model_config, check_optimizer_config, typed_config,
 )
 from jaxarrival.errors import InputError
-from jaxarrival.population import read_csv, read_map_text
+from jaxarrival.populations import read_csv, read_map_text
 
 REPO = Path(__file__).resolve().parent.parent
 NAN, INF = math.nan, math.inf
@@ -34,7 +34,7 @@ NAN, INF = math.nan, math.inf
 @pytest.fixture(scope="module")
 def composed():
     """The default optimize config as a plain dict (composed once)."""
-    with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
+    with initialize_config_dir(config_dir=str(REPO / "jaxarrival" / "conf"), version_base="1.3"):
         cfg = compose("config")
     return OmegaConf.to_container(cfg, resolve=True)
 

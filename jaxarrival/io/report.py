@@ -67,10 +67,10 @@ def trajectory_columns(rep, model) -> dict[str, np.ndarray]:
 def observer_columns(rep, pop, model) -> dict[str, Any]:
     """The noise at every observer of a report, one (N,) array per column of OBSERVER_COLUMNS.
 
-    Percent and number awakened come from :func:`jaxarrival.cost.percent_awakened` with the
+    Percent and number awakened come from :func:`jaxarrival.model.cost.percent_awakened` with the
     model's dose-response and indoor reduction.
     """
-    from jaxarrival.cost import percent_awakened
+    from jaxarrival.model.cost import percent_awakened
 
     sel = np.asarray(rep.sel_db, float)
     pct = np.asarray(percent_awakened(sel - model.cost_options.indoor_reduction_db, model.dose,

@@ -41,7 +41,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from jaxarrival.dynamics import NodeStates
+from jaxarrival.model.dynamics import NodeStates
 
 _LN10_OVER_10 = math.log(10.0) / 10.0
 _TEN_OVER_LN10 = 10.0 / math.log(10.0)

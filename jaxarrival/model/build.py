@@ -15,11 +15,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxarrival.aircraft import Aircraft
-from jaxarrival.atmosphere import Atmosphere
-from jaxarrival.cost import CostOptions, DoseResponse
-from jaxarrival.dynamics import Constraints, Scenario
-from jaxarrival.noise import NoiseOptions, NoiseParams, NPDTable
+from jaxarrival.model.aircraft import Aircraft
+from jaxarrival.model.atmosphere import Atmosphere
+from jaxarrival.model.cost import CostOptions, DoseResponse
+from jaxarrival.model.dynamics import Constraints, Scenario
+from jaxarrival.model.noise import NoiseOptions, NoiseParams, NPDTable
 from jaxarrival.units import FT_TO_M, KT_TO_MS, LBF_TO_N
 
 

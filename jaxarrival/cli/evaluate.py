@@ -20,14 +20,14 @@ from __future__ import annotations
 import json
 import logging
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
 
-from jaxarrival.cli_common import atomic_write_json, compose_config, run_cli
+from jaxarrival.cli.common import compose_config, run_cli
 from jaxarrival.errors import InputError
-from jaxarrival.report import trajectory_columns
+from jaxarrival.io.atomic import atomic_write_json
+from jaxarrival.io.report import trajectory_columns
 
 log = logging.getLogger("jaxarrival.evaluate")
 
@@ -79,15 +79,11 @@ def read_trajectory(path: str) -> np.ndarray:
 
 def report_dict(report, population, model, config: dict) -> dict:
     """The JSON report of one evaluated trajectory (see the README for the keys)."""
-    from jaxarrival.dynamics import VIOLATION_KINDS
+    from jaxarrival.model.feasibility import worst_by_kind
 
-    st, viol = report.states, report.violations
-    by_kind = {}
-    for kind in VIOLATION_KINDS:
-        v = np.asarray(getattr(viol, kind))
-        worst = float(np.max(v))
-        by_kind[kind] = None if worst == -math.inf else worst
-    # every column of trajectory.csv (jaxarrival.report), as lists
+    st = report.states
+    by_kind = worst_by_kind(report.violations)
+    # every column of trajectory.csv (jaxarrival.io.report), as lists
     histories = {k: np.asarray(v).tolist() for k, v in trajectory_columns(report, model).items()}
     return {
         "awakenings": report.awakenings,
@@ -143,9 +139,13 @@ def main(argv: list[str]) -> int:
         jax.config.update("jax_enable_x64", True)
     import jax.numpy as jnp
 
-    from jaxarrival.evaluate import as_observers, evaluate_trajectory, straight_line_control_points
+    from jaxarrival.evaluate import (
+        as_observers,
+        evaluate_trajectory,
+        straight_line_control_points,
+    )
     from jaxarrival.model import build_model
-    from jaxarrival.population import load_population, warn_if_box_uncovered
+    from jaxarrival.populations import load_population, warn_if_box_uncovered
 
     model = build_model(typed)
     pop = load_population(typed.population)

@@ -17,7 +17,7 @@ figures: true      # write the PNG figures
 hydra:
   callbacks:
     sweep_status:     # a sweep with a failed job ends with one line and exit status 2
-      _target_: jaxarrival.optimize.SweepStatus
+      _target_: jaxarrival.cli.sweep.SweepStatus
   run:
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${hydra:runtime.choices.population}_n${parameterization.order}
   sweep:

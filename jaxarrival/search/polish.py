@@ -20,26 +20,33 @@ max_violation <= tol and fewer awakenings). So the polish never returns a worse 
 point than it was given, and never NaN.
 
 The differentiable objective reuses the kernels of :func:`jaxarrival.evaluate.make_batch_evaluator`
-(``_kernel``, ``_physics``, ``sel_db``, ``awakenings_of``), so the model is the same; only the
+(``make_kernel``, ``physics``, ``sel_db``, ``awakenings_of``), so the model is the same; only the
 reductions differ (no max, no inf substitution on the differentiated path).
 """
 
 from __future__ import annotations
 
 from functools import partial
-from typing import Callable, NamedTuple, Optional
+from typing import Callable, NamedTuple
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 import optax
 
-from jaxarrival.dynamics import Violations, max_violation
-from jaxarrival.evaluate import (
-    Observers, _kernel, _physics, as_observers, awakenings_of, control_points_from_normalised,
-    make_batch_evaluator, sel_db, tile_observers,
+from jaxarrival.evaluate.batch import make_batch_evaluator
+from jaxarrival.evaluate.kernel import (
+    Observers,
+    as_observers,
+    control_points_from_normalised,
+    make_kernel,
+    physics,
+    tile_observers,
 )
-from jaxarrival.ga import FEASIBILITY_TOLERANCE, compare
+from jaxarrival.evaluate.sharding import replicated, shard_rows
+from jaxarrival.model.cost import awakenings as awakenings_of
+from jaxarrival.model.dynamics import Violations, max_violation
+from jaxarrival.model.feasibility import FEASIBILITY_TOLERANCE, compare
+from jaxarrival.model.noise import sel_db
 
 
 class Objective(NamedTuple):
@@ -69,7 +76,7 @@ def make_objective(order: int, nodes: int, observers, model, dtype=jnp.float32,
     Returns:
         ``objective(p (D,)) -> Objective``; not jitted, for use under jit/grad/vmap.
     """
-    k = _kernel(model, order, nodes, dtype)
+    k = make_kernel(model, order, nodes, dtype)
     obs = observers if isinstance(observers, Observers) else as_observers(observers, dtype)
     obs = Observers(*(jnp.asarray(a, dtype) for a in obs))
     tiles = tile_observers(obs, observer_tile)
@@ -84,7 +91,7 @@ def make_objective(order: int, nodes: int, observers, model, dtype=jnp.float32,
 
     def objective(p):
         cp = control_points_from_normalised(p, model, order)
-        st, viol, finite, seg = _physics(k, cp)
+        st, viol, finite, seg = physics(k, cp)
         j = jnp.sum(jax.lax.map(lambda t: tile_awakenings(seg, t), tuple(tiles)))
         ok = finite & jnp.isfinite(j)
         return Objective(awakenings=j, violations=viol, max_violation=max_violation(viol, ok),
@@ -183,35 +190,17 @@ def make_polisher(order: int, nodes: int, observers, model, *, steps: int = 200,
         better = compare(j, out.max_violation, best_j, best_v, tol)
         return jnp.where(better, p, best_p)
 
-    devs = list(devices) if devices is not None else jax.devices()
-    n_dev = len(devs)
-
     def local(p0, j_scale):
         return jax.vmap(polish_one)(p0, j_scale)
 
-    if n_dev > 1:
-        from jax.sharding import Mesh, PartitionSpec
-
-        mesh = Mesh(np.array(devs), ("pop",))
-        spec = PartitionSpec("pop")
-        body_fn = jax.shard_map(local, mesh=mesh, in_specs=(spec, spec), out_specs=spec)
-    else:
-        body_fn = local
-
-    home = jax.sharding.NamedSharding(jax.sharding.Mesh(np.array(devs), ("pop",)),
-                                      jax.sharding.PartitionSpec())
+    body_fn = shard_rows(local, devices)
+    home = replicated(devices)
 
     @partial(jax.jit, out_shardings=home)
     def run(p0):
-        r = p0.shape[0]
         j0, v0, _ = ev.evaluate(p0)
         j_scale = jnp.where(jnp.isfinite(j0) & (j0 > 0), j0, 1.0)
-        pad = (-r) % n_dev
-        pp, js = p0, j_scale
-        if pad:
-            pp = jnp.concatenate([p0, jnp.broadcast_to(p0[:1], (pad,) + p0.shape[1:])])
-            js = jnp.concatenate([j_scale, jnp.broadcast_to(j_scale[:1], (pad,))])
-        cand = body_fn(pp, js)[:r]
+        cand = body_fn(p0, j_scale)
         cand = jnp.where(jnp.isfinite(cand), jnp.clip(cand, 0.0, 1.0), p0)
         j1, v1, _ = ev.evaluate(cand)
         accept = compare(j1, v1, j0, v0, tol)

@@ -1,6 +1,6 @@
 """Glue for the notebooks in ``notebooks/``: settings from the environment, shown figures, results.
 
-Nothing here draws: every figure of the notebooks comes from :mod:`jaxarrival.plots` (and the
+Nothing here draws: every figure of the notebooks comes from :mod:`jaxarrival.viz` (and the
 sweep figure from ``scripts/summarize_sweep.py``). This module only
 
 * reads the notebooks' settings from environment variables (:func:`env_flag`, :func:`env_int`,
@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from jaxarrival.errors import InputError
-from jaxarrival.report import observer_columns, trajectory_columns
+from jaxarrival.io.report import observer_columns, trajectory_columns
 
 __all__ = [
     "FEASIBLE_EXAMPLE_CP",
@@ -210,7 +210,7 @@ def markdown_table(rows: Iterable[Mapping[str, Any]], columns: Sequence[tuple[st
 
 def report_trajectory(rep, model) -> dict[str, np.ndarray]:
     """The node histories of a report as a trajectory.csv-like dict (the columns plots reads);
-    see :func:`jaxarrival.report.trajectory_columns`."""
+    see :func:`jaxarrival.io.report.trajectory_columns`."""
     return trajectory_columns(rep, model)
 
 
@@ -218,7 +218,7 @@ def report_observers(rep, pop, model) -> dict[str, Any]:
     """The noise at the observers of a report as an observers.csv-like dict, with the map geometry.
 
     Returns:
-        :func:`jaxarrival.report.observer_columns` plus the population's name, grid_shape and
+        :func:`jaxarrival.io.report.observer_columns` plus the population's name, grid_shape and
         extent_m.
     """
     return {**observer_columns(rep, pop, model), "name": pop.name, "grid_shape": pop.grid_shape,
@@ -290,7 +290,7 @@ def load_run(run_dir: str | os.PathLike) -> dict[str, Any]:
     The missing ones are None (a failed job has only "error"). Observers carry the population's
     grid geometry from result.json, for the maps.
     """
-    from jaxarrival import plots
+    from jaxarrival import viz as plots
 
     run_dir = Path(run_dir)
     out: dict[str, Any] = {"path": run_dir, "result": None, "traj": None, "observers": None,

@@ -36,7 +36,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-FEASIBILITY_TOLERANCE = 1e-9
+from jaxarrival.evaluate.sharding import replicated
+from jaxarrival.model.feasibility import FEASIBILITY_TOLERANCE, clean, compare, ranking
 
 
 class GAParams(NamedTuple):
@@ -97,53 +98,6 @@ def ga_params(n_free: int, crossover_prob: float = 0.9, crossover_eta: float = 1
             raise ValueError(f"optimizer.{name}: must be >= 0, got {value!r}")
     return GAParams(*(jnp.asarray(v, dtype) for v in
                       (crossover_prob, crossover_eta, mutation_prob, mutation_eta)))
-
-
-# --------------------------------------------------------------------------------------------
-# Feasibility rules
-
-
-def _clean(a: jax.Array) -> jax.Array:
-    return jnp.where(jnp.isnan(a), jnp.inf, a)
-
-
-def compare(a_awak, a_viol, b_awak, b_viol, tol: float = FEASIBILITY_TOLERANCE) -> jax.Array:
-    """Whether a is strictly better than b by the feasibility rules (Deb 2000), elementwise.
-
-    Feasible (max_violation <= tol) beats infeasible; two infeasible compare by max_violation;
-    two feasible by awakenings. NaN counts as +inf. Ties are not better.
-
-    Args:
-        a_awak, a_viol, b_awak, b_viol: broadcastable arrays of awakenings and max_violation.
-
-    Returns:
-        bool array of the broadcast shape.
-    """
-    a_awak, a_viol, b_awak, b_viol = (_clean(jnp.asarray(x)) for x in (a_awak, a_viol, b_awak, b_viol))
-    a_ok, b_ok = a_viol <= tol, b_viol <= tol
-    return ((a_ok & ~b_ok)
-            | (a_ok & b_ok & (a_awak < b_awak))
-            | (~a_ok & ~b_ok & (a_viol < b_viol)))
-
-
-def _sort_keys(awak, viol, tol):
-    """(primary, secondary) keys whose lexicographic order is the feasibility-rule order."""
-    awak, viol = _clean(awak), _clean(viol)
-    ok = viol <= tol
-    return (~ok).astype(jnp.int32), jnp.where(ok, awak, viol)
-
-
-def ranking(awak: jax.Array, viol: jax.Array, tol: float = FEASIBILITY_TOLERANCE) -> jax.Array:
-    """Indices that sort the last axis best first by the feasibility rules (stable).
-
-    Args:
-        awak, viol: (..., P).
-
-    Returns:
-        (..., P) int32 indices, best first; ties keep their index order.
-    """
-    primary, secondary = _sort_keys(awak, viol, tol)
-    return jnp.lexsort((secondary, primary), axis=-1).astype(jnp.int32)
 
 
 def best_of(state: GAState, tol: float = FEASIBILITY_TOLERANCE) -> jax.Array:
@@ -284,7 +238,7 @@ def polynomial_mutation(key, x, prob, eta):
 
 def _metrics(awak, viol, tol) -> GAMetrics:
     """GAMetrics of (R, P) fitness arrays."""
-    awak, viol = _clean(awak), _clean(viol)
+    awak, viol = clean(awak), clean(viol)
     ok = viol <= tol
     feas = jnp.where(ok, awak, jnp.inf)
     n_ok = jnp.sum(ok, axis=-1)
@@ -390,14 +344,12 @@ def make_ga(evaluate, *, restarts: int, population_size: int, n_free: int, elite
 
     def evaluate_all(pop):  # (R, P, D) -> three (R, P)
         j, mv, tf = evaluate(pop.reshape(R * P, D))
-        return tuple(_clean(jnp.asarray(a, dtype).reshape(R, P)) for a in (j, mv, tf))
+        return tuple(clean(jnp.asarray(a, dtype).reshape(R, P)) for a in (j, mv, tf))
 
     # Inputs and outputs keep one fixed placement (replicated over the evaluator's devices, where
     # its shard_map works), so that a state coming back from a checkpoint (NumPy), from init or
     # from an earlier chunk never triggers a recompile.
-    devs = list(devices) if devices is not None else jax.devices()
-    home = jax.sharding.NamedSharding(jax.sharding.Mesh(np.array(devs), ("pop",)),
-                                      jax.sharding.PartitionSpec())
+    home = replicated(devices)
 
     def place(tree):
         return jax.tree.map(lambda a: jax.device_put(a, home), tree)

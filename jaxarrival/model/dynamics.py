@@ -12,9 +12,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxarrival.aircraft import Aircraft, node_configuration
-from jaxarrival.atmosphere import Atmosphere, tas_factor
-from jaxarrival.bernstein import BernsteinBasis
+from jaxarrival.model.aircraft import Aircraft, node_configuration
+from jaxarrival.model.atmosphere import Atmosphere, tas_factor
+from jaxarrival.model.bernstein import BernsteinBasis
 
 
 class Scenario(NamedTuple):

@@ -1,0 +1,92 @@
+"""The batched population evaluator the search calls: (P, D) -> three (P,), one jitted call."""
+
+from __future__ import annotations
+
+from typing import Callable, NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from jaxarrival.errors import InputError
+from jaxarrival.evaluate.kernel import (
+    Observers,
+    as_observers,
+    control_points_from_normalised,
+    finish,
+    make_kernel,
+    physics,
+    tile_observers,
+)
+from jaxarrival.evaluate.sharding import shard_rows
+from jaxarrival.model.build import Model
+from jaxarrival.model.noise import sel_db
+
+
+class BatchEvaluator(NamedTuple):
+    """A compiled population evaluator and what it was built for."""
+
+    evaluate: Callable  # p (P, 3(n-1)) -> (awakenings (P,), max_violation (P,), flight_time_s (P,))
+    order: int
+    nodes: int
+    n_free: int
+    dtype: object
+    to_control_points: Callable  # p (..., 3(n-1)) -> (..., 3, n+1) metres
+
+
+def make_batch_evaluator(order: int, nodes: int, observers, model: Model, dtype=jnp.float32,
+                         chunk: int = 2, observer_tile: int = 2048, devices=None) -> BatchEvaluator:
+    """Build the batched population evaluator once; every call is ONE jitted call.
+
+    The population axis is sharded over ``devices`` (default: every JAX device of the default
+    backend; on the CPU jaxarrival asks XLA for one device per core, see ``jaxarrival/__init__``),
+    and each device maps over its share ``chunk`` trajectories at a time and over the observers
+    ``observer_tile`` at a time, so that the (chunk, segments, tile) intermediates stay small.
+
+    Args:
+        order, nodes: n and K (static).
+        observers: Observers, Population, or (N, 3) array.
+        model: the model (its numbers are compiled in; build a new evaluator to change them).
+        dtype: float32 for the search, float64 for reporting.
+        chunk: trajectories per vectorised step on one device.
+        observer_tile: observers per step inside one trajectory (memory is bounded by
+            chunk x segments x tile whatever the number of observers).
+
+    Returns:
+        :class:`BatchEvaluator`. ``evaluate(p)`` takes any P >= 1 (padded internally to a multiple
+        of the device count); values outside [0, 1] are evaluated as given.
+    """
+    k = make_kernel(model, order, nodes, dtype)
+    obs = observers if isinstance(observers, Observers) else as_observers(observers, dtype)
+    obs = Observers(*(jnp.asarray(a, dtype) for a in obs))
+    opts = model.noise_options
+    n_free = 3 * (order - 1)
+
+    tiles_x, tiles_y, tiles_r = tile_observers(obs, observer_tile)
+
+    def one(p):
+        cp = control_points_from_normalised(p, model, order)
+        st, viol, finite, seg = physics(k, cp)
+        # observer tiles keep the (segments x tile) intermediates in cache
+        sel = jax.lax.map(lambda xy: sel_db(seg, xy[0], xy[1], k.model.noise, opts),
+                          (tiles_x, tiles_y))
+        return finish(k, st, viol, finite, sel.reshape(-1), tiles_r.reshape(-1))
+
+    def local(p):  # (P_local, n_free) on one device
+        return jax.lax.map(one, p, batch_size=min(chunk, p.shape[0]))
+
+    body = shard_rows(local, devices, n_out=3)
+
+    @jax.jit
+    def run(p):
+        return body(jnp.asarray(p, dtype))
+
+    def evaluate(p):
+        p = jnp.asarray(p, dtype)
+        if p.ndim != 2 or p.shape[1] != n_free:
+            raise InputError(f"p: expected shape (P, {n_free}) for order {order}, got {tuple(p.shape)}")
+        return run(p)
+
+    return BatchEvaluator(
+        evaluate=evaluate, order=order, nodes=nodes, n_free=n_free, dtype=dtype,
+        to_control_points=lambda p: control_points_from_normalised(jnp.asarray(p), model, order),
+    )

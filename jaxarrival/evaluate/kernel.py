@@ -1,0 +1,159 @@
+"""The trajectory kernel: control points -> node states -> violations -> noise segments.
+
+One trajectory and one observer tile at a time; :mod:`jaxarrival.evaluate.batch` and
+:mod:`jaxarrival.evaluate.single` map it over populations and observers, and the polish
+differentiates it.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from jaxarrival.errors import InputError
+from jaxarrival.model.bernstein import BernsteinBasis, make_basis
+from jaxarrival.model.build import Model
+from jaxarrival.model.cost import awakenings as awakenings_of
+from jaxarrival.model.dynamics import (
+    NodeGrid,
+    make_node_grid,
+    max_violation,
+    node_states,
+    states_finite,
+    violations,
+)
+from jaxarrival.model.noise import make_segments
+from jaxarrival.units import KT_TO_MS, LBF_TO_N
+
+
+class Observers(NamedTuple):
+    """Observers on the ground, runway frame."""
+
+    x_m: jax.Array        # (N,)
+    y_m: jax.Array        # (N,)
+    residents: jax.Array  # (N,)
+
+
+def as_observers(population, dtype=jnp.float32) -> Observers:
+    """Observers from anything with x_m, y_m, residents (a Population) or an (N, 3) array."""
+    if hasattr(population, "x_m"):
+        x, y, r = population.x_m, population.y_m, population.residents
+    else:
+        arr = np.asarray(population, dtype=np.float64)
+        if arr.ndim != 2 or arr.shape[1] != 3:
+            raise InputError(f"observers: expected an (N, 3) array of x_m, y_m, residents, "
+                             f"got shape {arr.shape}")
+        x, y, r = arr.T
+    return Observers(*(jnp.asarray(np.asarray(a, dtype=np.float64), dtype=dtype) for a in (x, y, r)))
+
+
+def straight_line_control_points(model: Model, order: int) -> np.ndarray:
+    """The default trajectory: control points evenly spaced on the line between the end points.
+
+    Returns:
+        (3, order+1) control points, metres. (It is infeasible: the straight line flies the whole
+        deceleration at one flight-path angle, which the thrust and alpha limits do not allow.)
+    """
+    ends = model.end_points_m
+    s = np.linspace(0.0, 1.0, order + 1)
+    return ends[:, :1] + (ends[:, 1:] - ends[:, :1]) * s
+
+
+class Kernel(NamedTuple):
+    """What a trajectory kernel is built from: the basis, the node grid, the model in its dtype."""
+
+    basis: BernsteinBasis
+    grid: NodeGrid
+    model: Model  # cast to the kernel's dtype
+
+
+def tile_observers(obs: Observers, tile: int) -> Observers:
+    """Observers cut into tiles of at most ``tile`` for memory-bounded maps over the observers.
+
+    Args:
+        obs: (N,) observers.
+        tile: most observers per tile (>= 1; more than N gives one tile of N).
+
+    Returns:
+        Observers of shape (T, t), T = ceil(N / tile) tiles of t = ceil(N / T) observers,
+        row-major in the original order. The padding repeats the first observer with no residents, so it adds nothing to awakenings;
+        ``.reshape(-1)[:N]`` of a per-tile result gives the per-observer result.
+    """
+    n_obs = int(obs.x_m.shape[0])
+    if int(tile) < 1:
+        raise InputError(f"observer_tile: must be at least 1, got {tile!r}")
+    n_tiles = -(-n_obs // min(int(tile), n_obs))
+    tile = -(-n_obs // n_tiles)  # tiles as even as can be: at most n_tiles - 1 padded observers
+    pad = n_tiles * tile - n_obs
+
+    def cut(a, fill):
+        return jnp.concatenate([a, jnp.broadcast_to(fill, (pad,))]).reshape(n_tiles, tile)
+
+    return Observers(cut(obs.x_m, obs.x_m[0]), cut(obs.y_m, obs.y_m[0]),
+                     cut(obs.residents, jnp.zeros((), obs.residents.dtype)))
+
+
+def make_kernel(model: Model, order: int, nodes: int, dtype) -> Kernel:
+    """The basis, node grid and model cast for one (order, K, dtype)."""
+    return Kernel(
+        basis=make_basis(order, nodes, dtype),
+        grid=make_node_grid(nodes, model.v_initial_kt, model.v_final_kt, model.v_min_kt,
+                            model.aircraft, KT_TO_MS, dtype),
+        model=model.cast(dtype),
+    )
+
+
+def physics(k: Kernel, control_points_m: jax.Array):
+    """Node states, signed violations, finiteness and noise segments of one trajectory (3, n+1) m."""
+    m = k.model
+    st = node_states(control_points_m, k.basis, k.grid, m.aircraft, m.atmosphere)
+    viol = violations(st, k.grid, m.aircraft, m.constraints)
+    finite = states_finite(st)
+    seg = make_segments(st, m.aircraft.engines, LBF_TO_N)
+    return st, viol, finite, seg
+
+
+def finish(k: Kernel, st, viol, finite, sel, residents):
+    """(awakenings, max_violation, flight_time) of one trajectory from its per-observer SEL (N,).
+
+    An unflyable or non-finite trajectory gets awakenings = max_violation = +inf, never NaN.
+    """
+    m = k.model
+    j = awakenings_of(sel, residents, m.dose, m.cost_options)
+    ok = finite & jnp.isfinite(j)
+    j = jnp.where(ok, j, jnp.inf)
+    mv = max_violation(viol, ok)
+    tf = jnp.where(jnp.isfinite(st.flight_time_s), st.flight_time_s, jnp.inf)
+    return j, mv, tf
+
+
+def control_points_from_normalised(p: jax.Array, model: Model, order: int) -> jax.Array:
+    """Free parameters in [0, 1] -> control points in metres, end points included.
+
+    Args:
+        p: (..., 3(n-1)) normalised free control points, coordinate-major:
+            [x_1..x_{n-1}, y_1..y_{n-1}, h_1..h_{n-1}].
+
+    Returns:
+        (..., 3, n+1) control points, metres: P = lo + (hi - lo) p inside, the scenario's end
+        points at i = 0 and i = n (paper eqs. 18-19).
+    """
+    n = order
+    lo = jnp.asarray(model.box.lo, p.dtype)[:, None]
+    hi = jnp.asarray(model.box.hi, p.dtype)[:, None]
+    ends = jnp.asarray(model.end_points_m, p.dtype)
+    inner = p.reshape(p.shape[:-1] + (3, n - 1))
+    inner = lo + (hi - lo) * inner
+    first = jnp.broadcast_to(ends[:, :1], inner.shape[:-1] + (1,))
+    last = jnp.broadcast_to(ends[:, 1:], inner.shape[:-1] + (1,))
+    return jnp.concatenate([first, inner, last], axis=-1)
+
+
+def normalised_from_control_points(control_points_m: np.ndarray, model: Model) -> np.ndarray:
+    """Inverse of :func:`control_points_from_normalised` for the free points: (3, n+1) -> (3(n-1),)."""
+    cp = np.asarray(control_points_m, dtype=np.float64)
+    inner = cp[:, 1:-1]
+    return ((inner - model.box.lo[:, None]) / (model.box.hi - model.box.lo)[:, None]).reshape(-1)

@@ -1,0 +1,48 @@
+"""Atomic files: a reader (or a killed run) never sees half a file.
+
+Every file of a run directory is written through a hidden temporary file in the same folder
+(``.<name>.<random>.tmp``), flushed and fsynced, given the mode ``open()`` would give it under the
+umask, and renamed over the target.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+
+def default_file_mode() -> int:
+    """The mode ``open()`` would give a new file under the current umask (mkstemp gives 0o600)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+def atomic_write_text(path: str | os.PathLike, text: str) -> None:
+    """Write a file through a temporary file in the same folder and a rename: never half-written."""
+    atomic_write_bytes(path, text.encode())
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
+    """:func:`atomic_write_text` for bytes (hidden ``.<name>.<random>.tmp``, fsync, rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, default_file_mode())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_json(path, data) -> None:
+    """JSON (non-finite floats as Infinity / -Infinity, which Python's json reads back)."""
+    atomic_write_text(path, json.dumps(data, indent=1) + "\n")

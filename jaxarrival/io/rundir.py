@@ -1,0 +1,397 @@
+"""The run directory: every file a run writes, each writer beside its reader.
+
+A run directory (written by ``python -m jaxarrival.optimize``, read by the figures, the notebooks
+and ``resume``) holds:
+
+* ``config.json``: the resolved configuration (population.path absolute), compared on resume.
+* ``checkpoint.npz``: the search state and the convergence rows after every chunk (no pickle).
+* ``convergence.csv``: generation, restart, best_feasible, median_feasible, feasible_share,
+  best_violation.
+* ``result.json``: awakenings, flight time, feasibility, the constraint report, the control
+  points, the population's name and geometry (``grid_shape`` [rows, cols] or null, ``cell_dx_m``,
+  ``cell_dy_m``, ``extent_m``), the scenario's end points, ``configuration_names`` (clean to
+  landing), per-restart results, versions and seed.
+* ``trajectory.csv``: one row per node (:data:`jaxarrival.io.report.TRAJECTORY_COLUMNS`).
+* ``observers.csv``: one row per observer (x_m, y_m, residents, sel_db, lamax_db,
+  percent_awakened, awakenings), row-major map order with the first row northernmost.
+
+Every file is written atomically (:mod:`jaxarrival.io.atomic`). Nothing here imports JAX at
+module level.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from jaxarrival.errors import InputError
+from jaxarrival.io.atomic import (
+    atomic_write_bytes,
+    atomic_write_json,
+    atomic_write_text,
+)
+from jaxarrival.io.report import (
+    OBSERVER_COLUMNS,
+    TRAJECTORY_COLUMNS,
+    observer_columns,
+    trajectory_columns,
+)
+from jaxarrival.parsing import parses_as_float
+
+CHECKPOINT = "checkpoint.npz"
+CONFIG_JSON = "config.json"
+RESULT_JSON = "result.json"
+TRAJECTORY_CSV = "trajectory.csv"
+OBSERVERS_CSV = "observers.csv"
+CONVERGENCE_CSV = "convergence.csv"
+CONVERGENCE_COLUMNS = ("generation", "restart", "best_feasible", "median_feasible",
+                       "feasible_share", "best_violation")
+
+
+def csv_text(header, rows) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    w.writerows(rows)
+    return buf.getvalue()
+
+
+def fmt(x) -> str:
+    if isinstance(x, str):
+        return x
+    x = float(x)
+    return repr(x) if math.isfinite(x) else ("inf" if x > 0 else "-inf")
+
+
+def save_checkpoint(path: Path, state, conv: np.ndarray) -> None:
+    """GA state and convergence rows as an .npz (no pickle), written atomically."""
+    arrays = {name: np.asarray(getattr(state, name)) for name in state._fields}
+    arrays["convergence"] = conv
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def load_checkpoint(path: Path, state_cls):
+    """Read a checkpoint written by :func:`save_checkpoint` (``allow_pickle=False``)."""
+    import jax.numpy as jnp
+
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            state = state_cls(**{name: jnp.asarray(data[name]) for name in state_cls._fields})
+            conv = np.array(data["convergence"])
+    except (OSError, KeyError, ValueError) as err:
+        raise InputError(f"resume: cannot read {path}: {err}") from None
+    return state, conv
+
+
+def config_for_compare(cfg: dict) -> dict:
+    out = {k: v for k, v in cfg.items() if k not in ("hydra", "resume")}
+    return json.loads(json.dumps(out))
+
+
+def first_difference(a, b, prefix="") -> str | None:
+    if isinstance(a, dict) and isinstance(b, dict):
+        for k in sorted(set(a) | set(b)):
+            d = first_difference(a.get(k), b.get(k), f"{prefix}.{k}" if prefix else str(k))
+            if d:
+                return d
+        return None
+    return None if a == b else f"{prefix} ({b!r} in the run, {a!r} now)"
+
+
+def run_config(config_dict: dict, population_path: str | None) -> dict:
+    """What ``config.json`` records and ``resume`` compares: the config less hydra and resume.
+
+    The population file is recorded by its absolute path, not the path as given: a resume from
+    another working directory with the same relative path must not read another file unnoticed.
+    """
+    cfg = config_for_compare(config_dict)
+    if population_path is not None and isinstance(cfg.get("population"), dict):
+        cfg["population"]["path"] = str(population_path)
+    return cfg
+
+
+def write_config(out_dir: Path, cfg: dict) -> None:
+    """Write ``config.json`` (see :func:`run_config`)."""
+    atomic_write_json(out_dir / CONFIG_JSON, cfg)
+
+
+def check_resume(resume_dir: Path, cfg: dict) -> None:
+    """Refuse, in one line, to resume a directory that holds no run or a run of another config.
+
+    Raises:
+        InputError: naming the directory and the first setting that differs.
+    """
+    saved_path = resume_dir / CONFIG_JSON
+    if not (resume_dir / CHECKPOINT).is_file() or not saved_path.is_file():
+        raise InputError(f"resume: {resume_dir} holds no run (no {CHECKPOINT} and {CONFIG_JSON})")
+    saved = json.loads(saved_path.read_text())
+    diff = first_difference(cfg, saved)
+    if diff:
+        raise InputError(f"resume: {resume_dir} holds a run of another config: {diff}")
+
+
+def remove_stale_temporaries(out_dir: Path) -> None:
+    """Delete the temporary files (``.<name>*.tmp``) that a killed run left behind."""
+    for tmp in out_dir.glob(".*.tmp"):
+        if tmp.is_file():
+            tmp.unlink(missing_ok=True)
+
+
+def check_writable(out_dir: Path) -> None:
+    """Fail before the long run if the output directory cannot be written."""
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        probe = out_dir / ".write-test.tmp"
+        probe.write_text("ok")
+        probe.unlink()
+    except OSError as err:
+        raise InputError(f"output directory {out_dir}: cannot be written ({err.strerror or err})") from None
+
+
+def convergence_rows(start_gen: int, metrics) -> np.ndarray:
+    best = np.asarray(metrics.best_feasible)       # (G, R)
+    med = np.asarray(metrics.median_feasible)
+    share = np.asarray(metrics.feasible_share)
+    viol = np.asarray(metrics.best_violation)
+    g, r = best.shape
+    gens = np.repeat(np.arange(start_gen + 1, start_gen + g + 1), r)
+    rest = np.tile(np.arange(r), g)
+    return np.stack([gens, rest, best.reshape(-1), med.reshape(-1), share.reshape(-1),
+                     viol.reshape(-1)], axis=1).astype(np.float64)
+
+
+def write_convergence(path: Path, conv: np.ndarray) -> None:
+    rows = [[str(int(r[0])), str(int(r[1]))] + [fmt(v) for v in r[2:]] for r in conv]
+    atomic_write_text(path, csv_text(CONVERGENCE_COLUMNS, rows))
+
+
+def result_dict(typed, config_dict: dict, model, pop, search, wall_s: float) -> dict:
+    """The content of ``result.json``.
+
+    Args:
+        typed: the validated :class:`jaxarrival.config.OptimizeConfig`.
+        config_dict: the resolved configuration as given (recorded as ``config``).
+        model: the :class:`jaxarrival.model.Model`.
+        pop: the :class:`jaxarrival.populations.Population`.
+        search: the :class:`jaxarrival.search.driver.SearchResult`.
+        wall_s: wall time of the whole run, s.
+    """
+    import jax
+
+    import jaxarrival
+    from jaxarrival.model.feasibility import worst_by_kind
+
+    finalists, best_r = search.finalists, search.best_restart
+    rep = finalists[best_r]["report"]
+    p_best = search.points[best_r]
+    feas_j = [f["awakenings"] for f in finalists if f["feasible"]]
+    polish_gain, evals, ga_seconds = search.polish_gain, search.evaluations, search.search_seconds
+    gens_here, per_gen, search_j = search.generations_here, search.per_generation, search.search_objective
+    wall = wall_s
+    cp = rep.control_points_m
+    restarts_j = [f["awakenings"] for f in finalists]
+    stats = {}
+    if feas_j:
+        stats = {"best": float(np.min(feas_j)), "median": float(np.median(feas_j)),
+                 "worst": float(np.max(feas_j))}
+    return {
+        "awakenings": rep.awakenings,
+        "flight_time_s": rep.flight_time_s,
+        "feasible": rep.feasible,
+        "max_violation": rep.max_violation,
+        "constraint_report": worst_by_kind(rep.violations),
+        "control_points_m": {k: cp[i].tolist() for i, k in enumerate(("x_m", "y_m", "h_m"))},
+        "control_points_normalised": np.asarray(p_best, float).tolist(),
+        "restarts": {
+            "best_restart": best_r,
+            "awakenings": restarts_j,
+            "feasible": [f["feasible"] for f in finalists],
+            "flight_time_s": [f["flight_time_s"] for f in finalists],
+            "max_violation": [f["max_violation"] for f in finalists],
+            "feasible_stats": stats,
+        },
+        "polish_gain": np.asarray(polish_gain, float).tolist(),
+        "search_awakenings_float32": search_j,
+        "evaluations": int(evals),
+        "wall_time_s": wall,
+        "ga_time_s": ga_seconds,
+        "evals_per_s": (gens_here * per_gen / ga_seconds) if ga_seconds > 0 and gens_here else None,
+        "population": {
+            "name": pop.name, "path": typed.population.path,
+            "observers": int(len(pop.x_m)), "residents": float(np.sum(pop.residents)),
+            "grid_shape": list(pop.grid_shape) if pop.grid_shape else None,
+            "cell_dx_m": getattr(typed.population, "cell_dx_m", None),
+            "cell_dy_m": getattr(typed.population, "cell_dy_m", None),
+            "extent_m": list(pop.extent_m),
+        },
+        "scenario": {
+            "initial": dict(zip(("x_m", "y_m", "h_m"), model.end_points_m[:, 0].tolist())),
+            "final": dict(zip(("x_m", "y_m", "h_m"), model.end_points_m[:, 1].tolist())),
+        },
+        "configuration_names": list(model.configuration_names),
+        "versions": {"jaxarrival": jaxarrival.__version__, "jax": jax.__version__,
+                     "backend": jax.default_backend(), "devices": len(jax.devices())},
+        "seed": typed.optimizer.seed,
+        "config": config_dict,
+    }
+
+
+def write_result(out_dir: Path, result: dict) -> None:
+    """Write ``result.json`` (non-finite floats as Infinity, which Python's json reads back)."""
+    atomic_write_json(out_dir / RESULT_JSON, result)
+
+
+def write_trajectory_csv(path: Path, rep, model) -> None:
+    cols = trajectory_columns(rep, model)
+    text = {"configuration", "configuration_index"}
+    rows = [[str(cols[c][k]) if c in text else fmt(cols[c][k]) for c in TRAJECTORY_COLUMNS]
+            for k in range(len(cols["t_s"]))]
+    atomic_write_text(path, csv_text(TRAJECTORY_COLUMNS, rows))
+
+
+def write_observers_csv(path: Path, rep, pop, model) -> None:
+    cols = observer_columns(rep, pop, model)
+    rows = [[fmt(v) for v in r] for r in zip(*(cols[c] for c in OBSERVER_COLUMNS))]
+    atomic_write_text(path, csv_text(OBSERVER_COLUMNS, rows))
+
+
+
+# --------------------------------------------------------------------------------------------
+# Readers
+
+_INT_COLUMNS = frozenset({"configuration_index", "generation", "restart"})
+_TRAJECTORY_REQUIRED = ("x_m", "y_m", "h_m")
+_OBSERVERS_REQUIRED = ("x_m", "y_m", "residents")
+_CONVERGENCE_REQUIRED = ("generation", "restart", "best_feasible")
+
+
+# --------------------------------------------------------------------------------------------
+# Readers
+
+
+def _read_csv_columns(path: str | os.PathLike, required: Sequence[str], what: str) -> dict[str, np.ndarray]:
+    """A CSV with a header row -> {column: array}.
+
+    A column whose every value parses as a float becomes a float64 array ('inf', '-inf' and 'nan'
+    included); the integer columns (configuration_index, generation, restart) become int64; any
+    other column stays a str array.
+    """
+    path = Path(path)
+    try:
+        with path.open(newline="", encoding="utf-8") as fh:
+            rows = list(csv.reader(fh))
+    except OSError as err:
+        raise InputError(f"{what} {path}: cannot read ({err.strerror or err})") from None
+    if not rows or not rows[0]:
+        raise InputError(f"{what} {path}: empty file, expected a header row")
+    header = [h.strip() for h in rows[0]]
+    if len(set(header)) != len(header):
+        raise InputError(f"{what} {path}: repeated column in header {header}")
+    missing = [c for c in required if c not in header]
+    if missing:
+        raise InputError(f"{what} {path}: missing column(s) {missing} (header: {header})")
+    body = [r for r in rows[1:] if r and any(cell.strip() for cell in r)]
+    for i, r in enumerate(body):
+        if len(r) != len(header):
+            raise InputError(f"{what} {path}: data row {i + 1} has {len(r)} values, header has {len(header)}")
+    out: dict[str, np.ndarray] = {}
+    for j, name in enumerate(header):
+        cells = [r[j].strip() for r in body]
+        try:
+            values = np.array([float(c) for c in cells], dtype=np.float64)
+        except ValueError:
+            if name in _INT_COLUMNS or name in required:
+                bad = next(c for c in cells if not parses_as_float(c))
+                raise InputError(f"{what} {path}: column {name} holds a non-number {bad!r}") from None
+            out[name] = np.array(cells, dtype=str)
+            continue
+        if name in _INT_COLUMNS:
+            if not np.all(np.isfinite(values)) or np.any(values != np.round(values)):
+                raise InputError(f"{what} {path}: column {name} must hold integers")
+            values = values.astype(np.int64)
+        out[name] = values
+    return out
+
+
+
+
+def read_trajectory_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """Read a run's ``trajectory.csv``.
+
+    Args:
+        path: the file, or a run directory holding it.
+
+    Returns:
+        {column: (K,) array}: float64 for the numeric columns, int64 ``configuration_index``,
+        str ``configuration``.
+
+    Raises:
+        InputError: unreadable file, missing x_m / y_m / h_m, ragged rows.
+    """
+    path = Path(path)
+    if path.is_dir():
+        path = path / TRAJECTORY_CSV
+    traj = _read_csv_columns(path, _TRAJECTORY_REQUIRED, "trajectory")
+    if "configuration" in traj:
+        traj["configuration"] = traj["configuration"].astype(str)
+    return traj
+
+
+def read_observers_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """Read a run's ``observers.csv``.
+
+    Args:
+        path: the file, or a run directory holding it.
+
+    Returns:
+        {column: (N,) float64 array}: x_m, y_m, residents, and sel_db, lamax_db,
+        percent_awakened, awakenings where present; rows in the file's (row-major map) order.
+    """
+    path = Path(path)
+    if path.is_dir():
+        path = path / OBSERVERS_CSV
+    return _read_csv_columns(path, _OBSERVERS_REQUIRED, "observers")
+
+
+def read_convergence_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """Read a run's ``convergence.csv``.
+
+    Args:
+        path: the file, or a run directory holding it.
+
+    Returns:
+        {column: (G*R,) array}: int64 generation and restart, float64 best_feasible ('inf' while a
+        restart has no feasible individual), median_feasible, feasible_share, best_violation.
+    """
+    path = Path(path)
+    if path.is_dir():
+        path = path / CONVERGENCE_CSV
+    return _read_csv_columns(path, _CONVERGENCE_REQUIRED, "convergence")
+
+
+def read_result(path: str | os.PathLike) -> dict[str, Any]:
+    """Read a run's ``result.json`` (the file, or a run directory holding it) as a dict."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / RESULT_JSON
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as err:
+        raise InputError(f"result {path}: cannot read ({err.strerror or err})") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise InputError(f"result {path}: not valid JSON ({err.msg}, line {err.lineno})") from None
+    if not isinstance(data, dict):
+        raise InputError(f"result {path}: expected a JSON object, got {type(data).__name__}")
+    return data

@@ -1,0 +1,118 @@
+"""The population type and the small validators and file helpers every reader shares."""
+
+from __future__ import annotations
+
+import math
+import os
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from jaxarrival.errors import InputError
+
+_MISSING = "???"  # omegaconf's mark for a mandatory value nobody set
+
+
+class Population(NamedTuple):
+    """Observers in the runway frame and the residents each one stands for.
+
+    Attributes:
+        x_m: (N,) observer x in the runway frame, metres, float64.
+        y_m: (N,) observer y in the runway frame, metres, float64.
+        residents: (N,) residents per observer, >= 0, float64.
+        extent_m: (x_min, x_max, y_min, y_max) of the area the population covers, metres: the
+            outer cell edges for a map, the observers' bounding box for a CSV, the bounding box
+            of the whole raster's outer corners in the runway frame for a raster.
+        name: where it came from: the built-in map's name or the file path.
+        grid_shape: (rows, cols) for a map, with the observers in row-major order, first row
+            northernmost; None for a CSV and for a raster.
+    """
+
+    x_m: np.ndarray  # (N,) metres, float64
+    y_m: np.ndarray  # (N,) metres, float64
+    residents: np.ndarray  # (N,) >= 0, float64
+    extent_m: tuple[float, float, float, float]  # (x_min, x_max, y_min, y_max), metres
+    name: str
+    grid_shape: tuple[int, int] | None  # (rows, cols) for maps, None for CSV and rasters
+
+
+# --------------------------------------------------------------------------------------------
+# Small validators
+
+
+def _number(value: Any, setting: str) -> float:
+    """``value`` as a finite float, or InputError naming ``setting``."""
+    if isinstance(value, bool) or value is None:
+        raise InputError(f"{setting}: expected a finite number, got {value!r}")
+    try:
+        result = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{setting}: expected a finite number, got {value!r}") from None
+    if not math.isfinite(result):
+        raise InputError(f"{setting}: expected a finite number, got {value!r}")
+    return result
+
+
+def _positive(value: Any, setting: str) -> float:
+    result = _number(value, setting)
+    if result <= 0.0:
+        raise InputError(f"{setting}: cell size must be positive, got {value!r}")
+    return result
+
+
+def _check_total(residents: np.ndarray, where: str) -> None:
+    if not float(np.sum(residents)) > 0.0:
+        raise InputError(f"{where}: zero residents in total; the cost would be zero for every trajectory")
+
+
+def _km(distance_m: float) -> str:
+    """A distance for a message: '12.5 km', or metres when it would round to 0.0 km."""
+    if abs(distance_m) >= 50.0 or distance_m == 0.0:
+        return f"{distance_m / 1000.0:.1f} km"
+    return f"{distance_m:.1f} m"
+
+
+def _file_error(err: OSError, path: str | os.PathLike, what: str) -> InputError:
+    """The one-line InputError for a file that cannot be opened."""
+    shown = os.fspath(path)
+    if isinstance(err, FileNotFoundError):
+        return InputError(f"{what} file {shown!r} not found (looked for {os.path.abspath(shown)})")
+    if isinstance(err, IsADirectoryError):
+        return InputError(f"{what} file {shown!r} is a directory, not a file")
+    return InputError(f"{what} file {shown!r} cannot be read ({err.strerror})")
+
+
+def _read_text(path: str | os.PathLike, what: str) -> str:
+    """The text of ``path`` (UTF-8, BOM allowed), or InputError naming the file."""
+    shown = os.fspath(path)
+    try:
+        with open(path, encoding="utf-8-sig", newline="") as handle:
+            return handle.read()
+    except UnicodeDecodeError as err:
+        raise InputError(f"{what} file {shown!r} is not UTF-8 text (byte {err.start})") from None
+    except OSError as err:
+        raise _file_error(err, path, what) from None
+
+
+def _read_head(path: str | os.PathLike, what: str) -> bytes:
+    """The first four bytes of ``path`` (to tell a TIFF by its signature), or InputError."""
+    try:
+        with open(path, "rb") as handle:
+            return handle.read(4)
+    except OSError as err:
+        raise _file_error(err, path, what) from None
+
+
+# --------------------------------------------------------------------------------------------
+# Rasters
+
+_ASC_KEYS: tuple[str, ...] = (
+    "ncols", "nrows", "xllcorner", "xllcenter", "yllcorner", "yllcenter", "cellsize", "dx", "dy",
+    "nodata_value",
+)
+_TIFF_MAGIC: tuple[bytes, ...] = (b"II*\x00", b"MM\x00*", b"II+\x00", b"MM\x00+")  # TIFF, BigTIFF
+_RUNWAY_HELP: dict[str, str] = {
+    "threshold_x_m": "the threshold's easting in the raster's coordinates, metres",
+    "threshold_y_m": "the threshold's northing in the raster's coordinates, metres",
+    "runway_heading_deg": "the landing direction, degrees clockwise from grid north",
+}

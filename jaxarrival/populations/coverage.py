@@ -1,0 +1,89 @@
+"""Whether the population covers the search box with the configured margin (MODEL.md section 10)."""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Mapping
+
+from jaxarrival.errors import InputError
+from jaxarrival.populations.base import Population, _km, _number
+
+_BOX_KEYS: tuple[str, ...] = ("x_min_m", "x_max_m", "y_min_m", "y_max_m")
+_SIDES: tuple[str, ...] = ("west", "east", "south", "north")
+_SHORTFALL_TOL_M = 1e-6  # below this a shortfall is round-off, not a gap in the map
+
+
+class CoverageWarning(UserWarning):
+    """The population does not cover the search box with the configured margin (MODEL.md §10)."""
+
+
+# --------------------------------------------------------------------------------------------
+# Coverage of the search box
+
+
+def coverage_shortfall(pop: Population, box: Mapping[str, float], margin_m: float) -> dict[str, float]:
+    """How far the search box reaches beyond the population's extent shrunk by a margin.
+
+    MODEL.md section 10: on a map that does not cover the box with room to spare, the
+    optimiser flies round the edge of the map, where nobody lives.
+
+    Args:
+        pop: the population; its ``extent_m`` is used.
+        box: the search box in metres, keys ``x_min_m``, ``x_max_m``, ``y_min_m``, ``y_max_m``
+            (other keys, e.g. ``h_min_m``, are ignored).
+        margin_m: room to spare on every side, metres, >= 0.
+
+    Returns:
+        ``{side: metres}`` for each side (``west``, ``east``, ``south``, ``north``, in that
+        order) where the box reaches beyond ``extent`` shrunk by ``margin_m``; sides with no
+        shortfall (or one below 1e-6 m, round-off) are left out, so ``{}`` means covered.
+
+    Raises:
+        InputError: a missing or non-finite box bound, min above max, or a negative margin.
+    """
+    margin = _number(margin_m, "population.margin_m")
+    if margin < 0.0:
+        raise InputError(f"population.margin_m: must be >= 0, got {margin_m!r}")
+    if not isinstance(box, Mapping):
+        raise InputError(f"box: expected a mapping with {', '.join(_BOX_KEYS)}, got {type(box).__name__}")
+    bounds = {}
+    for key in _BOX_KEYS:
+        if key not in box:
+            raise InputError(f"box.{key}: missing (need {', '.join(_BOX_KEYS)})")
+        bounds[key] = _number(box[key], f"box.{key}")
+    for axis in ("x", "y"):
+        if bounds[f"{axis}_min_m"] > bounds[f"{axis}_max_m"]:
+            raise InputError(
+                f"box.{axis}_min_m: {bounds[f'{axis}_min_m']!r} is above "
+                f"box.{axis}_max_m {bounds[f'{axis}_max_m']!r}"
+            )
+    x_min, x_max, y_min, y_max = pop.extent_m
+    reach = {
+        "west": (x_min + margin) - bounds["x_min_m"],
+        "east": bounds["x_max_m"] - (x_max - margin),
+        "south": (y_min + margin) - bounds["y_min_m"],
+        "north": bounds["y_max_m"] - (y_max - margin),
+    }
+    return {side: float(reach[side]) for side in _SIDES if reach[side] > _SHORTFALL_TOL_M}
+
+
+def warn_if_box_uncovered(pop: Population, box: Mapping[str, float], margin_m: float) -> None:
+    """Warn (:class:`CoverageWarning`), one warning per side, where the box is not covered.
+
+    Args:
+        pop: the population.
+        box: the search box, as in :func:`coverage_shortfall`.
+        margin_m: room to spare on every side, metres.
+
+    Raises:
+        InputError: as :func:`coverage_shortfall`.
+    """
+    for side, distance_m in coverage_shortfall(pop, box, margin_m).items():
+        warnings.warn(
+            f"population {pop.name!r} does not cover the search box "
+            f"with the {_km(float(margin_m))} margin: "
+            f"the box reaches {_km(distance_m)} beyond it on the {side} side; "
+            "the optimiser may route round the edge of the map (MODEL.md section 10)",
+            CoverageWarning,
+            stacklevel=2,
+        )

@@ -1,0 +1,63 @@
+"""The strategy interface every search strategy implements (STYLE.md, Strategies).
+
+A strategy is a :class:`Strategy` of pure functions over a NamedTuple state, with explicit keys:
+
+- ``init(key, seeds=None) -> state``: a fresh state; ``seeds`` (S, D) are points the first
+  candidates should contain (e.g. the straight line), or None.
+- ``ask(key, state) -> (candidates, state)``: candidates (R, P, D) in the normalised box [0, 1]^D,
+  R restarts side by side, P candidates each; they are evaluated exactly as returned.
+- ``tell(state, candidates, fitness) -> state``: ``fitness`` is a :class:`Fitness` of (R, P)
+  arrays for those candidates.
+- ``best(state) -> Elite``: each restart's best point so far by the feasibility rules.
+- ``metrics(state) -> Metrics``: per-restart progress figures of the last generation.
+
+The driver (``jaxarrival.search.driver``) fuses ask -> evaluate -> tell in one ``lax.scan`` per
+chunk; a strategy never sees the evaluator. Structural settings (R, P, D) are static Python
+values captured when the strategy is built; numeric settings are arrays in the state or closure.
+"""
+
+from __future__ import annotations
+
+from typing import Callable, NamedTuple
+
+import jax
+
+
+class Fitness(NamedTuple):
+    """What the evaluator returns for a batch of candidates, reshaped to (R, P)."""
+
+    objective: jax.Array    # (R, P) awakenings (or the scalarised objective); +inf: not computable
+    violation: jax.Array    # (R, P) max_violation (<= tol: feasible; +inf: not computable)
+    flight_time: jax.Array  # (R, P) seconds
+
+
+class Elite(NamedTuple):
+    """Each restart's best point so far."""
+
+    x: jax.Array            # (R, D) normalised free control points
+    objective: jax.Array    # (R,)
+    violation: jax.Array    # (R,)
+    flight_time: jax.Array  # (R,)
+
+
+class Metrics(NamedTuple):
+    """Per restart, after a tell (a leading axis G when stacked over a chunk of generations)."""
+
+    best_feasible: jax.Array    # (R,) lowest objective among feasible points so far; inf if none
+    median_feasible: jax.Array  # (R,) median objective of the last generation's feasible points
+    feasible_share: jax.Array   # (R,) share of the last generation that is feasible
+    best_violation: jax.Array   # (R,) lowest max_violation seen so far
+
+
+class Strategy(NamedTuple):
+    """A search strategy: pure functions and its static sizes."""
+
+    name: str
+    init: Callable     # (key, seeds=None) -> state
+    ask: Callable      # (key, state) -> (candidates (R, P, D), state)
+    tell: Callable     # (state, candidates (R, P, D), Fitness of (R, P)) -> state
+    best: Callable     # state -> Elite
+    metrics: Callable  # state -> Metrics
+    restarts: int          # R
+    population_size: int   # P
+    n_free: int            # D

@@ -1,0 +1,218 @@
+"""Maps in the runway frame: the ground track over the residents, SEL / LAmax maps, the population."""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from mpl_toolkits.mplot3d import Axes3D  # noqa: F401
+
+from jaxarrival.viz.style import (
+    _as_observers,
+    _as_result,
+    _configuration_handles,
+    _discrete_levels,
+    _draw_end_points,
+    _draw_runway,
+    _draw_track,
+    _end_points_km,
+    _finite_extent_km,
+    _grid,
+    _map_axes,
+    _map_figsize,
+    _population_meta,
+    _residents_layer,
+    _run_title,
+    _search_box_km,
+    _traj_setup,
+)
+
+
+def ground_track_map(traj, observers=None, result=None) -> Figure:
+    """The ground track coloured by configuration over the population map.
+
+    Cells are coloured by residents per cell (imshow of the grid when result.json's
+    ``population.grid_shape`` — or a Population's — describes the observers; otherwise a scatter
+    sized by residents). The runway is a black square at the origin with its extended centreline
+    dashed; start and end are stars; the optimiser's search box is dotted when result.json's
+    config holds it.
+
+    Args:
+        traj: trajectory dict or trajectory.csv path.
+        observers: observers dict / observers.csv path / Population, or None for the track alone.
+        result: result.json dict or path (population geometry, names, title numbers), optional.
+
+    Returns:
+        The Figure (one map Axes, equal aspect, km).
+    """
+    traj, result, idx, names = _traj_setup(traj, result)
+    x = np.asarray(traj["x_m"], float) / 1e3
+    y = np.asarray(traj["y_m"], float) / 1e3
+    obs = _as_observers(observers) if observers is not None else None
+    grid = None
+    parts = [(x, y)]
+    if obs is not None:
+        grid = _grid(obs, _population_meta(obs, result)) if "residents" in obs else None
+        parts.append((np.asarray(obs["x_m"], float) / 1e3, np.asarray(obs["y_m"], float) / 1e3))
+        if grid is not None:
+            parts.append((np.array(grid[2][:2]), np.array(grid[2][2:])))
+    extent = _finite_extent_km(*parts)
+    fig = Figure(figsize=_map_figsize(extent, 9.0, extra_w=4.0), layout="constrained")
+    ax = fig.add_subplot()
+    extra: list = []
+    if obs is not None and "residents" in obs:
+        _residents_layer(fig, ax, obs, grid)
+    box = _search_box_km(result)
+    if box is not None:
+        bx0, bx1, by0, by1 = box
+        ax.plot([bx0, bx1, bx1, bx0, bx0], [by0, by0, by1, by1, by0], color="0.35", linestyle=":",
+                linewidth=1.0, zorder=2)
+        extra.append(Line2D([], [], color="0.35", linestyle=":", label="search box"))
+    extra = _draw_runway(ax, extent[0]) + extra
+    _draw_track(ax, traj, idx)
+    start, end = _end_points_km(traj, result)
+    extra += _draw_end_points(ax, start, end)
+    _map_axes(ax, _run_title("Ground track", result))
+    if grid is not None:
+        ax.set_xlim(grid[2][0], grid[2][1])
+        ax.set_ylim(grid[2][2], grid[2][3])
+    fig.legend(handles=_configuration_handles(names) + extra, loc="outside right upper", fontsize=8,
+               title="flap configuration")
+    return fig
+
+
+def _value_layer(fig, ax, obs, grid, values: np.ndarray, cmap: str, label: str, vmin=None):
+    if grid is not None:
+        rows, cols, extent = grid
+        art = ax.imshow(values.reshape(rows, cols), origin="upper", extent=extent, cmap=cmap,
+                        interpolation="nearest", vmin=vmin, zorder=1)
+    else:
+        art = ax.scatter(np.asarray(obs["x_m"]) / 1e3, np.asarray(obs["y_m"]) / 1e3, c=values, s=18,
+                         cmap=cmap, vmin=vmin, marker="s", edgecolors="none", zorder=1)
+    cb = fig.colorbar(art, ax=ax, shrink=0.85, pad=0.02)
+    cb.set_label(label)
+    return art
+
+
+def noise_maps(observers, result=None, traj=None) -> Figure:
+    """SEL and awakenings per cell, two map panels with colorbars; ground track overlaid if given.
+
+    Args:
+        observers: observers dict / observers.csv path with x_m, y_m, sel_db and awakenings
+            (awakenings is rebuilt as residents * percent_awakened / 100 when only those exist).
+        result: result.json dict or path (population geometry, title), optional.
+        traj: trajectory dict or path, optional; overlaid coloured by configuration.
+
+    Returns:
+        The Figure with the SEL map (left) and the awakenings map (right).
+    """
+    obs = _as_observers(observers)
+    result = _as_result(result)
+    meta = _population_meta(obs, result)
+    grid = _grid(obs, meta)
+    if "sel_db" not in obs:
+        raise ValueError(f"observers: no sel_db column (has {sorted(obs)})")
+    sel = np.asarray(obs["sel_db"], float)
+    if "awakenings" in obs:
+        awak = np.asarray(obs["awakenings"], float)
+    elif "percent_awakened" in obs and "residents" in obs:
+        awak = np.asarray(obs["residents"], float) * np.asarray(obs["percent_awakened"], float) / 100.0
+    else:
+        raise ValueError("observers: need awakenings, or residents and percent_awakened")
+    if traj is not None:
+        traj, _, idx, names = _traj_setup(traj, result)
+    ox, oy = np.asarray(obs["x_m"], float) / 1e3, np.asarray(obs["y_m"], float) / 1e3
+    extent = grid[2] if grid is not None else _finite_extent_km((ox, oy))
+    fig = Figure(figsize=_map_figsize(extent, 7.0, panels=2, extra_w=2.5, extra_h=2.4),
+                 layout="constrained")
+    ax_sel, ax_awak = fig.subplots(1, 2, sharex=True, sharey=True)
+    _value_layer(fig, ax_sel, obs, grid, sel, "magma", "SEL, outdoor (dB(A))")
+    _value_layer(fig, ax_awak, obs, grid, awak, "Reds", "awakenings per cell (people)", vmin=0.0)
+    total = float(np.nansum(awak))
+    start, end = _end_points_km(traj, result)
+    for ax, title in ((ax_sel, "Sound exposure level by cell"),
+                      (ax_awak, f"Awakenings by cell (total {total:,.0f})")):
+        handles = _draw_runway(ax, extent[0])
+        if traj is not None:
+            _draw_track(ax, traj, idx, linewidth=1.8)
+            handles = _configuration_handles(names, 2.0) + handles
+        handles += _draw_end_points(ax, start, end)
+        _map_axes(ax, title)
+    if grid is not None:
+        ax_sel.set_xlim(extent[0], extent[1])
+        ax_sel.set_ylim(extent[2], extent[3])
+    fig.legend(handles=handles, loc="outside lower center", ncol=min(len(handles), 6), fontsize=8,
+               title="flap configuration" if traj is not None else None)
+    fig.suptitle(_run_title("Noise and sleep disturbance", result))
+    return fig
+
+
+_LEVEL_MARKERS = ("o", "D", "s", "^", "v", "P")
+
+
+def population_map(observers, result=None, start=None, end=None) -> Figure:
+    """A population map in the style of the paper's figures 3-5.
+
+    Cell outlines in grey (when the map geometry is known), one marker per observer by residents
+    (circle 0, diamond the next level, square the next, ... for up to six distinct values; a
+    scatter sized and coloured by residents otherwise), the runway as a black square with its
+    extended centreline dashed, start and end as stars.
+
+    Args:
+        observers: observers dict / observers.csv path / Population.
+        result: result.json dict or path (population geometry, scenario end points), optional.
+        start, end: (x_m, y_m) overriding the scenario's end points, optional.
+
+    Returns:
+        The Figure (one map Axes, equal aspect, km).
+    """
+    obs = _as_observers(observers)
+    result = _as_result(result)
+    if "residents" not in obs:
+        raise ValueError("observers: no residents column")
+    meta = _population_meta(obs, result)
+    grid = _grid(obs, meta)
+    x = np.asarray(obs["x_m"], float) / 1e3
+    y = np.asarray(obs["y_m"], float) / 1e3
+    res = np.asarray(obs["residents"], float)
+    extent = grid[2] if grid is not None else _finite_extent_km((x, y))
+    fig = Figure(figsize=_map_figsize(extent, 10.0, extra_w=1.5 if _discrete_levels(res) is not None else 3.0),
+                 layout="constrained")
+    ax = fig.add_subplot()
+    if grid is not None:
+        rows, cols, (x0, x1, y0, y1) = grid
+        ax.vlines(np.linspace(x0, x1, cols + 1), y0, y1, color="0.8", linewidth=0.5, zorder=1)
+        ax.hlines(np.linspace(y0, y1, rows + 1), x0, x1, color="0.8", linewidth=0.5, zorder=1)
+        ax.set_xlim(x0, x1)
+        ax.set_ylim(y0, y1)
+    levels = _discrete_levels(res)
+    handles: list = []
+    if levels is not None:
+        size = 14 if res.size > 400 else 30
+        for i, lev in enumerate(levels):
+            m = res == lev
+            style = dict(marker=_LEVEL_MARKERS[i], facecolors="none" if lev == 0 else "0.35",
+                         edgecolors="0.35", linewidths=0.6)
+            ax.scatter(x[m], y[m], s=size, zorder=2, **style)
+            handles.append(Line2D([], [], linestyle="none", marker=_LEVEL_MARKERS[i], markersize=6,
+                                  markerfacecolor="none" if lev == 0 else "0.35", markeredgecolor="0.35",
+                                  label=f"{lev:,.0f} residents"))
+    else:
+        top = max(float(np.nanmax(res)), 1.0)
+        art = ax.scatter(x, y, s=4 + 60 * np.clip(res, 0, None) / top, c=res, cmap="Blues",
+                         edgecolors="0.5", linewidths=0.3, zorder=2)
+        fig.colorbar(art, ax=ax, shrink=0.7).set_label("residents per cell")
+    west = float(np.nanmin(x)) if grid is None else grid[2][0]
+    handles += _draw_runway(ax, west)
+    s_pt, e_pt = _end_points_km(None, result)
+    if start is not None:
+        s_pt = (float(start[0]) / 1e3, float(start[1]) / 1e3, 0.0)
+    if end is not None:
+        e_pt = (float(end[0]) / 1e3, float(end[1]) / 1e3, 0.0)
+    handles += _draw_end_points(ax, s_pt, e_pt)
+    name = meta.get("name")
+    total = float(np.nansum(res))
+    _map_axes(ax, f"Population {name}: {total:,.0f} residents" if name else
+              f"Population: {total:,.0f} residents")
+    ax.legend(handles=handles, loc="upper right", fontsize=8, framealpha=0.9)
+    return fig
