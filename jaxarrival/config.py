@@ -224,7 +224,15 @@ def typed_config(cfg: DictConfig | dict, schema: type = EvaluateConfig, *, drop=
     if isinstance(pop, dict) and pop.get("path") == "???":
         pop["path"] = None if pop.get("kind") == "builtin" else "???"
     try:
-        merged = OmegaConf.merge(OmegaConf.structured(schema), data)
+        base = OmegaConf.structured(schema)
+        opt = data.get("optimizer")
+        if "optimizer" in base and isinstance(opt, dict):
+            name = opt.get("strategy", "ga")
+            if name not in STRATEGY_SCHEMAS:
+                raise InputError(f"optimizer.strategy: must be one of {', '.join(STRATEGY_SCHEMAS)}, "
+                                 f"got {name!r}")
+            base.optimizer = OmegaConf.structured(STRATEGY_SCHEMAS[name])
+        merged = OmegaConf.merge(base, data)
         if isinstance(pop, dict) and pop.get("path") == "???":
             raise InputError(f"population.path: required for population kind '{pop.get('kind')}' "
                              "(set population.path=FILE)")
@@ -391,24 +399,66 @@ class PolishCfg:
 
 @dataclass
 class OptimizerCfg:
-    population_size: int = MISSING
-    generations: int = MISSING
-    restarts: int = MISSING
+    """What every strategy shares: sizes, the stop rule, seeds, checkpoints, the polish."""
+
+    strategy: str = MISSING          # a module of jaxarrival.search: ga, cmaes
+    population_size: int = MISSING   # candidates per restart and generation
+    restarts: int = MISSING          # independent searches side by side
+    generations: Optional[int] = None        # stop after this many generations (None: no limit)
+    max_evaluations: Optional[int] = None    # stop after this many evaluations (whole chunks)
+    max_seconds: Optional[float] = None      # stop after this much search time (not reproducible)
+    stall_generations: Optional[int] = None  # stop when the best gained < stall_tolerance ...
+    stall_tolerance: float = 1e-4            # ... (relative) over this many generations
     seed: int = 0
     checkpoint_every: int = 25
+    seed_straight_line: bool = True
+    eval_chunk: int = 2
+    observer_tile: int = 2048
+    polish: PolishCfg = field(default_factory=PolishCfg)
+
+
+@dataclass
+class GAOptimizerCfg(OptimizerCfg):
+    """conf/optimizer/ga.yaml: the paper's real-coded GA (:mod:`jaxarrival.search.ga`)."""
+
+    strategy: str = "ga"
     elite: int = 2
     tournament: int = 2
     crossover_prob: float = 0.9
     crossover_eta: float = 15.0
     mutation_prob: Optional[float] = None
     mutation_eta: float = 20.0
-    seed_straight_line: bool = True
     variation: str = "differential"
     differential_weight: float = 0.5
     survival: str = "one_to_one"
-    eval_chunk: int = 2
-    observer_tile: int = 2048
-    polish: PolishCfg = field(default_factory=PolishCfg)
+
+
+@dataclass
+class CMAESOptimizerCfg(OptimizerCfg):
+    """conf/optimizer/cmaes.yaml: CMA-ES with restarts (:mod:`jaxarrival.search.cmaes`)."""
+
+    strategy: str = "cmaes"
+    sigma0: float = 0.25
+    mean_low: float = 0.2
+    mean_high: float = 0.8
+    restart_in_place: bool = True
+    restart_stall_generations: Optional[int] = None  # None: 10 + ceil(30 D / P) (Hansen's TolHistFun)
+    tol_fun: Optional[float] = None   # None: 10 float32 eps (relative)
+    tol_x: Optional[float] = None     # None: 10 float32 eps
+
+
+@dataclass
+class DEOptimizerCfg(OptimizerCfg):
+    """conf/optimizer/de.yaml: plain DE/rand/1/bin (:mod:`jaxarrival.search.de`), the reference."""
+
+    strategy: str = "de"
+    differential_weight: float = 0.5
+    crossover_prob: float = 0.9
+
+
+STRATEGY_SCHEMAS: dict[str, type] = {"ga": GAOptimizerCfg, "cmaes": CMAESOptimizerCfg,
+                                     "de": DEOptimizerCfg}
+"""The schema of each ``optimizer.strategy`` (a typo in a strategy's keys fails at start-up)."""
 
 
 @dataclass
@@ -424,11 +474,41 @@ def check_optimizer_config(opt: OptimizerCfg) -> None:
     """Check the optimiser settings (one-line InputError naming the setting and the value)."""
     _check(opt.population_size >= 4, "optimizer.population_size", opt.population_size,
            "must be at least 4")
-    _check(opt.generations >= 1, "optimizer.generations", opt.generations, "must be at least 1")
-    _check(0 <= opt.seed < 2**63, "optimizer.seed", opt.seed, "must be an integer in [0, 2**63)")
     _check(opt.restarts >= 1, "optimizer.restarts", opt.restarts, "must be at least 1")
+    for key in ("generations", "max_evaluations", "stall_generations"):
+        v = getattr(opt, key)
+        _check(v is None or v >= 1, f"optimizer.{key}", v, "must be at least 1 (or null: no limit)")
+    _check(opt.max_seconds is None or (is_finite_number(opt.max_seconds) and opt.max_seconds > 0),
+           "optimizer.max_seconds", opt.max_seconds, "must be positive (or null: no limit)")
+    _check(any(getattr(opt, k) is not None for k in ("generations", "max_evaluations", "max_seconds",
+                                                     "stall_generations")),
+           "optimizer.generations", opt.generations, "the search needs a stop rule: set one of "
+           "optimizer.generations, max_evaluations, max_seconds or stall_generations")
+    _check(is_finite_number(opt.stall_tolerance) and 0 <= opt.stall_tolerance < 1,
+           "optimizer.stall_tolerance", opt.stall_tolerance, "must be in [0, 1)")
+    _check(0 <= opt.seed < 2**63, "optimizer.seed", opt.seed, "must be an integer in [0, 2**63)")
     _check(opt.checkpoint_every >= 1, "optimizer.checkpoint_every", opt.checkpoint_every,
            "must be at least 1")
+    _check(opt.eval_chunk >= 1, "optimizer.eval_chunk", opt.eval_chunk, "must be at least 1")
+    _check(opt.observer_tile >= 1, "optimizer.observer_tile", opt.observer_tile, "must be at least 1")
+    if isinstance(opt, GAOptimizerCfg):
+        _check_ga(opt)
+    if isinstance(opt, CMAESOptimizerCfg):
+        _check_cmaes(opt)
+    if isinstance(opt, DEOptimizerCfg):
+        _check(is_finite_number(opt.differential_weight) and 0.0 < opt.differential_weight <= 2.0,
+               "optimizer.differential_weight", opt.differential_weight, "must be in (0, 2]")
+        _check(is_finite_number(opt.crossover_prob) and 0.0 <= opt.crossover_prob <= 1.0,
+               "optimizer.crossover_prob", opt.crossover_prob, "must be in [0, 1]")
+    pol = opt.polish
+    _check(pol.steps >= 0, "optimizer.polish.steps", pol.steps, "must be >= 0")
+    _check(is_finite_number(pol.learning_rate) and pol.learning_rate > 0, "optimizer.polish.learning_rate",
+           pol.learning_rate, "must be positive")
+    _check(is_finite_number(pol.penalty) and pol.penalty > 0, "optimizer.polish.penalty", pol.penalty,
+           "must be positive")
+
+
+def _check_ga(opt: GAOptimizerCfg) -> None:
     _check(0 <= opt.elite < opt.population_size, "optimizer.elite", opt.elite,
            f"must be in [0, population_size = {opt.population_size})")
     _check(2 <= opt.tournament <= opt.population_size, "optimizer.tournament", opt.tournament,
@@ -440,9 +520,8 @@ def check_optimizer_config(opt: OptimizerCfg) -> None:
         _check(is_finite_number(v) and 0.0 <= v <= 1.0, f"optimizer.{key}", v, "must be in [0, 1]")
     for key in ("crossover_eta", "mutation_eta"):
         v = getattr(opt, key)
-        _check(is_finite_number(v) and v >= 0.0, f"optimizer.{key}", v, "must be a non-negative distribution index")
-    _check(opt.eval_chunk >= 1, "optimizer.eval_chunk", opt.eval_chunk, "must be at least 1")
-    _check(opt.observer_tile >= 1, "optimizer.observer_tile", opt.observer_tile, "must be at least 1")
+        _check(is_finite_number(v) and v >= 0.0, f"optimizer.{key}", v,
+               "must be a non-negative distribution index")
     _check(opt.variation in ("sbx", "differential"), "optimizer.variation", opt.variation,
            "must be sbx or differential")
     _check(opt.survival in ("plus", "comma", "one_to_one"), "optimizer.survival", opt.survival,
@@ -452,12 +531,21 @@ def check_optimizer_config(opt: OptimizerCfg) -> None:
            "optimizer.survival=plus or comma)")
     _check(is_finite_number(opt.differential_weight) and 0.0 < opt.differential_weight <= 2.0,
            "optimizer.differential_weight", opt.differential_weight, "must be in (0, 2]")
-    pol = opt.polish
-    _check(pol.steps >= 0, "optimizer.polish.steps", pol.steps, "must be >= 0")
-    _check(is_finite_number(pol.learning_rate) and pol.learning_rate > 0, "optimizer.polish.learning_rate",
-           pol.learning_rate, "must be positive")
-    _check(is_finite_number(pol.penalty) and pol.penalty > 0, "optimizer.polish.penalty", pol.penalty,
-           "must be positive")
+
+
+def _check_cmaes(opt: CMAESOptimizerCfg) -> None:
+    _check(is_finite_number(opt.sigma0) and 0.0 < opt.sigma0 <= 1.0, "optimizer.sigma0", opt.sigma0,
+           "must be in (0, 1] (the normalised box)")
+    _check(is_finite_number(opt.mean_low) and is_finite_number(opt.mean_high)
+           and 0.0 <= opt.mean_low < opt.mean_high <= 1.0, "optimizer.mean_high", opt.mean_high,
+           f"must satisfy 0 <= mean_low ({opt.mean_low}) < mean_high <= 1")
+    _check(opt.restart_stall_generations is None or opt.restart_stall_generations >= 1,
+           "optimizer.restart_stall_generations", opt.restart_stall_generations,
+           "must be at least 1 (or null: Hansen's default)")
+    for key in ("tol_fun", "tol_x"):
+        v = getattr(opt, key)
+        _check(v is None or (is_finite_number(v) and v >= 0.0), f"optimizer.{key}", v,
+               "must be >= 0 (or null: the default)")
 
 
 # --------------------------------------------------------------------------------------------

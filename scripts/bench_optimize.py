@@ -1,17 +1,19 @@
-"""Benchmark the whole GA generation against the batched evaluator alone.
+"""Benchmark a whole search generation against the batched evaluator alone.
 
-Prints one JSON line: generations per second and evaluations per second of a full GA step
-(selection, crossover, mutation, evaluation, survival) for ``--population-size`` individuals x
-``--restarts`` restarts (default 256 x 4, K = 201, the 1 728-cell baseline map), the evaluator's
-own evaluations per second on the same number of trajectories, and the GA's own share of a
-generation (``ga_overhead_pct``; the issue's target is under 10 %).
+Prints one JSON line: generations per second and evaluations per second of a full generation of
+the configured strategy (``optimizer=ga`` by default; ``optimizer=cmaes``, ``optimizer=de``):
+ask, evaluation, tell, fused by the driver, for ``--population-size`` candidates x ``--restarts``
+restarts (default 256 x 4, K = 201, the 1 728-cell baseline map), the evaluator's own evaluations
+per second on the same number of trajectories, and the strategy's own share of a generation
+(``strategy_overhead_pct``).
 
-    .venv/bin/python scripts/bench_optimize.py [--population-size 256] [--restarts 4] [--generations 5]
+    .venv/bin/python scripts/bench_optimize.py [--population-size 256] [--restarts 4] [--generations 5] [optimizer=cmaes]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -23,8 +25,7 @@ from _setup import load_setup  # noqa: E402  (imports jaxarrival before jax)
 import jax  # noqa: E402
 
 from jaxarrival.evaluate import make_batch_evaluator  # noqa: E402
-from jaxarrival.search.ga import make_ga  # noqa: E402
-from jaxarrival.search.driver import ga_params as _ga_params  # noqa: E402
+from jaxarrival.search.driver import make_runner, make_strategy  # noqa: E402
 
 
 def _best_time(fn, repeats: int) -> float:
@@ -50,24 +51,23 @@ def main() -> None:
     order, nodes = typed.parameterization.order, typed.parameterization.nodes
     ev = make_batch_evaluator(order, nodes, pop, model, chunk=opt.eval_chunk,
                               observer_tile=opt.observer_tile)
-    # the configured GA (conf/optimizer: variation, survival, ...) at the benchmark's size
-    ga = make_ga(ev.evaluate, restarts=args.restarts, population_size=args.population_size,
-                 n_free=ev.n_free, elite=opt.elite, tournament=opt.tournament,
-                 survival=opt.survival, variation=opt.variation)
-    params = _ga_params(opt, ev.n_free)
+    # the configured strategy (conf/optimizer: optimizer=ga, cmaes, de) at the benchmark's size
+    opt = dataclasses.replace(opt, restarts=args.restarts, population_size=args.population_size)
+    strategy = make_strategy(opt, ev.n_free, model.feasibility_tolerance)
+    runner = make_runner(strategy, ev.evaluate)
     m = args.restarts * args.population_size
 
-    state = ga.init(jax.random.PRNGKey(0), params)
+    carry, _ = runner.run_chunk(runner.init(0), 1)  # the initial population
     t0 = time.perf_counter()
-    state, _ = ga.run_chunk(state, params, args.generations)
-    jax.block_until_ready(state.population)
+    carry, _ = runner.run_chunk(carry, args.generations)
+    jax.block_until_ready(carry)
     compile_s = time.perf_counter() - t0
 
-    holder = {"state": state}
+    holder = {"carry": carry}
 
     def chunk():
-        holder["state"], metrics = ga.run_chunk(holder["state"], params, args.generations)
-        return holder["state"].population
+        holder["carry"], metrics = runner.run_chunk(holder["carry"], args.generations)
+        return holder["carry"]
 
     t_chunk = _best_time(chunk, args.repeats)
     t_gen = t_chunk / args.generations
@@ -78,12 +78,12 @@ def main() -> None:
         "population_size": args.population_size, "restarts": args.restarts,
         "evaluations_per_generation": m,
         "generations_per_s": round(1.0 / t_gen, 3),
-        "ga_evals_per_s": round(m / t_gen, 1),
+        "strategy": strategy.name,
+        "search_evals_per_s": round(m / t_gen, 1),
         "evaluator_evals_per_s": round(m / t_eval, 1),
-        "ga_overhead_pct": round(100.0 * (t_gen - t_eval) / t_gen, 2),
+        "strategy_overhead_pct": round(100.0 * (t_gen - t_eval) / t_gen, 2),
         "first_chunk_s_with_compile": round(compile_s, 2),
         "nodes": nodes, "observers": int(len(pop.x_m)), "devices": len(jax.devices()),
-        "variation": opt.variation, "survival": opt.survival,
     }), flush=True)
 
 

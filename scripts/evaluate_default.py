@@ -11,16 +11,20 @@ from __future__ import annotations
 
 import sys
 
-import jaxarrival  # noqa: F401  (before jax)
 import jax
+
+import jaxarrival  # noqa: F401  (before jax)
 
 jax.config.update("jax_enable_x64", True)
 
-from jaxarrival.cli.common import compose_config, run_cli  # noqa: E402
+from jaxarrival.cli.common import run_cli  # noqa: E402
 from jaxarrival.cli.evaluate import SUMMARY_HEADER, summary_lines  # noqa: E402
-from jaxarrival.config import EvaluateConfig, check_model_config, typed_config  # noqa: E402
+from jaxarrival.config import load_config  # noqa: E402
 from jaxarrival.evaluate import (  # noqa: E402
-    as_observers, evaluate_trajectory, make_trajectory_evaluator, straight_line_control_points,
+    as_observers,
+    evaluate_trajectory,
+    make_trajectory_evaluator,
+    straight_line_control_points,
 )
 from jaxarrival.model import build_model  # noqa: E402
 from jaxarrival.populations import load_population  # noqa: E402
@@ -29,8 +33,7 @@ from jaxarrival.populations import load_population  # noqa: E402
 def main(argv: list[str]) -> int:
     print(SUMMARY_HEADER)
     for name in ("baseline", "case1", "case2"):
-        typed = typed_config(compose_config("evaluate", [f"population={name}", *argv]), EvaluateConfig)
-        check_model_config(typed)
+        typed, _ = load_config("evaluate", [f"population={name}", *argv])
         model = build_model(typed)
         obs = as_observers(load_population(typed.population), jax.numpy.float64)
         order, nodes = typed.parameterization.order, typed.parameterization.nodes

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import pathlib
 
 import jaxarrival  # noqa: F401  (before jax: one CPU device per core)
 import jax
@@ -14,6 +13,7 @@ from hypothesis import strategies as st
 
 from helpers import small_model, small_observers
 from jaxarrival.search import ga as G
+from jaxarrival.search.driver import make_runner
 from jaxarrival.evaluate import (
     make_batch_evaluator, normalised_from_control_points, straight_line_control_points,
 )
@@ -28,18 +28,20 @@ def setup():
     ev = make_batch_evaluator(ORDER, NODES, small_observers(), model)
     calls = {"n": 0}
 
-    def counting(p):  # runs at trace time only: counts compilations of the GA's functions
+    def counting(p):  # runs at trace time only: counts compilations of the fused chunk
         calls["n"] += 1
         return ev.evaluate(p)
 
-    ga = G.make_ga(counting, restarts=R, population_size=P, n_free=ev.n_free, elite=2,
-                   tournament=2)
     params = G.ga_params(ev.n_free)
+    ga = G.make_ga(restarts=R, population_size=P, n_free=ev.n_free, params=params, elite=2,
+                   tournament=2)
+    runner = make_runner(ga, counting)
     line = normalised_from_control_points(straight_line_control_points(model, ORDER), model)
-    state0 = ga.init(jax.random.PRNGKey(0), params, seeds=line[None])
-    ten, metrics_ten = ga.run_chunk(state0, params, 10)
-    return dict(model=model, ev=ev, ga=ga, params=params, line=line, state0=state0, ten=ten,
-                metrics_ten=metrics_ten, calls=calls)
+    carry0 = runner.init(0, line[None])
+    first, _ = runner.run_chunk(carry0, 1)  # the initial population, evaluated
+    ten, metrics_ten = runner.run_chunk(first, 10)
+    return dict(model=model, ev=ev, ga=ga, runner=runner, params=params, line=line,
+                carry0=carry0, first=first, ten=ten, metrics_ten=metrics_ten, calls=calls)
 
 
 def tree_equal(a, b) -> bool:
@@ -90,9 +92,8 @@ def test_ranking_and_best_of():
     order = np.asarray(G.ranking(awak, viol))
     np.testing.assert_array_equal(order[0], [1, 3, 0, 4, 2])  # NaN J (feasible) after every finite
     np.testing.assert_array_equal(order[1], [2, 1, 4, 0, 3])  # all infeasible: by violation
-    state = G.GAState(population=jnp.zeros((2, 5, 1)), awakenings=awak, violation=viol,
-                      flight_time=jnp.zeros((2, 5)), key=jax.random.PRNGKey(0),
-                      generation=jnp.zeros((), jnp.int32))
+    state = G.GAState(population=jnp.zeros((2, 5, 1)), objective=awak, violation=viol,
+                      flight_time=jnp.zeros((2, 5)), generation=jnp.zeros((), jnp.int32))
     np.testing.assert_array_equal(np.asarray(G.best_of(state)), [1, 2])
 
 
@@ -138,8 +139,8 @@ def test_operators_keep_bounds(seed, eta, prob):
 
 # The statistical tests feed the operators NumPy uniforms (the private forms that the GA's step
 # uses), which saves compiling a PRNG call per shape.
-_sbx = jax.jit(G._sbx)
-_mutation = jax.jit(G._mutation)
+_sbx = jax.jit(G.sbx)
+_mutation = jax.jit(G.mutation)
 
 
 def test_sbx_children_keep_identical_genes_and_spread_with_eta():
@@ -182,9 +183,9 @@ def test_tournament_picks_the_best_of_its_entrants():
     awak = jnp.array([50.0, 10.0, 30.0, 20.0, 40.0, 60.0, 70.0, 80.0])
     viol = jnp.array([0.0, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # index 1 infeasible
     rng = np.random.default_rng(0)
-    winners = G._winners(jnp.asarray(rng.random((16, 64)), jnp.float32), awak, viol, 1e-9)
+    winners = G.tournament_winners(jnp.asarray(rng.random((16, 64)), jnp.float32), awak, viol, 1e-9)
     np.testing.assert_array_equal(np.asarray(winners), 3)  # best feasible
-    singles = np.asarray(G._winners(jnp.asarray(rng.random((400, 1)), jnp.float32), awak, viol, 1e-9))
+    singles = np.asarray(G.tournament_winners(jnp.asarray(rng.random((400, 1)), jnp.float32), awak, viol, 1e-9))
     assert set(singles.tolist()) == set(range(8))  # size 1 is random selection
     # the key-taking public form gives the best of its entrants as well
     assert np.all(np.asarray(G.tournament_select(jax.random.PRNGKey(0), awak, viol, 16, size=64)) == 3)
@@ -194,21 +195,24 @@ def test_tournament_picks_the_best_of_its_entrants():
 # The GA
 
 
-def test_init(setup):
-    s, line = setup["state0"], setup["line"]
+@pytest.mark.slow
+def test_init_and_first_tell(setup):
+    s0, s1, line = setup["carry0"].state, setup["first"].state, setup["line"]
     D = setup["ev"].n_free
-    assert s.population.shape == (R, P, D) and s.population.dtype == jnp.float32
-    assert s.awakenings.shape == s.violation.shape == s.flight_time.shape == (R, P)
-    assert s.key.dtype == jnp.uint32 and s.key.shape == (2,)
-    assert s.generation.dtype == jnp.int32 and int(s.generation) == 0
-    pop = np.asarray(s.population)
+    assert s0.population.shape == (R, P, D) and s0.population.dtype == jnp.float32
+    assert s0.objective.shape == s0.violation.shape == s0.flight_time.shape == (R, P)
+    assert int(s0.generation) == 0 and np.all(np.isinf(np.asarray(s0.objective)))
+    assert setup["carry0"].key.dtype == jnp.uint32 and setup["carry0"].key.shape == (2,)
+    pop = np.asarray(s0.population)
     assert np.all((pop >= 0.0) & (pop <= 1.0))
     np.testing.assert_allclose(pop[:, 0], np.broadcast_to(line, (R, D)), rtol=1e-6)
     assert not np.allclose(pop[0, 1:], pop[1, 1:])  # restarts draw different random points
-    # the stored fitness is the evaluator's
-    j, v, t = setup["ev"].evaluate(s.population.reshape(R * P, D))
-    np.testing.assert_array_equal(np.asarray(s.awakenings).ravel(), np.asarray(j))
-    np.testing.assert_array_equal(np.asarray(s.violation).ravel(), np.asarray(v))
+    # the first ask is the initial population itself; the first tell stores the evaluator's fitness
+    assert int(s1.generation) == 1
+    np.testing.assert_array_equal(np.asarray(s1.population), pop)
+    j, v, _ = setup["ev"].evaluate(s0.population.reshape(R * P, D))
+    np.testing.assert_array_equal(np.asarray(s1.objective).ravel(), np.asarray(j))
+    np.testing.assert_array_equal(np.asarray(s1.violation).ravel(), np.asarray(v))
 
 
 def test_seed_cloud():
@@ -222,163 +226,146 @@ def test_seed_cloud():
     assert not np.array_equal(cloud, G.seed_cloud(8, point, 20, 0.1))
 
 
+@pytest.mark.slow
 def test_init_rejects_bad_seeds(setup):
+    ga = setup["ga"]
     with pytest.raises(ValueError, match="seeds"):
-        setup["ga"].init(0, setup["params"], seeds=np.zeros((P + 1, setup["ev"].n_free)))
+        ga.init(jax.random.PRNGKey(0), np.zeros((P + 1, setup["ev"].n_free)))
     with pytest.raises(ValueError, match="seeds"):
-        setup["ga"].init(0, setup["params"], seeds=np.zeros((1, 5)))
+        ga.init(jax.random.PRNGKey(0), np.zeros((1, 5)))
 
 
+@pytest.mark.slow
 def test_make_ga_rejects_bad_structure(setup):
-    ev = setup["ev"]
+    D = setup["ev"].n_free
     with pytest.raises(ValueError, match="elite"):
-        G.make_ga(ev, restarts=1, population_size=4, n_free=ev.n_free, elite=4)
+        G.make_ga(restarts=1, population_size=4, n_free=D, elite=4)
     with pytest.raises(ValueError, match="population_size"):
-        G.make_ga(ev, restarts=1, population_size=1, n_free=ev.n_free, elite=0)
+        G.make_ga(restarts=1, population_size=1, n_free=D, elite=0)
     with pytest.raises(ValueError, match="mutation_prob"):
-        G.ga_params(ev.n_free, mutation_prob=1.5)
+        G.ga_params(D, mutation_prob=1.5)
+    with pytest.raises(ValueError, match="variation"):
+        G.make_ga(restarts=1, population_size=4, n_free=D, variation="nonesuch")
 
 
-def test_run_chunk_shapes_bounds_metrics(setup):
-    s, m = setup["ten"], setup["metrics_ten"]
-    assert int(s.generation) == 10
+@pytest.mark.slow
+def test_chunk_shapes_bounds_metrics(setup):
+    s, m = setup["ten"].state, setup["metrics_ten"]
+    assert int(s.generation) == 11
     pop = np.asarray(s.population)
     assert np.all((pop >= 0.0) & (pop <= 1.0)) and np.all(np.isfinite(pop))
     for field in m:
         assert field.shape == (10, R)
     # the last metrics describe the final state
     ok = np.asarray(s.violation) <= 1e-9
-    feas = np.where(ok, np.asarray(s.awakenings), np.inf)
+    feas = np.where(ok, np.asarray(s.objective), np.inf)
     np.testing.assert_array_equal(np.asarray(m.best_feasible[-1]), feas.min(axis=1))
     np.testing.assert_allclose(np.asarray(m.feasible_share[-1]), ok.mean(axis=1))
     np.testing.assert_array_equal(np.asarray(m.best_violation[-1]), np.asarray(s.violation).min(axis=1))
     for r in range(R):
         want = np.median(feas[r][ok[r]]) if ok[r].any() else np.inf
         np.testing.assert_allclose(float(m.median_feasible[-1, r]), want, rtol=1e-6)
-    # the population is kept sorted best first, so best_of is index 0
-    np.testing.assert_array_equal(np.asarray(G.best_of(s)), 0)
+    # best() is each restart's best by the feasibility rules
+    elite = setup["ga"].best(s)
+    idx = np.asarray(G.best_of(s))
+    np.testing.assert_array_equal(np.asarray(elite.x), pop[np.arange(R), idx])
+    np.testing.assert_array_equal(np.asarray(elite.objective), np.asarray(s.objective)[np.arange(R), idx])
 
 
+def _best_path(state0, metrics):
+    """Best (objective, violation) of each restart: the start, then after each generation."""
+    b = G.best_of(state0)
+    j = [np.asarray(state0.objective[jnp.arange(state0.objective.shape[0]), b])]
+    v = [np.asarray(state0.violation[jnp.arange(state0.objective.shape[0]), b])]
+    feasible = np.isfinite(np.asarray(metrics.best_feasible))
+    j += list(np.where(feasible, np.asarray(metrics.best_feasible), np.inf))
+    v += list(np.where(feasible, 0.0, np.asarray(metrics.best_violation)))
+    return np.array(j), np.array(v)
+
+
+@pytest.mark.slow
 def test_elitism_never_loses_the_best(setup):
-    ga, params = setup["ga"], setup["params"]
-    s = setup["state0"]
-    best_j = [np.asarray(s.awakenings[jnp.arange(R), G.best_of(s)])]
-    best_v = [np.asarray(s.violation[jnp.arange(R), G.best_of(s)])]
-    s, m = ga.run_chunk(s, params, 10)
-    # the best individual by the feasibility rules, generation by generation
-    feasible = np.isfinite(np.asarray(m.best_feasible))
-    best_j += list(np.where(feasible, np.asarray(m.best_feasible), np.inf))
-    best_v += list(np.where(feasible, 0.0, np.asarray(m.best_violation)))
-    best_j, best_v = np.array(best_j), np.array(best_v)
-    worse = np.asarray(G.compare(best_j[:-1], best_v[:-1], best_j[1:], best_v[1:]))
+    j, v = _best_path(setup["first"].state, setup["metrics_ten"])
+    worse = np.asarray(G.compare(j[:-1], v[:-1], j[1:], v[1:]))
     assert not worse.any(), "a generation lost its best individual"
     # and the GA makes progress on this small problem
-    assert bool(G.compare(best_j[-1], best_v[-1], best_j[0], best_v[0]).any())
+    assert bool(G.compare(j[-1], v[-1], j[0], v[0]).any())
 
 
-def test_same_key_same_result_different_key_different_population(setup):
-    ga, params = setup["ga"], setup["params"]
-    again = ga.run_chunk(ga.init(jax.random.PRNGKey(0), params, seeds=setup["line"][None]), params, 10)
+@pytest.mark.slow
+def test_same_seed_same_result_different_seed_different_population(setup):
+    runner = setup["runner"]
+    again = runner.run_chunk(runner.run_chunk(runner.init(0, setup["line"][None]), 1)[0], 10)
     assert tree_equal(again[0], setup["ten"])
     assert tree_equal(again[1], setup["metrics_ten"])
-    other = ga.init(jax.random.PRNGKey(1), params, seeds=setup["line"][None])
-    assert not np.array_equal(np.asarray(other.population), np.asarray(setup["state0"].population))
-    assert not np.array_equal(np.asarray(other.key), np.asarray(setup["state0"].key))
+    other = runner.init(1, setup["line"][None])
+    assert not np.array_equal(np.asarray(other.state.population),
+                              np.asarray(setup["carry0"].state.population))
 
 
-def test_chunked_equals_unchunked_and_resume_from_saved_state(setup, tmp_path):
-    ga, params = setup["ga"], setup["params"]
-    half, m1 = ga.run_chunk(setup["state0"], params, 5)
-    # checkpoint without pickle, reload, continue
-    for name, value in half._asdict().items():
-        np.save(tmp_path / f"{name}.npy", np.asarray(value), allow_pickle=False)
-    loaded = G.GAState(**{name: jnp.asarray(np.load(tmp_path / f"{name}.npy", allow_pickle=False))
-                          for name in G.GAState._fields})
+@pytest.mark.slow
+def test_chunked_equals_unchunked_and_resume_from_a_checkpoint(setup, tmp_path):
+    from jaxarrival.io.rundir import load_checkpoint, save_checkpoint
+    from jaxarrival.search.driver import Carry
+
+    runner = setup["runner"]
+    half, m1 = runner.run_chunk(setup["first"], 5)
+    save_checkpoint(tmp_path / "c.npz", "ga", half.state, half.key, np.zeros((0, 6)))
+    state, key, _ = load_checkpoint(tmp_path / "c.npz", "ga", G.GAState)
     compiled = setup["calls"]["n"]
-    full, m2 = ga.run_chunk(loaded, params, 5)
-    assert setup["calls"]["n"] == compiled  # a state from NumPy does not recompile
+    full, m2 = runner.run_chunk(Carry(state, key), 5)
+    assert setup["calls"]["n"] == compiled  # a carry from NumPy does not recompile
     assert tree_equal(full, setup["ten"])
     metrics = jax.tree.map(lambda a, b: jnp.concatenate([a, b]), m1, m2)
     assert tree_equal(metrics, setup["metrics_ten"])
-    # one generation at a time gives the same too
-    s = setup["state0"]
-    for _ in range(5):
-        s, _ = ga.step(s, params)
-    assert tree_equal(s, half)
 
 
-def test_changing_numeric_params_does_not_recompile(setup):
-    ga, calls = setup["ga"], setup["calls"]
-    s = setup["state0"]
-    ga.run_chunk(s, setup["params"], 5)  # compiled by the tests above or here
-    before = calls["n"]
-    other = G.ga_params(setup["ev"].n_free, crossover_prob=0.5, crossover_eta=3.0,
-                        mutation_prob=0.3, mutation_eta=5.0)
-    s2, _ = ga.run_chunk(s, other, 5)
-    s3, _ = ga.run_chunk(s2, other._replace(crossover_eta=7), 5)  # a Python number is cast
-    assert calls["n"] == before
-    assert not np.array_equal(np.asarray(s2.population), np.asarray(ga.run_chunk(s, setup["params"], 5)[0].population))
-
-
-def test_compare_de_script_runs(capsys):
-    """scripts/compare_de.py end to end on a tiny problem (the examples run in the suite)."""
-    import importlib.util
-
-    path = pathlib.Path(__file__).resolve().parents[1] / "scripts" / "compare_de.py"
-    spec = importlib.util.spec_from_file_location("compare_de", path)
-    script = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(script)
-    rc = script.main(["--population", "case2", "--generations", "4", "--population-size", "8",
-                      "--restarts", "2", "--chunk", "2", "--quiet",
-                      f"parameterization.order={ORDER}", f"parameterization.nodes={NODES}"])
-    assert rc == 0
-    out = capsys.readouterr().out
-    rows = [line for line in out.splitlines() if line.strip().startswith(("ga |", "de |"))]
-    assert len(rows) == 2
-    assert "80 evaluations" in out.replace("evaluations per method", "evaluations")
+@pytest.mark.slow
+def test_changing_numeric_params_changes_the_search(setup):
+    D = setup["ev"].n_free
+    other = G.ga_params(D, crossover_prob=0.5, crossover_eta=3.0, mutation_prob=0.3, mutation_eta=5.0)
+    ga2 = G.make_ga(restarts=R, population_size=P, n_free=D, params=other)
+    r2 = make_runner(ga2, setup["ev"].evaluate)
+    s2, _ = r2.run_chunk(setup["first"], 5)
+    s1, _ = setup["runner"].run_chunk(setup["first"], 5)
+    assert not np.array_equal(np.asarray(s2.state.population), np.asarray(s1.state.population))
 
 
 @pytest.mark.parametrize("survival, variation", [("comma", "sbx"), ("plus", "differential"),
                                                  ("one_to_one", "differential")])
+@pytest.mark.slow
 def test_other_survival_and_variation(setup, survival, variation):
     """Each survival and variation keeps the bounds and never loses the best individual."""
     ev = setup["ev"]
-    ga = G.make_ga(ev, restarts=2, population_size=P, n_free=ev.n_free, elite=2,
+    ga = G.make_ga(restarts=2, population_size=P, n_free=ev.n_free, elite=2,
                    survival=survival, variation=variation)
-    params = setup["params"]
-    s0 = ga.init(5, params, seeds=setup["line"][None])
-    s, m = ga.run_chunk(s0, params, 4)
-    pop = np.asarray(s.population)
+    runner = make_runner(ga, ev.evaluate)
+    first, _ = runner.run_chunk(runner.init(5, setup["line"][None]), 1)
+    s, m = runner.run_chunk(first, 4)
+    pop = np.asarray(s.state.population)
     assert np.all(np.isfinite(pop)) and np.all((pop >= 0.0) & (pop <= 1.0))
-    b0 = G.best_of(s0)
-    j = [np.asarray(s0.awakenings[jnp.arange(2), b0])]
-    v = [np.asarray(s0.violation[jnp.arange(2), b0])]
-    feasible = np.isfinite(np.asarray(m.best_feasible))
-    j += list(np.where(feasible, np.asarray(m.best_feasible), np.inf))
-    v += list(np.where(feasible, 0.0, np.asarray(m.best_violation)))
-    j, v = np.array(j), np.array(v)
+    j, v = _best_path(first.state, m)
     assert not np.asarray(G.compare(j[:-1], v[:-1], j[1:], v[1:])).any()
-    again, _ = ga.run_chunk(s0, params, 4)
+    again, _ = runner.run_chunk(first, 4)
     assert tree_equal(again, s)
 
 
+@pytest.mark.slow
 def test_one_to_one_survival_never_makes_a_member_worse(setup):
     """DE's selection: member i is replaced only by its own trial, and only when not worse."""
-    ev = setup["ev"]
-    ga = G.make_ga(ev, restarts=2, population_size=P, n_free=ev.n_free, survival="one_to_one",
-                   variation="differential")
-    s = ga.init(3, setup["params"], seeds=setup["line"][None])
-    replaced = 0
-    for _ in range(3):
-        new, _ = ga.step(s, setup["params"])
-        worse = np.asarray(G.compare(s.awakenings, s.violation, new.awakenings, new.violation))
-        assert not worse.any(), "one_to_one survival made a member worse"
-        changed = np.any(np.asarray(new.population) != np.asarray(s.population), axis=-1)
-        kept = ~changed
-        np.testing.assert_array_equal(np.asarray(new.awakenings)[kept], np.asarray(s.awakenings)[kept])
-        replaced += int(changed.sum())
-        s = new
-    assert replaced > 0
+    s = setup["first"].state
+    pop = s.population
+    rng = np.random.default_rng(0)
+    child = jnp.asarray(rng.random(pop.shape[1:]), jnp.float32)
+    fit = (s.objective[0], s.violation[0], s.flight_time[0])
+    child_fit = tuple(jnp.asarray(a, jnp.float32) for a in (
+        rng.choice([100.0, 1e6], P), rng.choice([-0.1, 0.5], P), rng.random(P)))
+    new_pop, new_fit = G.survive_one_to_one(pop[0], fit, child, child_fit, 1e-9, 0)
+    worse = np.asarray(G.compare(fit[0], fit[1], new_fit[0], new_fit[1]))
+    assert not worse.any(), "one_to_one survival made a member worse"
+    changed = np.any(np.asarray(new_pop) != np.asarray(pop[0]), axis=-1)
+    np.testing.assert_array_equal(np.asarray(new_pop)[changed], np.asarray(child)[changed])
+    np.testing.assert_array_equal(np.asarray(new_fit[0])[~changed], np.asarray(fit[0])[~changed])
     with pytest.raises(ValueError, match="one_to_one"):
-        G.make_ga(ev, restarts=1, population_size=P, n_free=ev.n_free, survival="one_to_one",
+        G.make_ga(restarts=1, population_size=P, n_free=setup["ev"].n_free, survival="one_to_one",
                   variation="sbx")

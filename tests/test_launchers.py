@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 import json
 import math
 import re
@@ -11,6 +13,9 @@ from pathlib import Path
 from test_optimize_cli import SMALL, run_optimize, small_population  # noqa: F401  (fixture)
 
 STAMP = re.compile(r"^\[(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d,\d{3})\]")
+
+
+pytestmark = pytest.mark.slow  # a two-job sweep
 
 
 def _log_span(log: Path) -> tuple[datetime, datetime]:
@@ -46,11 +51,12 @@ def test_joblib_launcher_runs_two_jobs_at_once(tmp_path, small_population):  # n
     res = run_optimize(["optimizer.seed=1", *SMALL, "optimizer.generations=16", "figures=false",
                         "population=file", f"population.path={small_population}",
                         f"hydra.run.dir={plain}"], timeout=400)
+
     assert res.returncode == 0, res.stdout + res.stderr
     a = json.loads((jobs[1] / "result.json").read_text())
     b = json.loads((plain / "result.json").read_text())
     for r in (a, b):
-        for key in ("wall_time_s", "ga_time_s", "evals_per_s", "config"):
+        for key in ("wall_time_s", "search_time_s", "evals_per_s", "config"):
             r.pop(key)
     assert a == b
     # the two jobs ran at the same time (joblib's worker processes), not one after the other

@@ -21,6 +21,9 @@ REPO = Path(__file__).resolve().parent.parent
 SMALL = ["optimizer=small"]  # jaxarrival/conf/optimizer/small.yaml
 
 
+pytestmark = pytest.mark.slow  # whole optimisation runs
+
+
 @pytest.fixture(scope="module")
 def small_population(tmp_path_factory) -> Path:
     """A 7 x 9 grid of observers covering the search box with margin."""
@@ -57,7 +60,7 @@ def test_run_writes_every_file(uninterrupted):
                  "convergence.png"):
         assert (out / name).stat().st_size > 1000, name
     r = json.loads((out / "result.json").read_text())
-    assert r["evaluations"] == (12 + 1) * 16 + 2 * 5
+    assert r["evaluations"] == 12 * 16 + 2 * 5  # 12 generations (the first evaluates the initial population) + polish
     assert len(r["restarts"]["awakenings"]) == 2
     assert set(r["constraint_report"]) == {"alpha", "thrust", "bank", "gamma", "time"}
     assert len(r["control_points_m"]["x_m"]) == 5
@@ -97,6 +100,7 @@ def test_resume_rejects_another_config(tmp_path, uninterrupted):
     ("optimizer.populaton_size=10", "populaton_size"),
     ("resume=/nonexistent/run", "resume"),
     ("hydra.run.dir=/proc/version/sub", "hydra.run.dir"),
+
 ])
 def test_bad_optimizer_input_is_one_line_exit_2(tmp_path, override, words):
     args = [override]

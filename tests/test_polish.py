@@ -13,6 +13,7 @@ from hypothesis.extra import numpy as hnp
 
 from helpers import small_model, small_observers
 from jaxarrival.search import ga as G
+from jaxarrival.search.driver import make_runner
 from jaxarrival.evaluate import (
     make_batch_evaluator, normalised_from_control_points, straight_line_control_points,
 )
@@ -21,6 +22,9 @@ from jaxarrival.search.polish import make_objective, make_polisher, smooth_viola
 ORDER, NODES, N_FREE = 4, 21, 9
 R = 4  # rows per polish call (one compiled shape for every test)
 TOL = 1e-9
+
+
+pytestmark = pytest.mark.slow  # compiles gradients of the whole model
 
 
 def degenerate_point(model) -> np.ndarray:
@@ -40,9 +44,10 @@ def setup():
     # starting points: the GA's best after a few generations, polished once (so that some are
     # feasible), and a point the physics cannot fly
     line = normalised_from_control_points(straight_line_control_points(model, ORDER), model)
-    ga = G.make_ga(ev, restarts=R - 1, population_size=16, n_free=N_FREE)
-    state, _ = ga.run_chunk(ga.init(0, None, seeds=line[None]), G.ga_params(N_FREE), 20)
-    best = state.population[jnp.arange(R - 1), G.best_of(state)]
+    ga = G.make_ga(restarts=R - 1, population_size=16, n_free=N_FREE)
+    runner = make_runner(ga, ev.evaluate)
+    carry, _ = runner.run_chunk(runner.init(0, line[None]), 21)
+    best = ga.best(carry.state).x
     p_ga = jnp.concatenate([best, jnp.asarray(degenerate_point(model), jnp.float32)[None]])
     first = polish(p_ga)
     return dict(model=model, obs=obs, ev=ev, polish=polish, p_ga=p_ga, first=first)
@@ -153,3 +158,4 @@ def test_polish_rejects_bad_input(setup):
     with pytest.raises(ValueError, match="steps"):
         make_polisher(ORDER, NODES, setup["obs"], setup["model"], steps=0, learning_rate=1e-3,
                       penalty=1.0, evaluator=setup["ev"])
+

@@ -37,7 +37,7 @@ SMALL = [
     "population=file", "population.path=grid.csv",
 ]
 # fields that measure the machine, not the result
-WALL_TIME_KEYS = ("wall_time_s", "ga_time_s", "evals_per_s")
+WALL_TIME_KEYS = ("wall_time_s", "search_time_s", "evals_per_s")
 RESULT_FILES = {"result.json", "config.json", "checkpoint.npz", "convergence.csv",
                 "trajectory.csv", "observers.csv", "error.txt"}
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -46,6 +46,9 @@ KILL_SEED = 20261213
 
 # --------------------------------------------------------------------------------------------
 # Helpers
+
+
+pytestmark = pytest.mark.slow  # kills and resumes whole runs
 
 
 def _command(args):
@@ -71,7 +74,7 @@ def start_optimize(args, cwd, log_path: Path):
 def _generation(ckpt: Path) -> int:
     try:
         with np.load(ckpt, allow_pickle=False) as d:
-            return int(d["generation"])
+            return int(d["state.generation"])
     except Exception:  # noqa: BLE001  (not there yet)
         return -1
 
@@ -158,7 +161,7 @@ def check_run_dir(run_dir: Path, allow_temporaries: bool = True) -> set[str]:
             with np.load(path, allow_pickle=False) as d:
                 for key in d.files:
                     np.asarray(d[key])
-                assert "generation" in d.files and "convergence" in d.files
+                assert "state.generation" in d.files and "convergence" in d.files and "key" in d.files
         elif name.endswith(".png"):
             _check_png(path)
         elif name == "optimize.log":
@@ -388,7 +391,7 @@ def test_same_config_and_seed_bit_identical_other_seed_differs(sweep, uninterrup
     assert c["seed"] == 1
     assert c["control_points_normalised"] != a["control_points_normalised"]
     with np.load(full / "checkpoint.npz") as x, np.load(sweep_dir / "2" / "checkpoint.npz") as y:
-        assert not np.array_equal(x["population"], y["population"])
+        assert not np.array_equal(x["state.population"], y["state.population"])
     assert (full / "convergence.csv").read_bytes() != (sweep_dir / "2" / "convergence.csv").read_bytes()
 
 
@@ -424,6 +427,7 @@ def test_multirun_unexpected_exception_recorded_in_error_txt(tmp_path, work):
             f"hydra.sweep.dir={sweep_dir}", "hydra.sweep.subdir=${hydra:job.num}"]
     res = subprocess.run([sys.executable, "-c", code, *args], cwd=work, env=_env(),
                          capture_output=True, text=True, timeout=120)
+
     assert res.returncode == 2  # Hydra reports the exception after the whole sweep (its 1 -> 2)
     assert (sweep_dir / "0" / "result.json").is_file() and (sweep_dir / "2" / "result.json").is_file()
     assert (sweep_dir / "1" / "error.txt").read_text() == "RuntimeError: boom in job second line\n"

@@ -17,12 +17,15 @@ import sys
 from pathlib import Path
 
 import pytest
-from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from jaxarrival.cli.evaluate import read_trajectory
 from jaxarrival.config import (
-    OptimizeConfig, check_model_config, check_optimizer_config, typed_config,
+    OptimizeConfig,
+    check_model_config,
+    check_optimizer_config,
+    compose_config,
+    typed_config,
 )
 from jaxarrival.errors import InputError
 from jaxarrival.populations import read_csv, read_map_text
@@ -34,9 +37,7 @@ NAN, INF = math.nan, math.inf
 @pytest.fixture(scope="module")
 def composed():
     """The default optimize config as a plain dict (composed once)."""
-    with initialize_config_dir(config_dir=str(REPO / "jaxarrival" / "conf"), version_base="1.3"):
-        cfg = compose("config")
-    return OmegaConf.to_container(cfg, resolve=True)
+    return OmegaConf.to_container(compose_config("config", []), resolve=True)
 
 
 @pytest.fixture(scope="module")

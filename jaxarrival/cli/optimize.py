@@ -42,8 +42,7 @@ def optimize(typed, out_dir: Path, config_dict: dict, resume_dir: Path | None = 
     """
     from jaxarrival.model import build_model
     from jaxarrival.populations import load_population, warn_if_box_uncovered
-    from jaxarrival.search.driver import run_search
-    from jaxarrival.search.ga import GAState
+    from jaxarrival.search.driver import Carry, run_search, strategy_module
 
     t_start = time.perf_counter()
     model = build_model(typed)
@@ -55,20 +54,22 @@ def optimize(typed, out_dir: Path, config_dict: dict, resume_dir: Path | None = 
     rundir.remove_stale_temporaries(out_dir)
     ckpt_path = out_dir / rundir.CHECKPOINT
     cfg = rundir.run_config(config_dict, typed.population.path)
-    state = conv = None
+    name = typed.optimizer.strategy
+    carry = conv = None
     if resume_dir is not None:
         rundir.check_resume(resume_dir, cfg)
-        state, conv = rundir.load_checkpoint(ckpt_path, GAState)
+        state, key, conv = rundir.load_checkpoint(ckpt_path, name, strategy_module(name).STATE_TYPE)
+        carry = Carry(state, key)
         log.info("resuming %s", resume_dir)
     else:
         rundir.write_config(out_dir, cfg)
 
-    def on_chunk(st, rows):
-        rundir.save_checkpoint(ckpt_path, st, rows)
+    def on_chunk(c, rows):
+        rundir.save_checkpoint(ckpt_path, name, c.state, c.key, rows)
         if len(rows):
             rundir.write_convergence(out_dir / rundir.CONVERGENCE_CSV, rows)
 
-    search = run_search(typed, pop, model, state=state, convergence=conv, on_chunk=on_chunk)
+    search = run_search(typed, pop, model, carry=carry, convergence=conv, on_chunk=on_chunk)
     wall = time.perf_counter() - t_start
     result = rundir.result_dict(typed, config_dict, model, pop, search, wall)
     rep = search.finalists[search.best_restart]["report"]

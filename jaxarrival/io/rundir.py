@@ -45,6 +45,7 @@ from jaxarrival.io.report import (
     trajectory_columns,
 )
 from jaxarrival.parsing import parses_as_float
+from jaxarrival.search.base import CONVERGENCE_COLUMNS
 
 CHECKPOINT = "checkpoint.npz"
 CONFIG_JSON = "config.json"
@@ -52,8 +53,6 @@ RESULT_JSON = "result.json"
 TRAJECTORY_CSV = "trajectory.csv"
 OBSERVERS_CSV = "observers.csv"
 CONVERGENCE_CSV = "convergence.csv"
-CONVERGENCE_COLUMNS = ("generation", "restart", "best_feasible", "median_feasible",
-                       "feasible_share", "best_violation")
 
 
 def csv_text(header, rows) -> str:
@@ -71,26 +70,49 @@ def fmt(x) -> str:
     return repr(x) if math.isfinite(x) else ("inf" if x > 0 else "-inf")
 
 
-def save_checkpoint(path: Path, state, conv: np.ndarray) -> None:
-    """GA state and convergence rows as an .npz (no pickle), written atomically."""
-    arrays = {name: np.asarray(getattr(state, name)) for name in state._fields}
-    arrays["convergence"] = conv
+CHECKPOINT_FORMAT = 2
+"""Version of the checkpoint layout (2: strategy state fields as ``state.<name>``, the carried
+key, the strategy's name; 1, before the strategy interface, held the GA's fields bare)."""
+
+
+def save_checkpoint(path: Path, strategy: str, state, key, conv: np.ndarray) -> None:
+    """A search's carry (strategy state + key) and convergence rows as an .npz, atomically.
+
+    No pickle: every entry is a plain array (the strategy's name a unicode scalar).
+    """
+    arrays = {f"state.{name}": np.asarray(getattr(state, name)) for name in state._fields}
+    arrays.update(key=np.asarray(key), convergence=np.asarray(conv, np.float64),
+                  format=np.asarray(CHECKPOINT_FORMAT), strategy=np.asarray(strategy))
     buf = io.BytesIO()
     np.savez(buf, **arrays)
     atomic_write_bytes(path, buf.getvalue())
 
 
-def load_checkpoint(path: Path, state_cls):
-    """Read a checkpoint written by :func:`save_checkpoint` (``allow_pickle=False``)."""
-    import jax.numpy as jnp
+def load_checkpoint(path: Path, strategy: str, state_type):
+    """Read a checkpoint written by :func:`save_checkpoint` (``allow_pickle=False``).
 
+    Returns:
+        (state, key, convergence) as NumPy arrays (the driver places them on the devices).
+
+    Raises:
+        InputError: unreadable, of another format or strategy, or lacking a field: one line
+            naming the file.
+    """
     try:
         with np.load(path, allow_pickle=False) as data:
-            state = state_cls(**{name: jnp.asarray(data[name]) for name in state_cls._fields})
+            fmt = int(data["format"]) if "format" in data.files else 1
+            if fmt != CHECKPOINT_FORMAT:
+                raise InputError(f"resume: {path} is a checkpoint of format {fmt}, this version "
+                                 f"reads format {CHECKPOINT_FORMAT}: start the run afresh")
+            saved = str(data["strategy"])
+            if saved != strategy:
+                raise InputError(f"resume: {path} holds a {saved} search, the config asks for {strategy}")
+            state = state_type(**{name: np.array(data[f"state.{name}"]) for name in state_type._fields})
+            key = np.array(data["key"])
             conv = np.array(data["convergence"])
     except (OSError, KeyError, ValueError) as err:
         raise InputError(f"resume: cannot read {path}: {err}") from None
-    return state, conv
+    return state, key, conv
 
 
 def config_for_compare(cfg: dict) -> dict:
@@ -158,18 +180,6 @@ def check_writable(out_dir: Path) -> None:
         raise InputError(f"output directory {out_dir}: cannot be written ({err.strerror or err})") from None
 
 
-def convergence_rows(start_gen: int, metrics) -> np.ndarray:
-    best = np.asarray(metrics.best_feasible)       # (G, R)
-    med = np.asarray(metrics.median_feasible)
-    share = np.asarray(metrics.feasible_share)
-    viol = np.asarray(metrics.best_violation)
-    g, r = best.shape
-    gens = np.repeat(np.arange(start_gen + 1, start_gen + g + 1), r)
-    rest = np.tile(np.arange(r), g)
-    return np.stack([gens, rest, best.reshape(-1), med.reshape(-1), share.reshape(-1),
-                     viol.reshape(-1)], axis=1).astype(np.float64)
-
-
 def write_convergence(path: Path, conv: np.ndarray) -> None:
     rows = [[str(int(r[0])), str(int(r[1]))] + [fmt(v) for v in r[2:]] for r in conv]
     atomic_write_text(path, csv_text(CONVERGENCE_COLUMNS, rows))
@@ -219,12 +229,16 @@ def result_dict(typed, config_dict: dict, model, pop, search, wall_s: float) -> 
             "flight_time_s": [f["flight_time_s"] for f in finalists],
             "max_violation": [f["max_violation"] for f in finalists],
             "feasible_stats": stats,
+            "within_1pct_of_best": (int(sum(j <= min(feas_j) * 1.01 for j in feas_j))
+                                    if feas_j else 0),
         },
         "polish_gain": np.asarray(polish_gain, float).tolist(),
         "search_awakenings_float32": search_j,
         "evaluations": int(evals),
         "wall_time_s": wall,
-        "ga_time_s": ga_seconds,
+        "search_time_s": ga_seconds,
+        "strategy": search.strategy,
+        "stop_reason": search.stop_reason,
         "evals_per_s": (gens_here * per_gen / ga_seconds) if ga_seconds > 0 and gens_here else None,
         "population": {
             "name": pop.name, "path": typed.population.path,

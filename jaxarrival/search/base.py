@@ -18,9 +18,14 @@ values captured when the strategy is built; numeric settings are arrays in the s
 
 from __future__ import annotations
 
-from typing import Callable, NamedTuple
+from typing import TYPE_CHECKING, Callable, NamedTuple
 
-import jax
+if TYPE_CHECKING:  # the figures read CONVERGENCE_COLUMNS without importing JAX
+    import jax
+
+CONVERGENCE_COLUMNS = ("generation", "restart", "best_feasible", "median_feasible",
+                       "feasible_share", "best_violation")
+"""One row per generation and restart of :class:`Metrics` (``convergence.csv``)."""
 
 
 class Fitness(NamedTuple):
@@ -61,3 +66,4 @@ class Strategy(NamedTuple):
     restarts: int          # R
     population_size: int   # P
     n_free: int            # D
+    state_type: type       # the state's NamedTuple class (to read a checkpoint back)

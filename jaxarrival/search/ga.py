@@ -1,89 +1,62 @@
 """Real-coded genetic algorithm over the normalised free control points (MODEL.md section 11).
 
-The GA follows optax's pattern of pure functions over an explicit state (STYLE.md, Kernels):
-``GA.init(key, params, seeds) -> GAState`` and ``GA.run_chunk(state, params, n) -> (GAState,
-GAMetrics)``. One generation is
+The paper's method, behind the strategy interface of :mod:`jaxarrival.search.base`
+(``init``/``ask``/``tell`` over a NamedTuple state, explicit keys). One generation is
 
-1. tournament selection of P parents per restart (feasibility rules, Deb 2000);
-2. simulated-binary crossover of consecutive parent pairs, bounded to [0, 1] (Deb & Agrawal 1995;
-   the bounded form of Deb's NSGA-II code);
-3. polynomial mutation, bounded (Deb & Goyal 1996, same code);
-4. evaluation of every restart's offspring in ONE call of the batched evaluator: the (R, P, D)
-   offspring are reshaped to (R*P, D), so the evaluator's sharding and chunking serve all
-   restarts at once;
-5. survival with elitism: the ``elite`` best parents and the best P - elite offspring.
+1. ``ask``: tournament selection of parents per restart (feasibility rules, Deb 2000), then a
+   variation: simulated-binary crossover (Deb & Agrawal 1995) or DE-style difference vectors from
+   the tournament winners with binomial crossover, then bounded polynomial mutation (Deb & Goyal
+   1996); every random number of a generation comes from ONE draw of the key;
+2. the driver evaluates all restarts' children in one call of the batched evaluator;
+3. ``tell``: survival: ``plus`` (mu + lambda), ``comma`` (elite parents + best children) or
+   ``one_to_one`` (child i against member i, DE's selection).
 
-Constraint handling by feasibility rules (Deb 2000): a feasible individual (max_violation <= tol)
-beats an infeasible one; two infeasible ones compare by max_violation; two feasible ones by
-awakenings. NaN counts as +inf (the evaluator never returns NaN, but the GA does not rely on it).
+The first ``ask`` returns the initial population itself (uniform in the box, ``seeds`` first),
+and the first ``tell`` stores its fitness: the initial evaluation is one generation like the
+others, so the driver needs no special case.
 
 R restarts evolve side by side in the same call; they never exchange individuals, so they are
-independent runs (the paper found repeated runs end in different optima).
-
-Structural choices (R, P, D, elite, tournament size, the evaluator) are static and captured when
-:func:`make_ga` builds the closures; the numeric settings (:class:`GAParams`) are arrays, so
-changing them does not recompile. The PRNG key lives in the state and is split inside each
-generation, so 2 chunks of 5 generations give bit-identical results to 1 chunk of 10, and a
-checkpointed state resumes exactly.
+independent runs (the paper found repeated runs end in different optima). Structural choices
+(R, P, D, elite, tournament size, variation, survival) are static and captured when
+:func:`make_ga` builds the functions; the numeric settings (:class:`GAParams`) are arrays.
+Operators are module-level pure functions; :data:`VARIATIONS` and :data:`SURVIVALS` name them.
 """
 
 from __future__ import annotations
 
-from functools import partial
-from typing import Callable, NamedTuple, Optional
+from typing import NamedTuple, Optional
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxarrival.evaluate.sharding import replicated
 from jaxarrival.model.feasibility import FEASIBILITY_TOLERANCE, clean, compare, ranking
+from jaxarrival.search.base import Elite, Fitness, Metrics, Strategy
 
 
 class GAParams(NamedTuple):
     """Numeric GA settings (scalars; arrays so that changing them does not recompile)."""
 
-    crossover_prob: jax.Array  # () probability that a parent pair is crossed over
+    crossover_prob: jax.Array  # () SBX: pair probability; differential: per-gene crossover rate CR
     crossover_eta: jax.Array   # () SBX distribution index (larger: children nearer the parents)
     mutation_prob: jax.Array   # () probability that a gene is mutated (default 1/D)
     mutation_eta: jax.Array    # () polynomial-mutation distribution index
-    differential_weight: jax.Array = 0.5  # () F of the differential variation (variation="differential")
+    differential_weight: jax.Array = 0.5  # () F of the differential variation
 
 
 class GAState(NamedTuple):
-    """Everything a GA run needs to continue (save it with ``np.save`` per field to resume)."""
+    """Everything a GA run needs to continue (checkpointed field by field)."""
 
     population: jax.Array   # (R, P, D) normalised free control points in [0, 1]
-    awakenings: jax.Array   # (R, P) expected awakenings (+inf when not computable)
+    objective: jax.Array    # (R, P) awakenings (+inf when not computable or not yet evaluated)
     violation: jax.Array    # (R, P) max_violation (<= tol: feasible; +inf: not computable)
     flight_time: jax.Array  # (R, P) seconds
-    key: jax.Array          # (2,) uint32 raw PRNG key (jax.random.PRNGKey layout)
-    generation: jax.Array   # () int32 generations done since init
-
-
-class GAMetrics(NamedTuple):
-    """Per generation (leading axis G in ``run_chunk``) and restart, after survival."""
-
-    best_feasible: jax.Array    # (R,) lowest awakenings among feasible individuals; inf if none
-    median_feasible: jax.Array  # (R,) median awakenings of the feasible individuals; inf if none
-    feasible_share: jax.Array   # (R,) fraction of the population that is feasible
-    best_violation: jax.Array   # (R,) lowest max_violation in the population
-
-
-class GA(NamedTuple):
-    """The GA's two pure functions (see :func:`make_ga`)."""
-
-    init: Callable      # (key, params, seeds=None) -> GAState
-    run_chunk: Callable  # (state, params, n_generations) -> (GAState, GAMetrics)
-    step: Callable      # (state, params) -> (GAState, GAMetrics), one generation (jitted)
-    restarts: int
-    population_size: int
-    n_free: int
+    generation: jax.Array   # () int32 tells so far (0: the initial population is not evaluated)
 
 
 def ga_params(n_free: int, crossover_prob: float = 0.9, crossover_eta: float = 15.0,
               mutation_prob: Optional[float] = None, mutation_eta: float = 20.0,
-              dtype=jnp.float32) -> GAParams:
+              differential_weight: float = 0.5, dtype=jnp.float32) -> GAParams:
     """GAParams with the usual defaults (Deb's NSGA-II settings); mutation_prob None means 1/D.
 
     Raises:
@@ -96,13 +69,14 @@ def ga_params(n_free: int, crossover_prob: float = 0.9, crossover_eta: float = 1
     for name, value in (("crossover_eta", crossover_eta), ("mutation_eta", mutation_eta)):
         if not float(value) >= 0.0:
             raise ValueError(f"optimizer.{name}: must be >= 0, got {value!r}")
-    return GAParams(*(jnp.asarray(v, dtype) for v in
-                      (crossover_prob, crossover_eta, mutation_prob, mutation_eta)))
+    return GAParams(*(jnp.asarray(v, dtype) for v in (crossover_prob, crossover_eta,
+                                                       mutation_prob, mutation_eta,
+                                                       differential_weight)))
 
 
 def best_of(state: GAState, tol: float = FEASIBILITY_TOLERANCE) -> jax.Array:
     """(R,) index of each restart's best individual by the feasibility rules (first of ties)."""
-    return ranking(state.awakenings, state.violation, tol)[..., 0]
+    return ranking(state.objective, state.violation, tol)[..., 0]
 
 
 # --------------------------------------------------------------------------------------------
@@ -123,11 +97,15 @@ def unit_uniform(bits: jax.Array, dtype=jnp.float32) -> jax.Array:
 
 
 def _uniform(key, shape, dtype=jnp.float32) -> jax.Array:
-    return unit_uniform(jax.random.bits(key, shape, jnp.uint32), dtype)
+    return unit_uniform(jax.random.bits(_raw_key(key), shape, jnp.uint32), dtype)
 
 
-def _winners(u, awak, viol, tol):
-    """Tournament winners for entrants drawn by u (n_select, size) in [0, 1)."""
+def tournament_winners(u, awak, viol, tol):
+    """(n_select,) tournament winners of entrants drawn by u (n_select, size) in [0, 1).
+
+    Each entrant is a uniform random member of the (P,) population; the winner is the best
+    entrant by the feasibility rules (rank order, first of ties).
+    """
     pop = awak.shape[-1]
     order = ranking(awak, viol, tol)
     rank = jnp.zeros((pop,), jnp.int32).at[order].set(jnp.arange(pop, dtype=jnp.int32))
@@ -145,7 +123,7 @@ def tournament_select(key, awak, viol, n_select: int, size: int, tol: float = FE
     Returns:
         (n_select,) int32 indices of the winners (the best entrant by the feasibility rules).
     """
-    return _winners(_uniform(key, (n_select, size)), awak, viol, tol)
+    return tournament_winners(_uniform(key, (n_select, size)), awak, viol, tol)
 
 
 def _sbx_beta_q(u, beta, eta):
@@ -158,7 +136,7 @@ def _sbx_beta_q(u, beta, eta):
     return jnp.where(u <= 1.0 / alpha, low, high)
 
 
-def _sbx(u_pair, u_gene, u_beta, u_swap, parent1, parent2, prob, eta):
+def sbx(u_pair, u_gene, u_beta, u_swap, parent1, parent2, prob, eta):
     """SBX with its random numbers given: u_pair (..., 1), the others (..., D), all in [0, 1)."""
     pair = u_pair < prob
     gene = u_gene < 0.5
@@ -200,10 +178,10 @@ def sbx_crossover(key, parent1, parent2, prob, eta):
     u = _uniform(key, (n * (1 + 3 * shape[-1]),), parent1.dtype)
     u_pair = u[:n].reshape(shape[:-1] + (1,))
     u_gene, u_beta, u_swap = (a.reshape(shape) for a in jnp.split(u[n:], 3))
-    return _sbx(u_pair, u_gene, u_beta, u_swap, parent1, parent2, prob, eta)
+    return sbx(u_pair, u_gene, u_beta, u_swap, parent1, parent2, prob, eta)
 
 
-def _mutation(u_mask, u, x, prob, eta):
+def mutation(u_mask, u, x, prob, eta):
     """Polynomial mutation with its random numbers given, (..., D) each."""
     mask = u_mask < prob
     e1 = eta + 1.0
@@ -229,28 +207,116 @@ def polynomial_mutation(key, x, prob, eta):
         (..., D) mutated copy in [0, 1].
     """
     u = _uniform(key, (2,) + x.shape, x.dtype)
-    return _mutation(u[0], u[1], x, prob, eta)
+    return mutation(u[0], u[1], x, prob, eta)
+
+
+# --------------------------------------------------------------------------------------------
+# Variations: (uniforms by name, population (P, D), parent indices (2 * pairs,), params) -> (P, D)
+
+
+def _genes(parts, name, rows, n_free):
+    return parts[name].reshape(rows, n_free)
+
+
+def sbx_offspring(parts, pop, parents, params: GAParams):
+    """SBX of consecutive parent pairs, then polynomial mutation: (P, D) children in [0, 1]."""
+    P, D = pop.shape
+    n_pairs = (P + 1) // 2
+    mates = pop[parents].reshape(n_pairs, 2, D)
+    c1, c2 = sbx(parts["pair"].reshape(n_pairs, 1), _genes(parts, "gene", n_pairs, D),
+                 _genes(parts, "beta", n_pairs, D), _genes(parts, "swap", n_pairs, D),
+                 mates[:, 0], mates[:, 1], params.crossover_prob, params.crossover_eta)
+    children = jnp.stack([c1, c2], axis=1).reshape(2 * n_pairs, D)[:P]
+    return mutation(_genes(parts, "mask", P, D), _genes(parts, "mutation", P, D), children,
+                    params.mutation_prob, params.mutation_eta)
+
+
+def differential_offspring(parts, pop, parents, params: GAParams):
+    """Differential variation: child c = x_b + F (x_r1 - x_r2), binomially crossed with x_c.
+
+    The base b is a tournament winner (feasibility rules), r1 and r2 are uniform random members;
+    each gene comes from the mutant with probability ``crossover_prob`` and one random gene always
+    does (DE's binomial crossover). A mutant gene beyond a bound is put half-way between the base
+    and that bound. Polynomial mutation follows.
+    """
+    P, D = pop.shape
+    u_idx = parts["de_idx"].reshape(3, P)
+    idx = jnp.minimum((u_idx * P).astype(jnp.int32), P - 1)
+    j_rand = jnp.minimum((u_idx[2] * D).astype(jnp.int32), D - 1)
+    base = pop[parents[:P]]
+    mutant = base + params.differential_weight * (pop[idx[0]] - pop[idx[1]])
+    mutant = jnp.where(mutant < 0.0, 0.5 * base, mutant)
+    mutant = jnp.where(mutant > 1.0, 0.5 * (base + 1.0), mutant)
+    take = (_genes(parts, "de_cr", P, D) < params.crossover_prob) | (
+        jnp.arange(D)[None, :] == j_rand[:, None])
+    trial = jnp.clip(jnp.where(take, mutant, pop), 0.0, 1.0)
+    return mutation(_genes(parts, "mask", P, D), _genes(parts, "mutation", P, D), trial,
+                    params.mutation_prob, params.mutation_eta)
+
+
+VARIATIONS = {"sbx": sbx_offspring, "differential": differential_offspring}
+
+
+# --------------------------------------------------------------------------------------------
+# Survivals: (population (P, D), fitness, children (P, D), their fitness, tol, elite) ->
+# (next population, its fitness); fitness = (objective, violation, flight_time), each (P,)
+
+
+def _take(pop, fit, order):
+    return pop[order], tuple(f[order] for f in fit)
+
+
+def survive_plus(pop, fit, child, child_fit, tol, elite):
+    """mu + lambda: the best P of parents and children together, sorted best first."""
+    del elite
+    P = pop.shape[0]
+    both = jnp.concatenate([pop, child])
+    both_fit = tuple(jnp.concatenate([f, c]) for f, c in zip(fit, child_fit))
+    return _take(both, both_fit, ranking(both_fit[0], both_fit[1], tol)[:P])
+
+
+def survive_comma(pop, fit, child, child_fit, tol, elite):
+    """The ``elite`` best parents and the best P - elite children, sorted best first."""
+    P = pop.shape[0]
+    order_p = ranking(fit[0], fit[1], tol)[:elite]
+    order_c = ranking(child_fit[0], child_fit[1], tol)[: P - elite]
+    new_pop = jnp.concatenate([pop[order_p], child[order_c]])
+    new_fit = tuple(jnp.concatenate([f[order_p], c[order_c]]) for f, c in zip(fit, child_fit))
+    return _take(new_pop, new_fit, ranking(new_fit[0], new_fit[1], tol))
+
+
+def survive_one_to_one(pop, fit, child, child_fit, tol, elite):
+    """DE's selection: child i replaces member i unless member i is strictly better.
+
+    The population keeps its order (not sorted), keeps its diversity longer, never loses its best.
+    """
+    del elite
+    keep = compare(fit[0], fit[1], child_fit[0], child_fit[1], tol)
+    return (jnp.where(keep[:, None], pop, child),
+            tuple(jnp.where(keep, f, c) for f, c in zip(fit, child_fit)))
+
+
+SURVIVALS = {"plus": survive_plus, "comma": survive_comma, "one_to_one": survive_one_to_one}
 
 
 # --------------------------------------------------------------------------------------------
 # Metrics
 
 
-def _metrics(awak, viol, tol) -> GAMetrics:
-    """GAMetrics of (R, P) fitness arrays."""
-    awak, viol = clean(awak), clean(viol)
-    ok = viol <= tol
-    feas = jnp.where(ok, awak, jnp.inf)
+def population_metrics(objective, violation, tol) -> Metrics:
+    """:class:`Metrics` of (R, P) fitness arrays (the GA's population holds its best so far)."""
+    objective, violation = clean(objective), clean(violation)
+    ok = violation <= tol
+    feas = jnp.where(ok, objective, jnp.inf)
     n_ok = jnp.sum(ok, axis=-1)
     srt = jnp.sort(feas, axis=-1)
     lo = jnp.take_along_axis(srt, jnp.maximum((n_ok - 1) // 2, 0)[:, None], axis=-1)[:, 0]
     hi = jnp.take_along_axis(srt, jnp.maximum(n_ok // 2, 0)[:, None], axis=-1)[:, 0]
-    median = jnp.where(n_ok > 0, 0.5 * (lo + hi), jnp.inf)
-    return GAMetrics(
+    return Metrics(
         best_feasible=jnp.min(feas, axis=-1),
-        median_feasible=median,
-        feasible_share=n_ok.astype(awak.dtype) / awak.shape[-1],
-        best_violation=jnp.min(viol, axis=-1),
+        median_feasible=jnp.where(n_ok > 0, 0.5 * (lo + hi), jnp.inf),
+        feasible_share=n_ok.astype(objective.dtype) / objective.shape[-1],
+        best_violation=jnp.min(violation, axis=-1),
     )
 
 
@@ -274,9 +340,6 @@ def seed_cloud(key, point, n: int, sigma: float) -> np.ndarray:
     return np.clip(np.concatenate([point[None], point + sigma * noise]), 0.0, 1.0)[:n]
 
 
-# --------------------------------------------------------------------------------------------
-# The GA
-
 
 def _raw_key(key) -> jax.Array:
     """A raw (2,) uint32 key from an int seed, a raw key or a typed key."""
@@ -288,210 +351,117 @@ def _raw_key(key) -> jax.Array:
     return key.astype(jnp.uint32)
 
 
-def make_ga(evaluate, *, restarts: int, population_size: int, n_free: int, elite: int = 2,
-            tournament: int = 2, tol: float = FEASIBILITY_TOLERANCE, dtype=None,
-            devices=None, survival: str = "plus", variation: str = "sbx") -> GA:
-    """Build the GA's jitted functions around a batched evaluator.
+# --------------------------------------------------------------------------------------------
+# The strategy
+
+
+def make_ga(*, restarts: int, population_size: int, n_free: int, params: GAParams | None = None,
+            elite: int = 2, tournament: int = 2, tol: float = FEASIBILITY_TOLERANCE,
+            survival: str = "one_to_one", variation: str = "differential",
+            dtype=jnp.float32) -> Strategy:
+    """Build the GA as a :class:`jaxarrival.search.base.Strategy`.
 
     Args:
-        evaluate: p (M, D) -> (awakenings (M,), max_violation (M,), flight_time (M,)), jit-safe
-            (``BatchEvaluator.evaluate``; a BatchEvaluator itself is accepted too). It is called
-            once per generation with all restarts' offspring, M = restarts * population_size.
         restarts: R independent populations evolved side by side (static).
         population_size: P per restart (static, >= 2).
         n_free: D, the number of normalised free control points, 3(n-1) (static).
-        elite: how many of the best parents survive each generation (0 <= elite < P).
+        params: the numeric settings (:func:`ga_params`; None: its defaults).
+        elite: how many of the best parents survive under ``comma`` (0 <= elite < P).
         tournament: tournament size (>= 1; 1 is random selection).
-        tol: feasibility tolerance on max_violation (MODEL.md section 6: 1e-9).
-        variation: "sbx" (simulated-binary crossover + polynomial mutation) or "differential"
-            (DE-style difference vectors from tournament-selected bases, binomial crossover,
-            then polynomial mutation; see :func:`make_ga`'s ``_differential``).
-        survival: "plus" (mu + lambda: the best P of parents and children; this function's
-            default), "comma" (the ``elite`` best parents and the best P - elite children) or
-            "one_to_one" (child i against member i, DE's selection; needs "differential"; the
-            default of conf/optimizer/ga.yaml, measured with scripts/compare_de.py).
-        dtype: population dtype (default: the BatchEvaluator's, else float32).
-        devices: the devices the evaluator shards over (default: every device, as the
-            evaluator's default); the state is kept replicated over them.
+        tol: feasibility tolerance on max_violation (the model's, MODEL.md section 6).
+        survival: a key of :data:`SURVIVALS` (``one_to_one`` needs ``differential``).
+        variation: a key of :data:`VARIATIONS`.
+        dtype: population dtype.
 
     Returns:
-        :class:`GA` with ``init(key, params, seeds=None)`` and
-        ``run_chunk(state, params, n_generations)`` (both jitted; n_generations is static).
+        :class:`Strategy` ``ga``; its state is :class:`GAState`.
 
     Raises:
-        ValueError: a structural setting out of range.
+        ValueError: a structural setting out of range, naming the ``optimizer.`` setting.
     """
-    if hasattr(evaluate, "evaluate"):
-        dtype = dtype or evaluate.dtype
-        evaluate = evaluate.evaluate
-    dtype = dtype or jnp.float32
     R, P, D = int(restarts), int(population_size), int(n_free)
     for name, value, low in (("restarts", R, 1), ("population_size", P, 2), ("n_free", D, 1),
                              ("tournament", tournament, 1)):
         if value < low:
             raise ValueError(f"optimizer.{name}: must be at least {low}, got {value!r}")
-    if variation not in ("sbx", "differential"):
-        raise ValueError(f"optimizer.variation: must be sbx or differential, got {variation!r}")
-    if survival not in ("plus", "comma", "one_to_one"):
-        raise ValueError(f"optimizer.survival: must be plus, comma or one_to_one, got {survival!r}")
+    if variation not in VARIATIONS:
+        raise ValueError(f"optimizer.variation: must be one of {sorted(VARIATIONS)}, got {variation!r}")
+    if survival not in SURVIVALS:
+        raise ValueError(f"optimizer.survival: must be one of {sorted(SURVIVALS)}, got {survival!r}")
     if survival == "one_to_one" and variation != "differential":
         raise ValueError("optimizer.survival: one_to_one needs optimizer.variation=differential "
                          f"(each child is the trial of one member), got variation {variation!r}")
     if not 0 <= elite < P:
         raise ValueError(f"optimizer.elite: must be in [0, population_size) = [0, {P}), got {elite!r}")
+    vary, survive = VARIATIONS[variation], SURVIVALS[survival]
+    params = GAParams(*(jnp.asarray(v, dtype) for v in (params or ga_params(D))))
     n_pairs = (P + 1) // 2
     size = int(tournament)
-
-    def evaluate_all(pop):  # (R, P, D) -> three (R, P)
-        j, mv, tf = evaluate(pop.reshape(R * P, D))
-        return tuple(clean(jnp.asarray(a, dtype).reshape(R, P)) for a in (j, mv, tf))
-
-    # Inputs and outputs keep one fixed placement (replicated over the evaluator's devices, where
-    # its shard_map works), so that a state coming back from a checkpoint (NumPy), from init or
-    # from an earlier chunk never triggers a recompile.
-    home = replicated(devices)
-
-    def place(tree):
-        return jax.tree.map(lambda a: jax.device_put(a, home), tree)
-
-    def cast(params: GAParams) -> GAParams:
-        return place(GAParams(*(jnp.asarray(v, dtype) for v in params)))
-
-    @partial(jax.jit, out_shardings=home)
-    def _init(key, seeds):
-        bits = jax.random.bits(key, (2 + R * P * D,), jnp.uint32)
-        key = bits[:2]
-        pop = unit_uniform(bits[2:], dtype).reshape(R, P, D)
-        if seeds is not None:
-            pop = pop.at[:, : seeds.shape[0]].set(jnp.clip(seeds, 0.0, 1.0)[None])
-        j, mv, tf = evaluate_all(pop)
-        return GAState(population=pop, awakenings=j, violation=mv, flight_time=tf, key=key,
-                       generation=jnp.zeros((), jnp.int32))
-
-    def init(key, params: Optional[GAParams] = None, seeds=None) -> GAState:
-        """Initial state: ``seeds`` (S, D) first in every restart, the rest uniform in [0, 1]^D.
-
-        Args:
-            key: int seed, raw (2,) uint32 key, or typed key.
-            params: unused (kept for symmetry with run_chunk).
-            seeds: optional (S, D) points (e.g. the straight line), S <= P, clipped to [0, 1].
-        """
-        del params
-        if seeds is not None:
-            seeds = jnp.asarray(seeds, dtype)
-            if seeds.ndim == 1:
-                seeds = seeds[None]
-            if seeds.ndim != 2 or seeds.shape[1] != D or seeds.shape[0] > P:
-                raise ValueError(f"seeds: expected shape (S, {D}) with S <= {P}, got {tuple(seeds.shape)}")
-        return _init(place(_raw_key(key)), None if seeds is None else place(seeds))
-
-    # random numbers of one restart and generation, in this order
-    n_tour = 2 * n_pairs * size
-    layout = (("tournament", n_tour), ("pair", n_pairs), ("gene", n_pairs * D),
+    # the uniforms of one restart and generation, in this order
+    layout = (("tournament", 2 * n_pairs * size), ("pair", n_pairs), ("gene", n_pairs * D),
               ("beta", n_pairs * D), ("swap", n_pairs * D), ("mask", P * D), ("mutation", P * D),
               ("de_cr", P * D), ("de_idx", 3 * P))
     n_random = sum(n for _, n in layout)
 
-    def _offspring(u, pop, awak, viol, params: GAParams):
-        """(P, D) children of one restart's population; u: (n_random,) uniforms."""
+    def init(key, seeds=None) -> GAState:
+        """Uniform population in [0, 1]^D, ``seeds`` (S, D), S <= P, first in every restart."""
+        pop = jax.random.uniform(key, (R, P, D), dtype)
+        if seeds is not None:
+            seeds = jnp.asarray(seeds, dtype)
+            seeds = seeds[None] if seeds.ndim == 1 else seeds
+            if seeds.ndim != 2 or seeds.shape[1] != D or seeds.shape[0] > P:
+                raise ValueError(f"seeds: expected shape (S, {D}) with S <= {P}, got {tuple(seeds.shape)}")
+            pop = pop.at[:, : seeds.shape[0]].set(jnp.clip(seeds, 0.0, 1.0)[None])
+        inf = jnp.full((R, P), jnp.inf, dtype)
+        return GAState(population=pop, objective=inf, violation=inf, flight_time=inf,
+                       generation=jnp.zeros((), jnp.int32))
+
+    def offspring(u, pop, obj, viol):
         parts, at = {}, 0
         for name, n in layout:
             parts[name] = u[at: at + n]
             at += n
-        parents = _winners(parts["tournament"].reshape(2 * n_pairs, size), awak, viol, tol)
-        if variation == "differential":
-            return _differential(parts, pop, parents[:P], params)
-        mates = pop[parents].reshape(n_pairs, 2, D)
-        genes = lambda name: parts[name].reshape(n_pairs, D)  # noqa: E731
-        c1, c2 = _sbx(parts["pair"].reshape(n_pairs, 1), genes("gene"), genes("beta"),
-                      genes("swap"), mates[:, 0], mates[:, 1], params.crossover_prob,
-                      params.crossover_eta)
-        children = jnp.stack([c1, c2], axis=1).reshape(2 * n_pairs, D)[:P]
-        return _mutation(parts["mask"].reshape(P, D), parts["mutation"].reshape(P, D), children,
-                         params.mutation_prob, params.mutation_eta)
+        parents = tournament_winners(parts["tournament"].reshape(2 * n_pairs, size), obj, viol, tol)
+        return vary(parts, pop, parents, params)
 
-    def _differential(parts, pop, base_idx, params: GAParams):
-        """Differential variation: child c = x_b + F (x_r1 - x_r2), binomially crossed with x_c.
+    def ask(key, state: GAState):
+        """Children (R, P, D) of every restart; the initial population itself on the first ask."""
+        u = jax.random.uniform(key, (R, n_random), dtype)
+        child = jax.vmap(offspring)(u, state.population, state.objective, state.violation)
+        return jnp.where(state.generation == 0, state.population, child), state
 
-        The base b is a tournament winner (feasibility rules), r1 and r2 are uniform random
-        members; each gene comes from the mutant with probability ``crossover_prob`` and one
-        random gene always does (DE's binomial crossover). A mutant gene beyond a bound is put
-        half-way between the base and that bound. Polynomial mutation follows.
-        """
-        idx = jnp.minimum((parts["de_idx"].reshape(3, P) * P).astype(jnp.int32), P - 1)
-        r1, r2 = idx[0], idx[1]
-        j_rand = jnp.minimum((parts["de_idx"].reshape(3, P)[2] * D).astype(jnp.int32), D - 1)
-        base = pop[base_idx]
-        mutant = base + params.differential_weight * (pop[r1] - pop[r2])
-        mutant = jnp.where(mutant < 0.0, 0.5 * base, mutant)
-        mutant = jnp.where(mutant > 1.0, 0.5 * (base + 1.0), mutant)
-        take = (parts["de_cr"].reshape(P, D) < params.crossover_prob) | (
-            jnp.arange(D)[None, :] == j_rand[:, None])
-        trial = jnp.clip(jnp.where(take, mutant, pop), 0.0, 1.0)
-        return _mutation(parts["mask"].reshape(P, D), parts["mutation"].reshape(P, D), trial,
-                         params.mutation_prob, params.mutation_eta)
+    def tell(state: GAState, candidates, fitness: Fitness) -> GAState:
+        """Survival (or, on the first tell, the initial population's fitness)."""
+        new_fit = tuple(clean(jnp.asarray(a, dtype)) for a in fitness)
+        fit = (state.objective, state.violation, state.flight_time)
+        pop, fit = jax.vmap(lambda p, f, c, cf: survive(p, f, c, cf, tol, elite))(
+            state.population, fit, candidates, new_fit)
+        first = state.generation == 0
+        pop = jnp.where(first, candidates, pop)
+        fit = tuple(jnp.where(first, n, f) for n, f in zip(new_fit, fit))
+        return GAState(pop, *fit, generation=state.generation + 1)
 
-    def _survivors(pop, fit, child, child_fit):
-        """The next population of one restart, sorted best first.
+    def best(state: GAState) -> Elite:
+        idx = best_of(state, tol)[:, None]
+        pick = lambda a: jnp.take_along_axis(a, idx, axis=1)[:, 0]  # noqa: E731
+        return Elite(x=jnp.take_along_axis(state.population, idx[..., None], axis=1)[:, 0],
+                     objective=pick(state.objective), violation=pick(state.violation),
+                     flight_time=pick(state.flight_time))
 
-        ``plus`` (mu + lambda, the default): the best P of parents and children together by the
-        feasibility rules, so no good individual is lost. ``comma``: the ``elite`` best parents
-        and the best P - elite children. ``one_to_one`` (DE's selection): child i replaces member
-        i unless member i is strictly better; the population keeps its order (not sorted), keeps
-        its diversity longer, and never loses its best.
-        """
-        if survival == "one_to_one":
-            keep = compare(fit[0], fit[1], child_fit[0], child_fit[1], tol)
-            new_pop = jnp.where(keep[:, None], pop, child)
-            return new_pop, tuple(jnp.where(keep, f, c) for f, c in zip(fit, child_fit))
-        if survival == "plus":
-            both = jnp.concatenate([pop, child])
-            both_fit = tuple(jnp.concatenate([f, c]) for f, c in zip(fit, child_fit))
-            order = ranking(both_fit[0], both_fit[1], tol)[:P]
-            return both[order], tuple(f[order] for f in both_fit)
-        order_p = ranking(fit[0], fit[1], tol)[:elite]
-        order_c = ranking(child_fit[0], child_fit[1], tol)[: P - elite]
-        new_pop = jnp.concatenate([pop[order_p], child[order_c]])
-        new_fit = tuple(jnp.concatenate([f[order_p], c[order_c]]) for f, c in zip(fit, child_fit))
-        order = ranking(new_fit[0], new_fit[1], tol)
-        return new_pop[order], tuple(f[order] for f in new_fit)
+    def metrics(state: GAState) -> Metrics:
+        return population_metrics(state.objective, state.violation, tol)
 
-    def _step(state: GAState, params: GAParams):
-        # one PRNG call per generation: the next key and every restart's uniforms (the first two
-        # words of the threefry block serve as the next key, as jax.random.split would)
-        bits = jax.random.bits(state.key, (2 + R * n_random,), jnp.uint32)
-        key = bits[:2]
-        u = unit_uniform(bits[2:], dtype).reshape(R, n_random)
-        child = jax.vmap(_offspring, in_axes=(0, 0, 0, 0, None))(
-            u, state.population, state.awakenings, state.violation, params)
-        child_fit = evaluate_all(child)
-        fit = (state.awakenings, state.violation, state.flight_time)
-        pop, (j, mv, tf) = jax.vmap(_survivors)(state.population, fit, child, child_fit)
-        new = GAState(population=pop, awakenings=j, violation=mv, flight_time=tf, key=key,
-                      generation=state.generation + 1)
-        return new, _metrics(j, mv, tol)
+    return Strategy(name="ga", init=init, ask=ask, tell=tell, best=best, metrics=metrics,
+                    restarts=R, population_size=P, n_free=D, state_type=GAState)
 
-    @partial(jax.jit, static_argnums=2, out_shardings=home)
-    def _run(state, params, n_generations):
-        return jax.lax.scan(lambda s, _: _step(s, params), state, None, length=n_generations)
 
-    def run_chunk(state: GAState, params: GAParams, n_generations: int):
-        """Run ``n_generations`` generations in one jitted lax.scan.
+def from_config(opt, n_free: int, tol: float) -> Strategy:
+    """The GA of an ``optimizer=ga`` config (:class:`jaxarrival.config.GAOptimizerCfg`)."""
+    params = ga_params(n_free, opt.crossover_prob, opt.crossover_eta, opt.mutation_prob,
+                       opt.mutation_eta, opt.differential_weight)
+    return make_ga(restarts=opt.restarts, population_size=opt.population_size, n_free=n_free,
+                   params=params, elite=opt.elite, tournament=opt.tournament, tol=tol,
+                   survival=opt.survival, variation=opt.variation)
 
-        Returns:
-            (new state, GAMetrics with a leading axis of length n_generations).
-        """
-        n_generations = int(n_generations)
-        if n_generations < 1:
-            raise ValueError(f"n_generations: must be at least 1, got {n_generations}")
-        state = GAState(*state)
-        return _run(place(state._replace(key=_raw_key(state.key))), cast(params), n_generations)
 
-    step_jit = jax.jit(_step, out_shardings=home)
-
-    def step(state: GAState, params: GAParams):
-        """One generation (jitted)."""
-        return step_jit(place(GAState(*state)), cast(params))
-
-    return GA(init=init, run_chunk=run_chunk, step=step, restarts=R, population_size=P,
-              n_free=D)
+STATE_TYPE = GAState

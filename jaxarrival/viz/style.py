@@ -45,15 +45,20 @@ _RUNWAY_STYLE = dict(marker="s", color="black", markersize=8, linestyle="none")
 _CENTRELINE_STYLE = dict(color="black", linestyle="--", linewidth=1.0)
 
 
-def _as_traj(traj) -> dict[str, np.ndarray]:
-    if isinstance(traj, (str, os.PathLike)):
-        return read_trajectory_csv(traj)
-    if not isinstance(traj, Mapping):
-        raise ValueError(f"traj: expected a dict of arrays or a path, got {type(traj).__name__}")
-    missing = [k for k in _TRAJECTORY_REQUIRED if k not in traj]
+def _as_table(value, reader, required, what: str) -> dict[str, np.ndarray]:
+    """A dict of arrays from a dict of arrays or a path (read with ``reader``), checked for columns."""
+    if isinstance(value, (str, os.PathLike)):
+        return reader(value)
+    if not isinstance(value, Mapping):
+        raise ValueError(f"{what}: expected a dict of arrays or a path, got {type(value).__name__}")
+    missing = [k for k in required if k not in value]
     if missing:
-        raise ValueError(f"traj: missing {missing} (has {sorted(traj)})")
-    return {k: np.asarray(v) for k, v in traj.items()}
+        raise ValueError(f"{what}: missing {missing} (has {sorted(value)})")
+    return {k: np.asarray(v) for k, v in value.items()}
+
+
+def _as_traj(traj) -> dict[str, np.ndarray]:
+    return _as_table(traj, read_trajectory_csv, _TRAJECTORY_REQUIRED, "traj")
 
 
 def _as_observers(observers) -> dict[str, Any]:
@@ -77,14 +82,7 @@ def _as_observers(observers) -> dict[str, Any]:
 
 
 def _as_conv(conv) -> dict[str, np.ndarray]:
-    if isinstance(conv, (str, os.PathLike)):
-        return read_convergence_csv(conv)
-    if not isinstance(conv, Mapping):
-        raise ValueError(f"conv: expected a dict of arrays or a path, got {type(conv).__name__}")
-    missing = [k for k in _CONVERGENCE_REQUIRED if k not in conv]
-    if missing:
-        raise ValueError(f"conv: missing {missing} (has {sorted(conv)})")
-    return {k: np.asarray(v) for k, v in conv.items()}
+    return _as_table(conv, read_convergence_csv, _CONVERGENCE_REQUIRED, "conv")
 
 
 def _as_result(result) -> dict[str, Any]:

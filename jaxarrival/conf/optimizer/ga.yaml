@@ -1,7 +1,12 @@
 # Real-coded genetic algorithm (MODEL.md section 11): tournament selection, variation, polynomial
 # mutation, elitist survival by the feasibility rules; R restarts side by side.
+strategy: ga              # jaxarrival/search/ga.py
 population_size: 48       # individuals per restart
-generations: 400
+generations: 400          # stop rule: generations (the initial population's evaluation is one)
+max_evaluations: null     # or evaluations (rounded up to whole chunks)
+max_seconds: null         # or search seconds (not reproducible)
+stall_generations: null   # or: no gain of stall_tolerance (relative) over this many generations
+stall_tolerance: 1.0e-4
 restarts: 8               # independent populations evolved in the same call
 seed: 0
 checkpoint_every: 25      # generations per chunk: a progress line and a checkpoint after each
