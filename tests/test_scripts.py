@@ -6,7 +6,11 @@ import json
 import subprocess
 import sys
 
+import pytest
 from conftest import SCRIPTS_DIR
+
+
+pytestmark = pytest.mark.slow  # the benchmark scripts end to end
 
 
 def _json_lines(args: list[str]) -> list[dict]:
@@ -26,9 +30,35 @@ def test_bench_scale_prints_one_json_line_per_setting():
         assert r["evals_per_s"] > 0 and r["peak_rss_mb"] > 0 and r["ns_per_pair"] > 0
 
 
-def test_bench_optimize_runs_the_configured_ga():
+@pytest.mark.parametrize("strategy", ["ga", "cmaes"])
+def test_bench_optimize_runs_the_configured_strategy(strategy):
     (row,) = _json_lines([str(SCRIPTS_DIR / "bench_optimize.py"), "--population-size", "8",
                           "--restarts", "2", "--generations", "1", "--repeats", "1",
-                          "parameterization.nodes=21", "optimizer.survival=plus"])
-    assert row["evaluations_per_generation"] == 16 and row["survival"] == "plus"
-    assert row["variation"] == "differential" and row["generations_per_s"] > 0
+                          "parameterization.nodes=21", f"optimizer={strategy}"])
+    assert row["evaluations_per_generation"] == 16 and row["strategy"] == strategy
+    assert row["generations_per_s"] > 0 and row["evaluator_evals_per_s"] > 0
+
+
+def test_bench_search_reports_runs_and_time_to_target(tmp_path):
+    out = tmp_path / "bench.jsonl"
+    rows = _json_lines([str(SCRIPTS_DIR / "bench_search.py"), "--cases", "case2", "--strategies",
+                        "cmaes", "de", "--seeds", "2", "--budget", "96", "--set",
+                        "cmaes:population_size=8", "--set", "cmaes:restarts=2", "--set",
+                        "cmaes:checkpoint_every=3", "--set", "de:population_size=8", "--set",
+                        "de:restarts=2", "--set", "de:checkpoint_every=3", "--out", str(out),
+                        "parameterization.order=4", "parameterization.nodes=21"])
+
+    runs = [r["run"] for r in rows if "run" in r]
+    summary = [r["summary"] for r in rows if "summary" in r]
+    assert [(r["strategy"], r["seed"]) for r in runs] == [("cmaes", 0), ("cmaes", 1), ("de", 0), ("de", 1)]
+    for r in runs:
+        assert r["evaluations"] == 96 and [t[0] for t in r["trace"]] == [48, 96]
+        bests = [t[2] for t in r["trace"]]
+        assert bests == sorted(bests, reverse=True)  # best so far never gets worse
+    target = min(r["final_best"] for r in runs)
+    assert {s["strategy"] for s in summary} == {"cmaes", "de"}
+    for s in summary:
+        assert s["target"] == target and s["seeds"] == 2
+        assert s["reached_5pct"] >= s["reached_2pct"] >= s["reached_1pct"]
+    assert sum(s["reached_1pct"] for s in summary) >= 1  # the run that found the target got there
+    assert out.read_text().count("\n") == len(rows)

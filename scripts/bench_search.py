@@ -1,0 +1,160 @@
+"""Search strategies against each other: evaluations and seconds until within 5 %, 2 % and 1 % of
+the best value any run found, per paper case, over several seeds (JSON lines).
+
+    .venv/bin/python scripts/bench_search.py [--cases baseline case1 case2] \\
+        [--strategies cmaes ga de] [--seeds 5] [--budget 40000] [--set cmaes:restarts=4 ...] \\
+        [--reference baseline=8853 case2=4897 ...] [--out FILE.jsonl]
+
+Each (case, strategy, seed) runs the strategy of ``conf/optimizer/<strategy>.yaml`` (its sizes
+and settings, overridable with ``--set STRATEGY:KEY=VALUE``) through the driver's fused
+ask -> evaluate -> tell loop (:func:`jaxarrival.search.driver.make_runner`) up to ``--budget``
+evaluations, without the polish, recording after every chunk the evaluations, the seconds since
+the start of the search (after a warm-up chunk that compiles it) and the best feasible awakenings
+(float32, as the search sees them). The run's final best is re-evaluated in float64.
+
+Prints one line per run ({"run": ...}), then one line per (case, strategy) ({"summary": ...}):
+median evaluations and seconds until within 5 / 2 / 1 % of the target (the lowest of every
+run's float32 best and the ``--reference`` value of the case), how many seeds got there, and the
+best and median final value. Wall seconds are noisy on a shared machine; evaluations are not.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from _setup import load_setup  # noqa: E402  (imports jaxarrival before jax)
+import jax  # noqa: E402
+import numpy as np  # noqa: E402
+
+from jaxarrival.evaluate import (  # noqa: E402
+    make_batch_evaluator, normalised_from_control_points, straight_line_control_points,
+)
+from jaxarrival.search.driver import make_runner, make_strategy, reevaluate_float64  # noqa: E402
+
+LEVELS = (0.05, 0.02, 0.01)
+
+
+def _value(text: str):
+    for cast in (int, float):
+        try:
+            return cast(text)
+        except ValueError:
+            pass
+    return {"true": True, "false": False, "null": None}.get(text.lower(), text)
+
+
+def run_one(case: str, strategy: str, seed: int, budget: int, sets: dict, overrides: list[str]):
+    typed, model, pop = load_setup("config", [f"population={case}", f"optimizer={strategy}",
+                                              *overrides])
+    opt = dataclasses.replace(typed.optimizer, **{**sets.get(strategy, {}), "seed": seed})
+    order, nodes = typed.parameterization.order, typed.parameterization.nodes
+    ev = make_batch_evaluator(order, nodes, pop, model, chunk=opt.eval_chunk,
+                              observer_tile=opt.observer_tile)
+    strat = make_strategy(opt, ev.n_free, model.feasibility_tolerance)
+    runner = make_runner(strat, ev.evaluate, ev.dtype)
+    seeds = None
+    if opt.seed_straight_line:
+        line = straight_line_control_points(model, order)
+        seeds = np.clip(normalised_from_control_points(line, model), 0.0, 1.0)[None, :]
+    per_gen = strat.restarts * strat.population_size
+    chunk = opt.checkpoint_every
+    t0 = time.perf_counter()
+    jax.block_until_ready(runner.run_chunk(runner.init(seed + 10**6, seeds), chunk))  # compile
+    compile_s = time.perf_counter() - t0
+    carry = runner.init(seed, seeds)
+    trace, evals, best = [], 0, np.inf
+    t0 = time.perf_counter()
+    while evals < budget:
+        carry, metrics = runner.run_chunk(carry, chunk)
+        best = min(best, float(np.min(np.asarray(metrics.best_feasible)[-1])))
+        evals += chunk * per_gen
+        trace.append([evals, round(time.perf_counter() - t0, 3), best])
+    elite = strat.best(carry.state)
+    finals = reevaluate_float64(np.asarray(elite.x), order, nodes, pop, model)
+    feas = [f["awakenings"] for f in finals if f["feasible"]]
+    return {"case": case, "strategy": strategy, "seed": seed, "restarts": strat.restarts,
+            "population_size": strat.population_size, "evaluations": evals,
+            "seconds": trace[-1][1], "compile_s": round(compile_s, 2),
+            "final_best": best, "final_best_float64": min(feas) if feas else None,
+            "restart_bests_float64": [f["awakenings"] if f["feasible"] else None for f in finals],
+            "sets": sets.get(strategy, {}), "trace": trace}
+
+
+def until(trace, target: float, level: float):
+    """(evaluations, seconds) of the first chunk within ``level`` of ``target``, or None."""
+    for evals, secs, best in trace:
+        if best <= target * (1.0 + level):
+            return evals, secs
+    return None
+
+
+def summaries(runs: list[dict], references: dict[str, float]) -> list[dict]:
+    out = []
+    for case in dict.fromkeys(r["case"] for r in runs):
+        found = [r["final_best"] for r in runs if r["case"] == case]
+        target = min(found + ([references[case]] if case in references else []))
+        for strategy in dict.fromkeys(r["strategy"] for r in runs if r["case"] == case):
+            mine = [r for r in runs if r["case"] == case and r["strategy"] == strategy]
+            row = {"case": case, "strategy": strategy, "seeds": len(mine), "target": target}
+            for level in LEVELS:
+                hits = [until(r["trace"], target, level) for r in mine]
+                got = [h for h in hits if h is not None]
+                tag = f"{round(100 * level)}pct"
+                row[f"reached_{tag}"] = len(got)
+                row[f"median_evals_{tag}"] = float(np.median([g[0] for g in got])) if got else None
+                row[f"median_seconds_{tag}"] = float(np.median([g[1] for g in got])) if got else None
+            finals = [r["final_best_float64"] for r in mine if r["final_best_float64"] is not None]
+            row.update(final_best=min(finals) if finals else None,
+                       final_median=float(np.median(finals)) if finals else None,
+                       evaluations=mine[0]["evaluations"],
+                       median_seconds=float(np.median([r["seconds"] for r in mine])))
+            out.append(row)
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cases", nargs="+", default=["baseline", "case1", "case2"])
+    ap.add_argument("--strategies", nargs="+", default=["cmaes", "ga", "de"])
+    ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--first-seed", type=int, default=0)
+    ap.add_argument("--budget", type=int, default=40000, help="evaluations per run")
+    ap.add_argument("--set", action="append", default=[], metavar="STRATEGY:KEY=VALUE")
+    ap.add_argument("--reference", action="append", default=[], metavar="CASE=VALUE")
+    ap.add_argument("--out", help="also append the JSON lines to this file")
+    ap.add_argument("overrides", nargs="*", help="Hydra overrides (e.g. parameterization.nodes=101)")
+    args = ap.parse_args()
+    sets: dict[str, dict] = {}
+    for item in args.set:
+        strategy, _, kv = item.partition(":")
+        key, _, value = kv.partition("=")
+        sets.setdefault(strategy, {})[key] = _value(value)
+    references = {c: float(v) for c, _, v in (r.partition("=") for r in args.reference)}
+
+    def emit(obj):
+        line = json.dumps(obj)
+        print(line, flush=True)
+        if args.out:
+            with open(args.out, "a") as f:
+                f.write(line + "\n")
+
+    runs = []
+    for strategy in args.strategies:  # strategy by strategy: a cut-short run keeps whole strategies
+        for case in args.cases:
+            for seed in range(args.first_seed, args.first_seed + args.seeds):
+                r = run_one(case, strategy, seed, args.budget, sets, args.overrides)
+                runs.append(r)
+                emit({"run": r})
+    for row in summaries(runs, references):
+        emit({"summary": row})
+
+
+if __name__ == "__main__":
+    main()
