@@ -1,4 +1,5 @@
-# make test: create .venv if needed, install the project, run the whole test suite.
+# make test:  create .venv if needed, install the project, run the whole test suite (CI).
+# make check: the fast tier (no end-to-end runs, notebooks or wheel build): under 90 s.
 # make run:  create .venv if needed, install, run the default optimisation (baseline population;
 #            results and figures under outputs/).
 PYTHON ?= python3
@@ -6,7 +7,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: test run bench install clean
+.PHONY: test check run bench install clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -19,6 +20,9 @@ install: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -q
 
+check: $(STAMP)
+	$(PY) -m pytest -q -m "not slow"
+
 run: $(STAMP)
 	$(PY) -m jaxarrival.optimize
 
@@ -26,6 +30,7 @@ bench: $(STAMP)
 	$(PY) scripts/bench_evaluate.py
 	$(PY) scripts/bench_optimize.py
 	$(PY) scripts/bench_scale.py
+	$(PY) scripts/bench_search.py
 
 clean:
-	rm -rf $(VENV) outputs multirun .pytest_cache
+	rm -rf $(VENV) outputs multirun .pytest_cache build dist

@@ -123,3 +123,13 @@ def conf_dir() -> pathlib.Path:
 def compose():
     """compose(*overrides) -> the typed, checked config (not cached: for one-off configs)."""
     return compose_typed
+
+
+# Hypothesis: one fixed profile (no deadline: the first example compiles; derandomized, so a run
+# is reproducible and CI cannot go red on a new random example). HYPOTHESIS_PROFILE=explore
+# draws fresh examples for a hunt.
+from hypothesis import settings as _hyp_settings  # noqa: E402
+
+_hyp_settings.register_profile("jaxarrival", deadline=None, derandomize=True, print_blob=True)
+_hyp_settings.register_profile("explore", deadline=None, derandomize=False, print_blob=True)
+_hyp_settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "jaxarrival"))

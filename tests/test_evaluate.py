@@ -47,6 +47,7 @@ def small(model, few_observers):
 
 @pytest.mark.parametrize("dtype, rtol", [(jnp.float64, 1e-12), (jnp.float32, 2e-5)],
                          ids=["float64", "float32"])
+@pytest.mark.slow
 def test_batched_evaluator_equals_single_trajectory_evaluator(model, small, individuals,
                                                               few_observers, dtype, rtol):
     batch, single = small[dtype]
@@ -81,6 +82,7 @@ def real(model, baseline):
     }
 
 
+@pytest.mark.slow
 def test_float32_fast_path_matches_float64_on_the_real_grid(model, real, trajectories, baseline):
     names = ("feasible", "curved", "straight")
     p = np.stack([normalised_from_control_points(trajectories[k], model) for k in names])
@@ -125,6 +127,7 @@ class _CompileCounter:
         jax.monitoring.unregister_event_duration_listener(self._listen)
 
 
+@pytest.mark.slow
 def test_second_call_does_not_recompile(model, small, individuals, few_observers):
     batch, single = small[jnp.float32]
     jax.block_until_ready(batch.evaluate(individuals))  # warm (compiled by now or here)
@@ -211,6 +214,7 @@ def test_tile_observers_even_tiles_and_empty_padding(n, tile, shape):
         tile_observers(obs, 0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n_obs", [10, 200_000])
 def test_any_number_of_observers_in_bounded_tiles(model, individuals, n_obs):
     """10 to 200 000 observers (K = 21, tiles of 4 096): awakenings are additive over observers,

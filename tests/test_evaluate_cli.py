@@ -15,6 +15,9 @@ GOOD_TRAJ = {"x_m": [-57869.0, -45000.0, -30000.0, -20000.0, -11341.0],
              "h_m": [3048.0, 2900.0, 2200.0, 1400.0, 609.6]}
 
 
+pytestmark = pytest.mark.slow  # the evaluate command in subprocesses
+
+
 def run(args, cwd):
     return subprocess.run([sys.executable, "-m", "jaxarrival.evaluate", *args], cwd=cwd,
                           capture_output=True, text=True, timeout=180)
@@ -73,6 +76,7 @@ def test_bad_trajectory_file(files, content, words):
     ("x_m,y_m,residents\n1,2,-5\n", "negative"),
     ("x_m,y_m,residents\n1,2,nan\n", "finite"),
     ("", "empty"),
+
 ])
 def test_bad_population_file(files, content, words):
     tmp, traj, pop = files

@@ -347,6 +347,7 @@ def test_doc29_scaled_distance_by_hand(params):
     assert abs(got - dp_level) > 0.1
 
 
+@pytest.mark.slow
 def test_split_segment_energy_equals_the_whole(params):
     """F is an integral along the line: the halves' energies add up to the whole's (simple model)."""
     p1, p2 = np.array([-30000.0, 2000.0, 800.0]), np.array([-5000.0, -1000.0, 300.0])

@@ -36,6 +36,9 @@ TIMEOUT_S = 300  # per cell
 # Committed state (plain JSON: needs none of the Jupyter packages)
 
 
+pytestmark = pytest.mark.slow  # executes both notebooks
+
+
 @pytest.mark.parametrize("path", sorted(NOTEBOOKS.glob("*.ipynb")) or [TOUR], ids=lambda p: p.name)
 def test_committed_notebook_has_no_outputs(path):
     assert path.is_file(), f"{path} is missing"
@@ -233,6 +236,7 @@ def test_model_tour_numbers_come_from_the_package(tour, evaluator, feasible_cp):
     text = _text(nb)
     for name, cp in (("straight line", straight_line_control_points(model, 6)),
                      ("feasible example", feasible_cp)):
+
         rep = evaluate(evaluator, cp)
         shown = summary["trajectories"][name]
         assert close(shown["awakenings"], rep.awakenings)

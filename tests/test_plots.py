@@ -363,6 +363,7 @@ def test_population_map_from_population():
 # Run directory
 
 
+@pytest.mark.slow
 def test_save_run_figures(run_dir, tmp_path):
     paths = plots.save_run_figures(run_dir, dpi=30)
     names = [p.name for p in paths]
@@ -380,6 +381,7 @@ def test_save_run_figures(run_dir, tmp_path):
     assert all((out / n).exists() for n in names)
 
 
+@pytest.mark.slow
 def test_no_global_pyplot_state(run_dir, tmp_path):
     """The figures never go through pyplot: no pyplot figure, no rcParams or backend change."""
     import matplotlib

@@ -88,6 +88,7 @@ def _check_single(run, cp, obs_xy, model):
     return rep
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("dtype", ["32", "64"])
 def test_batched_evaluator_never_nan_in_the_box(model, evaluators, obs_xy, dtype):
     batch, single = evaluators["batch" + dtype], evaluators["single" + dtype]
@@ -133,6 +134,7 @@ def test_single_evaluator_never_nan_for_any_control_points(model, evaluators, ob
     check()
 
 
+@pytest.mark.slow
 def test_all_control_points_identical_is_infeasible_with_inf(model, evaluators, obs_xy):
     """Zero path speed: the physics is not finite -> infeasible, max_violation = awakenings = +inf."""
     point = np.array([-30000.0, 1000.0, 1500.0])

@@ -89,6 +89,7 @@ def _constraints_hold(rep, typed, model) -> None:
     assert np.allclose(rep.control_points_m[:, [0, -1]], model.end_points_m)
 
 
+@pytest.mark.slow
 def test_feasible_verdict_holds_in_float64(setup):
     typed, model, ev, p0 = setup
     tol = model.feasibility_tolerance

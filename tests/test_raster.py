@@ -456,6 +456,7 @@ def test_raster_and_csv_evaluate_the_same(raster_and_csv, csv_report, model_for,
     np.testing.assert_allclose(rep.sel_db, csv_report.sel_db, rtol=0, atol=1e-8)
 
 
+@pytest.mark.slow
 def test_cli_population_raster_relative_path(raster_and_csv, csv_report, feasible_cp):
     tmp, _, _ = raster_and_csv
     traj = tmp / "traj.json"

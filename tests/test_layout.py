@@ -1,0 +1,80 @@
+"""The package's layout: data flows one way between the rooms, the figures need no JAX, and
+``import jax`` before ``import jaxarrival`` works."""
+
+from __future__ import annotations
+
+import ast
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parent.parent / "jaxarrival"
+# config -> model -> evaluate -> search -> io -> viz -> cli: a room imports only rooms before it
+ORDER = ["config", "populations", "model", "evaluate", "search", "io", "viz", "cli"]
+# shared leaves any room may use
+LEAVES = {"errors", "units", "parsing", "conf", "data"}
+
+
+def _room(module: str) -> str | None:
+    parts = module.split(".")
+    return parts[1] if parts[0] == "jaxarrival" and len(parts) > 1 else None
+
+
+def _imports(path: Path) -> set[str]:
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            out.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            out.add(node.module)
+            out.update(f"{node.module}.{a.name}" for a in node.names)
+    return out
+
+
+def test_no_room_reaches_back_up_the_chain():
+    wrong = []
+    for path in PACKAGE.rglob("*.py"):
+        here = path.relative_to(PACKAGE).parts[0].removesuffix(".py")
+        if here not in ORDER or path.name == "__main__.py":  # python -m entry points call the CLI
+            continue
+        for module in _imports(path):
+            there = _room(module)
+            if there in ORDER and ORDER.index(there) > ORDER.index(here):
+                wrong.append(f"{path.relative_to(PACKAGE)} imports {module}")
+    assert not wrong, wrong
+
+
+def test_every_module_is_in_a_room():
+    top = {p.stem for p in PACKAGE.glob("*.py")} - {"__init__"}
+    assert top <= set(ORDER) | LEAVES | {"optimize"}, top  # optimize: python -m jaxarrival.optimize
+    for room in ORDER:
+        assert (PACKAGE / room).is_dir() or (PACKAGE / f"{room}.py").is_file(), room
+
+
+def _python(code: str, **env) -> subprocess.CompletedProcess:
+    e = {k: v for k, v in os.environ.items() if k not in ("XLA_FLAGS", "JAXARRIVAL_CPU_DEVICES")}
+    e.update(env)
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=e,
+                          timeout=120)
+
+
+def test_the_figures_need_no_jax():
+    res = _python("import sys, jaxarrival.viz, jaxarrival.io.rundir; print('jax' in sys.modules)")
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip() == "False"
+
+
+@pytest.mark.parametrize("code, warns", [
+    ("import jaxarrival, jax; print(len(jax.devices()))", False),
+    ("import jax; import jaxarrival; print(len(jax.devices()))", False),  # before JAX starts: fine
+    ("import jax, jax.numpy as jnp; jnp.zeros(1); import jaxarrival; print(len(jax.devices()))", True),
+])
+def test_importing_jax_first(code, warns):
+    res = _python(code, JAXARRIVAL_CPU_DEVICES="2")
+    assert res.returncode == 0, res.stderr
+    assert int(res.stdout.split()[-1]) == (1 if warns else 2)
+    said = [line for line in res.stderr.splitlines() if "xla_force_host_platform_device_count=2" in line]
+    assert len(said) == (1 if warns else 0), res.stderr
