@@ -4,6 +4,7 @@ the best value any run found, per paper case, over several seeds (JSON lines).
     .venv/bin/python scripts/bench_search.py [--cases baseline case1 case2] \\
         [--strategies cmaes ga de] [--seeds 5] [--budget 40000] [--set cmaes:restarts=4 ...] \\
         [--reference baseline=8853 case2=4897 ...] [--out FILE.jsonl]
+    .venv/bin/python scripts/bench_search.py --table FILE.jsonl   # the README's markdown table
 
 Each (case, strategy, seed) runs the strategy of ``conf/optimizer/<strategy>.yaml`` (its sizes
 and settings, overridable with ``--set STRATEGY:KEY=VALUE``) through the driver's fused
@@ -119,6 +120,22 @@ def summaries(runs: list[dict], references: dict[str, float]) -> list[dict]:
     return out
 
 
+def markdown(rows: list[dict]) -> str:
+    """The README table of the summary lines: one row per case and strategy."""
+    def cell(row, tag):
+        n, e, t = row[f"reached_{tag}"], row[f"median_evals_{tag}"], row[f"median_seconds_{tag}"]
+        return f"{n}/{row['seeds']}: {e:,.0f} / {t:.0f} s".replace(",", " ") if n else f"0/{row['seeds']}"
+
+    lines = ["| case | strategy | within 5 % | within 2 % | within 1 % | final best (median) | "
+             "evaluations, median s |", "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        best = f"{r['final_best']:,.0f} ({r['final_median']:,.0f})".replace(",", " ") if r["final_best"] else "-"
+        lines.append(f"| {r['case']} | {r['strategy']} | {cell(r, '5pct')} | {cell(r, '2pct')} | "
+                     f"{cell(r, '1pct')} | {best} | {r['evaluations']:,} in {r['median_seconds']:.0f} s |"
+                     .replace(",", " "))
+    return "\n".join(lines)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", nargs="+", default=["baseline", "case1", "case2"])
@@ -129,8 +146,14 @@ def main() -> None:
     ap.add_argument("--set", action="append", default=[], metavar="STRATEGY:KEY=VALUE")
     ap.add_argument("--reference", action="append", default=[], metavar="CASE=VALUE")
     ap.add_argument("--out", help="also append the JSON lines to this file")
+    ap.add_argument("--table", help="print the markdown table of this JSON-lines file and stop")
     ap.add_argument("overrides", nargs="*", help="Hydra overrides (e.g. parameterization.nodes=101)")
     args = ap.parse_args()
+    if args.table:
+        with open(args.table) as f:
+            lines = [json.loads(line) for line in f if line.strip()]
+        print(markdown([d["summary"] for d in lines if "summary" in d]))
+        return
     sets: dict[str, dict] = {}
     for item in args.set:
         strategy, _, kv = item.partition(":")

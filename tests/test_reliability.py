@@ -439,3 +439,37 @@ def test_multirun_unexpected_exception_recorded_in_error_txt(tmp_path, work):
     rows = {r["job"]: r for r in summarize_sweep.collect(sweep_dir)}
     assert rows["1"]["status"] == "failed" and rows["1"]["error"].startswith("RuntimeError: boom")
     assert rows["0"]["status"] == rows["2"]["status"] == "done"
+
+
+def _generations_done(ckpt: Path) -> int:
+    """Generations in a checkpoint's convergence rows (any strategy), -1 if not readable yet."""
+    try:
+        with np.load(ckpt, allow_pickle=False) as d:
+            conv = d["convergence"]
+            return int(conv[-1, 0]) if len(conv) else 0
+    except Exception:  # noqa: BLE001  (not there yet)
+        return -1
+
+
+def test_cmaes_killed_mid_search_resumes_bit_identically(tmp_path, work):
+    """The default strategy: SIGKILL at a random checkpointed generation, resume, same files."""
+    args = ["optimizer=cmaes", "parameterization.order=4", "parameterization.nodes=21",
+            "optimizer.restarts=2", "optimizer.population_size=8", "optimizer.max_evaluations=960",
+            "optimizer.checkpoint_every=2", "figures=false", "population=file",
+            "population.path=grid.csv"]
+    full, out = tmp_path / "full", tmp_path / "killed"
+    res = run_optimize([*args, f"hydra.run.dir={full}"], cwd=work)
+    assert res.returncode == 0, res.stdout + res.stderr
+    g = random.Random(KILL_SEED + 1).randrange(6, 40, 2)
+    proc = start_optimize([*args, f"hydra.run.dir={out}"], work, tmp_path / "log.txt")
+    _wait(proc, lambda: _generations_done(out / "checkpoint.npz") >= g)
+    assert _kill(proc)
+    assert g <= _generations_done(out / "checkpoint.npz") < 60
+    assert "result.json" not in check_run_dir(out)
+    res = run_optimize([*args, f"resume={out}", f"hydra.run.dir={tmp_path / 'resumer'}"], cwd=work)
+    assert res.returncode == 0, res.stdout + res.stderr
+    a = json.loads((full / "result.json").read_text())
+    b = json.loads((out / "result.json").read_text())
+    assert _comparable(a) == _comparable(b) and a["strategy"] == "cmaes"
+    for name in ("trajectory.csv", "observers.csv", "convergence.csv"):
+        assert (full / name).read_bytes() == (out / name).read_bytes(), name

@@ -62,3 +62,7 @@ def test_bench_search_reports_runs_and_time_to_target(tmp_path):
         assert s["reached_5pct"] >= s["reached_2pct"] >= s["reached_1pct"]
     assert sum(s["reached_1pct"] for s in summary) >= 1  # the run that found the target got there
     assert out.read_text().count("\n") == len(rows)
+    table = subprocess.run([sys.executable, str(SCRIPTS_DIR / "bench_search.py"), "--table", str(out)],
+                           capture_output=True, text=True, timeout=120).stdout.splitlines()
+    assert table[0].startswith("| case | strategy | within 5 %") and len(table) == 2 + len(summary)
+    assert all(line.startswith("| case2 | ") for line in table[2:])
