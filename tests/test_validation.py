@@ -37,7 +37,7 @@ NAN, INF = math.nan, math.inf
 @pytest.fixture(scope="module")
 def composed():
     """The default optimize config as a plain dict (composed once)."""
-    return OmegaConf.to_container(compose_config("config", []), resolve=True)
+    return OmegaConf.to_container(compose_config("config", ["optimizer=ga"]), resolve=True)
 
 
 @pytest.fixture(scope="module")
@@ -144,6 +144,31 @@ OPTIMIZER_CASES = [
                          ids=[c[0] for c in OPTIMIZER_CASES])
 def test_optimizer_value_check(typed, key, value, words):
     opt = copy.deepcopy(typed.optimizer)
+    setattr(opt, key, value)
+    with pytest.raises(InputError) as e:
+        check_optimizer_config(opt)
+    msg = str(e.value)
+    assert "\n" not in msg and msg.startswith(f"optimizer.{key}: ") and words in msg, msg
+
+
+CMAES_CASES = [
+    ("sigma0_0", "sigma0", 0.0, "got 0.0"),
+    ("sigma0_above_1", "sigma0", 1.5, "got 1.5"),
+    ("means_inverted", "mean_high", 0.1, "mean_low (0.2) < mean_high"),
+    ("restart_stall_0", "restart_stall_generations", 0, "got 0"),
+    ("tol_x_negative", "tol_x", -1.0, "got -1.0"),
+    ("budget_0", "max_evaluations", 0, "got 0"),
+    ("seconds_negative", "max_seconds", -5.0, "got -5.0"),
+    ("stall_tolerance_1", "stall_tolerance", 1.0, "got 1.0"),
+]
+
+
+@pytest.mark.parametrize("key, value, words", [c[1:] for c in CMAES_CASES],
+                         ids=[c[0] for c in CMAES_CASES])
+def test_cmaes_value_check(key, value, words):
+    from jaxarrival.config import load_config
+
+    opt = copy.deepcopy(load_config("config", ["optimizer=cmaes"])[0].optimizer)
     setattr(opt, key, value)
     with pytest.raises(InputError) as e:
         check_optimizer_config(opt)

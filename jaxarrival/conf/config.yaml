@@ -8,7 +8,7 @@ defaults:
   - noise: doc29
   - dose_response: fican1997
   - population: baseline
-  - optimizer: ga
+  - optimizer: cmaes        # CMA-ES with restarts (measured fastest to the best optimum); optimizer=ga: the paper's GA
   - _self_
 
 resume: null       # a previous run's output directory: continue it (same config) in that directory
