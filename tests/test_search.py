@@ -209,7 +209,7 @@ def test_cli_with_each_strategy(tmp_path):
     from test_optimize_cli import run_optimize
 
     write_small_grid(tmp_path / "grid.csv")
-    for name in ("cmaes", "de"):
+    for name in ("de",):  # cmaes through the CLI: tests/test_reliability.py (killed and resumed)
         out = tmp_path / name
         res = run_optimize([f"optimizer={name}", "parameterization.order=4",
                             "parameterization.nodes=21", "optimizer.restarts=2",

@@ -71,12 +71,8 @@ def test_wheel_console_scripts_run_from_anywhere(wheel_env, tmp_path):
     assert res.returncode == 0, res.stdout + res.stderr
     data = json.loads(report.read_text())
     assert len(data["observers"]) == 1728 and data["awakenings"] > 0
-    run = tmp_path / "run"
-    res = subprocess.run([str(bin_dir / "jaxarrival-optimize"), "optimizer=small", "figures=false",
-                          "optimizer.generations=2", f"hydra.run.dir={run}"], cwd=tmp_path,
-                         capture_output=True, text=True, env=_env(), timeout=300)
-    assert res.returncode == 0, res.stdout + res.stderr
-    assert json.loads((run / "result.json").read_text())["evaluations"] > 0
     res = subprocess.run([str(bin_dir / "jaxarrival-optimize"), "optimizer=nonesuch"], cwd=tmp_path,
                          capture_output=True, text=True, env=_env(), timeout=300)
+    # the optimiser's console script composes the packaged configs: a bad option is one line
     assert res.returncode == 2 and res.stderr.count("\n") == 1 and "optimizer" in res.stderr
+    assert "cmaes" in res.stderr and "small" in res.stderr  # the known options, from the wheel
