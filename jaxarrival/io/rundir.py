@@ -203,11 +203,7 @@ def result_dict(typed, config_dict: dict, model, pop, search, wall_s: float) -> 
 
     finalists, best_r = search.finalists, search.best_restart
     rep = finalists[best_r]["report"]
-    p_best = search.points[best_r]
     feas_j = [f["awakenings"] for f in finalists if f["feasible"]]
-    polish_gain, evals, ga_seconds = search.polish_gain, search.evaluations, search.search_seconds
-    gens_here, per_gen, search_j = search.generations_here, search.per_generation, search.search_objective
-    wall = wall_s
     cp = rep.control_points_m
     restarts_j = [f["awakenings"] for f in finalists]
     stats = {}
@@ -221,7 +217,7 @@ def result_dict(typed, config_dict: dict, model, pop, search, wall_s: float) -> 
         "max_violation": rep.max_violation,
         "constraint_report": worst_by_kind(rep.violations),
         "control_points_m": {k: cp[i].tolist() for i, k in enumerate(("x_m", "y_m", "h_m"))},
-        "control_points_normalised": np.asarray(p_best, float).tolist(),
+        "control_points_normalised": np.asarray(search.points[best_r], float).tolist(),
         "restarts": {
             "best_restart": best_r,
             "awakenings": restarts_j,
@@ -232,14 +228,15 @@ def result_dict(typed, config_dict: dict, model, pop, search, wall_s: float) -> 
             "within_1pct_of_best": (int(sum(j <= min(feas_j) * 1.01 for j in feas_j))
                                     if feas_j else 0),
         },
-        "polish_gain": np.asarray(polish_gain, float).tolist(),
-        "search_awakenings_float32": search_j,
-        "evaluations": int(evals),
-        "wall_time_s": wall,
-        "search_time_s": ga_seconds,
+        "polish_gain": np.asarray(search.polish_gain, float).tolist(),
+        "search_awakenings_float32": search.search_objective,
+        "evaluations": int(search.evaluations),
+        "wall_time_s": wall_s,
+        "search_time_s": search.search_seconds,
         "strategy": search.strategy,
         "stop_reason": search.stop_reason,
-        "evals_per_s": (gens_here * per_gen / ga_seconds) if ga_seconds > 0 and gens_here else None,
+        "evals_per_s": (search.generations_here * search.per_generation / search.search_seconds
+                        if search.search_seconds > 0 and search.generations_here else None),
         "population": {
             "name": pop.name, "path": typed.population.path,
             "observers": int(len(pop.x_m)), "residents": float(np.sum(pop.residents)),

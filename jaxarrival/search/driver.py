@@ -66,14 +66,6 @@ class SearchResult(NamedTuple):
     strategy: str              # the strategy's name
 
 
-def duration(seconds: float) -> str:
-    """'4m05s' / '12s' / '?' for a progress line."""
-    if not math.isfinite(seconds):
-        return "?"
-    m, s = divmod(int(round(seconds)), 60)
-    return f"{m}m{s:02d}s" if m else f"{s}s"
-
-
 class Carry(NamedTuple):
     """What a search carries from one generation to the next (and what a checkpoint holds)."""
 
@@ -173,6 +165,11 @@ def stop_rule(opt) -> StopRule:
                     stall_tolerance=opt.stall_tolerance)
 
 
+def generations_done(convergence: np.ndarray) -> int:
+    """Generations recorded in convergence rows (0 before the first chunk)."""
+    return int(convergence[-1, 0]) if len(convergence) else 0
+
+
 def stop_reason(rule: StopRule, convergence: np.ndarray, per_gen: int, seconds: float) -> str | None:
     """Why the search should stop now, or None.
 
@@ -182,7 +179,7 @@ def stop_reason(rule: StopRule, convergence: np.ndarray, per_gen: int, seconds: 
         per_gen: evaluations per generation.
         seconds: search seconds in this process.
     """
-    gen = int(convergence[-1, 0]) if len(convergence) else 0
+    gen = generations_done(convergence)
     if rule.generations is not None and gen >= rule.generations:
         return f"{gen} generations"
     if rule.evaluations is not None and gen * per_gen >= rule.evaluations:
@@ -253,13 +250,13 @@ def run_search(typed, pop, model, *, carry=None, convergence=None,
         on_chunk(carry, convergence)
     else:
         carry = runner.place(carry)
-        log.info("resuming at generation %d", int(convergence[-1, 0]) if len(convergence) else 0)
+        log.info("resuming at generation %d", generations_done(convergence))
 
     t_loop = time.perf_counter()
     gens_here = 0
     reason = stop_reason(rule, convergence, per_gen, 0.0)
     while reason is None:
-        gen = int(convergence[-1, 0]) if len(convergence) else 0
+        gen = generations_done(convergence)
         n = opt.checkpoint_every
         if rule.generations is not None:
             n = min(n, rule.generations - gen)
@@ -282,7 +279,7 @@ def run_search(typed, pop, model, *, carry=None, convergence=None,
                  strategy.restarts, 100 * share, n * per_gen / dt)
         reason = stop_reason(rule, convergence, per_gen, time.perf_counter() - t_loop)
     search_seconds = time.perf_counter() - t_loop
-    gen = int(convergence[-1, 0]) if len(convergence) else 0
+    gen = generations_done(convergence)
     log.info("search stopped: %s", reason)
 
     elite = strategy.best(carry.state)
