@@ -25,7 +25,8 @@ from _setup import load_setup  # noqa: E402  (imports jaxarrival before jax)
 import jax  # noqa: E402
 
 from jaxarrival.evaluate import make_batch_evaluator  # noqa: E402
-from jaxarrival.search.driver import make_runner, make_strategy  # noqa: E402
+from jaxarrival.search.assemble import make_strategy  # noqa: E402
+from jaxarrival.search.driver import make_runner  # noqa: E402
 
 
 def _best_time(fn, repeats: int) -> float:
@@ -57,7 +58,7 @@ def main() -> None:
     runner = make_runner(strategy, ev.evaluate)
     m = args.restarts * args.population_size
 
-    carry, _ = runner.run_chunk(runner.init(0), 1)  # the initial population
+    carry, _ = runner.run_chunk(runner.init(jax.random.PRNGKey(0)), 1)  # the initial population
     t0 = time.perf_counter()
     carry, _ = runner.run_chunk(carry, args.generations)
     jax.block_until_ready(carry)

@@ -36,8 +36,12 @@ import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
 from jaxarrival.evaluate import make_batch_evaluator  # noqa: E402
-from jaxarrival.search.driver import front_evaluator, make_runner, make_search_strategy, pareto_filter  # noqa: E402
-from jaxarrival.search.pareto import front, hypervolume  # noqa: E402
+from jaxarrival.search.assemble import make_search_strategy, make_strategy  # noqa: E402
+from jaxarrival.search.driver import make_runner  # noqa: E402
+from jaxarrival.search.finalise import reevaluate_float64  # noqa: E402
+from jaxarrival.search.front import front, front_evaluator, hypervolume, pareto_filter  # noqa: E402
+from jaxarrival.search.objectives import lookup_objective  # noqa: E402
+from jaxarrival.search.pareto import MOFitness, objective_values  # noqa: E402
 
 _COL = {"awakenings": 0, "flight_time_s": 2, "fuel_kg": 3}
 
@@ -68,7 +72,7 @@ def run_ours(typed, model, pop, seed: int, budget: int):
     strategy = make_search_strategy(typed, ev.n_free, model.feasibility_tolerance)
     runner = make_runner(strategy, front_evaluator(ev, typed.objectives), ev.dtype)
     per_gen = strategy.restarts * strategy.population_size
-    _, out = run_chunks(runner, runner.init(seed), per_gen, opt.checkpoint_every, budget,
+    _, out = run_chunks(runner, runner.init(jax.random.PRNGKey(seed)), per_gen, opt.checkpoint_every, budget,
                         lambda e, s, c: (e, s, front(c.state)[1]))
     return out
 
@@ -79,8 +83,6 @@ def run_optimum(typed, model, pop, seed: int, budget: int, objective: str):
     re-evaluated in float64, as {"restarts": [...], "best": ..., "evaluations", "seconds"}."""
     import dataclasses
 
-    from jaxarrival.search.driver import make_strategy, reevaluate_float64
-    from jaxarrival.search.pareto import MOFitness, objective_values
 
     opt = dataclasses.replace(typed.optimizer, seed=seed)
     order, nodes = typed.parameterization.order, typed.parameterization.nodes
@@ -90,12 +92,12 @@ def run_optimum(typed, model, pop, seed: int, budget: int, objective: str):
 
     def evaluate(p):
         fit = MOFitness(*four(p))
-        return objective_values(fit, [objective])[..., 0], fit.violation, fit.flight_time
+        return objective_values(fit, [lookup_objective(objective)])[..., 0], fit.violation, fit.flight_time
 
     strategy = make_strategy(opt, ev.n_free, model.feasibility_tolerance)
     runner = make_runner(strategy, evaluate, ev.dtype)
     per_gen = strategy.restarts * strategy.population_size
-    carry, out = run_chunks(runner, runner.init(seed), per_gen, opt.checkpoint_every, budget)
+    carry, out = run_chunks(runner, runner.init(jax.random.PRNGKey(seed)), per_gen, opt.checkpoint_every, budget)
     evaluations, seconds = out[-1]
     reports = reevaluate_float64(np.asarray(strategy.best(carry.state).x), order, nodes, pop, model)
     values = [{"awakenings": r["report"].awakenings, "fuel_kg": r["report"].fuel_kg,

@@ -37,7 +37,9 @@ import numpy as np  # noqa: E402
 from jaxarrival.evaluate import (  # noqa: E402
     make_batch_evaluator, normalised_from_control_points, straight_line_control_points,
 )
-from jaxarrival.search.driver import make_runner, make_strategy, reevaluate_float64  # noqa: E402
+from jaxarrival.search.assemble import make_strategy  # noqa: E402
+from jaxarrival.search.driver import make_runner  # noqa: E402
+from jaxarrival.search.finalise import reevaluate_float64  # noqa: E402
 
 LEVELS = (0.05, 0.02, 0.01)
 
@@ -67,9 +69,9 @@ def run_one(case: str, strategy: str, seed: int, budget: int, sets: dict, overri
     per_gen = strat.restarts * strat.population_size
     chunk = opt.checkpoint_every
     t0 = time.perf_counter()
-    jax.block_until_ready(runner.run_chunk(runner.init(seed + 10**6, seeds), chunk))  # compile
+    jax.block_until_ready(runner.run_chunk(runner.init(jax.random.PRNGKey(seed + 10**6), seeds), chunk))  # compile
     compile_s = time.perf_counter() - t0
-    carry = runner.init(seed, seeds)
+    carry = runner.init(jax.random.PRNGKey(seed), seeds)
     trace, evals, best = [], 0, np.inf
     t0 = time.perf_counter()
     while evals < budget:

@@ -37,7 +37,7 @@ def setup():
                    tournament=2)
     runner = make_runner(ga, counting)
     line = normalised_from_control_points(straight_line_control_points(model, ORDER), model)
-    carry0 = runner.init(0, line[None])
+    carry0 = runner.init(jax.random.PRNGKey(0), line[None])
     first, _ = runner.run_chunk(carry0, 1)  # the initial population, evaluated
     ten, metrics_ten = runner.run_chunk(first, 10)
     return dict(model=model, ev=ev, ga=ga, runner=runner, params=params, line=line,
@@ -295,10 +295,10 @@ def test_elitism_never_loses_the_best(setup):
 @pytest.mark.slow
 def test_same_seed_same_result_different_seed_different_population(setup):
     runner = setup["runner"]
-    again = runner.run_chunk(runner.run_chunk(runner.init(0, setup["line"][None]), 1)[0], 10)
+    again = runner.run_chunk(runner.run_chunk(runner.init(jax.random.PRNGKey(0), setup["line"][None]), 1)[0], 10)
     assert tree_equal(again[0], setup["ten"])
     assert tree_equal(again[1], setup["metrics_ten"])
-    other = runner.init(1, setup["line"][None])
+    other = runner.init(jax.random.PRNGKey(1), setup["line"][None])
     assert not np.array_equal(np.asarray(other.state.population),
                               np.asarray(setup["carry0"].state.population))
 
@@ -340,7 +340,7 @@ def test_other_survival_and_variation(setup, survival, variation):
     ga = G.make_ga(restarts=2, population_size=P, n_free=ev.n_free, elite=2,
                    survival=survival, variation=variation)
     runner = make_runner(ga, ev.evaluate)
-    first, _ = runner.run_chunk(runner.init(5, setup["line"][None]), 1)
+    first, _ = runner.run_chunk(runner.init(jax.random.PRNGKey(5), setup["line"][None]), 1)
     s, m = runner.run_chunk(first, 4)
     pop = np.asarray(s.state.population)
     assert np.all(np.isfinite(pop)) and np.all((pop >= 0.0) & (pop <= 1.0))

@@ -8,7 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from jaxarrival.config import load_config, scenario_end_points
+from jaxarrival.config import load_config
+from jaxarrival.geo.scenario import scenario_end_points
 from jaxarrival.errors import InputError
 from jaxarrival.geo import RunwayFrame, read_runway
 from jaxarrival.units import FT_TO_M, NM_TO_M
@@ -124,7 +125,7 @@ def test_runway_scenario_end_points():
     typed, _ = load_config("evaluate", ["scenario=runway"])
     ends = scenario_end_points(typed.scenario)
     f = ends.frame
-    # the glide-slope intercept: tan(3 deg) * 11 341 m + 15.24 m = 609.6 m (MODEL.md section 1)
+    # the glide-slope intercept: tan(3 deg) * 11 341 m + 15.24 m = 609.6 m (docs/model.md section 1)
     assert ends.final.x_m == pytest.approx(-(609.6 - 15.24) / math.tan(math.radians(3.0)), rel=1e-12)
     assert ends.final.x_m == pytest.approx(-11341.0, abs=0.1)
     assert (ends.final.y_m, ends.final.h_ft) == (0.0, 2000.0)

@@ -16,7 +16,7 @@ PACKAGE = Path(__file__).resolve().parent.parent / "jaxarrival"
 # (geo: coordinates only, no model: the runway frame the config's scenario is placed in)
 ORDER = ["geo", "config", "populations", "model", "evaluate", "search", "io", "viz", "cli"]
 # shared leaves any room may use
-LEAVES = {"errors", "units", "parsing", "conf", "data"}
+LEAVES = {"errors", "units", "parsing", "registry", "conf", "data"}
 
 
 def _room(module: str) -> str | None:
@@ -63,7 +63,7 @@ def _python(code: str, **env) -> subprocess.CompletedProcess:
 
 
 def test_the_figures_need_no_jax():
-    res = _python("import sys, jaxarrival.viz, jaxarrival.io.rundir; print('jax' in sys.modules)")
+    res = _python("import sys, jaxarrival.viz, jaxarrival.io.readers; print('jax' in sys.modules)")
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip() == "False"
 

@@ -11,9 +11,10 @@ import numpy as np
 import pytest
 
 from jaxarrival.errors import InputError
-from jaxarrival.search import pareto
+from jaxarrival.search import front, pareto
 from jaxarrival.search.cmaes import make_cmaes
-from jaxarrival.search.driver import make_runner, pareto_filter
+from jaxarrival.search.driver import make_runner
+from jaxarrival.search.front import pareto_filter
 
 # one compile each (op-by-op dispatch would compile every primitive on its own)
 non_dominated = jax.jit(pareto.non_dominated)
@@ -56,31 +57,31 @@ def test_archive_keeps_the_front_and_its_extremes():
 
 
 def test_hypervolume_by_hand_2d_and_3d():
-    assert pareto.hypervolume(np.array([[0.0, 1.0], [1.0, 0.0]]), np.array([2.0, 2.0])) == 3.0
-    assert pareto.hypervolume(np.array([[3.0, 3.0]]), np.array([2.0, 2.0])) == 0.0
+    assert front.hypervolume(np.array([[0.0, 1.0], [1.0, 0.0]]), np.array([2.0, 2.0])) == 3.0
+    assert front.hypervolume(np.array([[3.0, 3.0]]), np.array([2.0, 2.0])) == 0.0
     pts = np.array([[0.0, 1.0, 1.0], [1.0, 0.0, 1.0], [1.0, 1.0, 0.0]])
     # inclusion-exclusion of the three boxes (volume 2 each) up to (2, 2, 2): 3 * 2 - 3 * 1 + 1
-    assert pareto.hypervolume(pts, np.array([2.0, 2.0, 2.0])) == pytest.approx(4.0)
+    assert front.hypervolume(pts, np.array([2.0, 2.0, 2.0])) == pytest.approx(4.0)
     rng = np.random.default_rng(0)
     pts = rng.uniform(0, 1, (6, 3))
     grid = np.stack(np.meshgrid(*[np.linspace(0, 1.2, 61)[:-1] + 0.01] * 3, indexing="ij"), -1)
     dominated = np.any(np.all(pts[:, None, None, None] <= grid[None], -1), 0)
-    assert pareto.hypervolume(pts, np.array([1.2] * 3)) == pytest.approx(dominated.mean() * 1.2 ** 3,
+    assert front.hypervolume(pts, np.array([1.2] * 3)) == pytest.approx(dominated.mean() * 1.2 ** 3,
                                                                          rel=0.05)
 
 
 def test_knee_and_chosen_points():
     t = np.linspace(0, 1, 11)
     f = np.stack([t, (1 - t) ** 3], 1)  # convex front bulging towards the origin near small t
-    k = pareto.knee_index(f)
+    k = front.knee_index(f)
     g = f / f.max(0)
     assert k == int(np.argmax(1 - g.sum(1))) and 0 < k < 10
-    ch = pareto.chosen_indices(f, 4, k)
+    ch = front.chosen_indices(f, 4, k)
     assert len(ch) == 4 and 0 in ch and 10 in ch and k in ch and ch == sorted(set(ch))
-    assert pareto.chosen_indices(f[:3], 5, 1) == [0, 1, 2]
+    assert front.chosen_indices(f[:3], 5, 1) == [0, 1, 2]
     # a cluster at one end does not take two picks: the 4th is the farthest from the others
     clustered = np.array([[0.0, 1.0], [0.5, 0.2], [0.99, 0.0], [1.0, 0.0], [0.2, 0.7]])
-    assert pareto.chosen_indices(clustered, 4, 1) == [0, 1, 3, 4]
+    assert front.chosen_indices(clustered, 4, 1) == [0, 1, 3, 4]
 
 
 def test_caps_and_slot_fitness():
@@ -147,14 +148,14 @@ def _toy_front(strategy_size=(6, 8), generations=60):
         return f1, jnp.maximum(x[:, 0] - 0.8, 0.0), jnp.zeros_like(f1), f2
 
     runner = make_runner(strat, evaluate)
-    carry, _ = runner.run_chunk(runner.init(0), generations)
+    carry, _ = runner.run_chunk(runner.init(jax.random.PRNGKey(0)), generations)
     return strat, carry, a, b
 
 
 @pytest.mark.slow  # compiles a CMA-ES scan
 def test_front_of_an_analytic_problem():
     strat, carry, a, b = _toy_front()
-    x, f = pareto.front(carry.state)
+    x, f = front.front(carry.state)
     assert len(x) >= 10
     assert np.all(x[:, 0] <= 0.8 + 1e-9)
     # every front point lies near the segment a-b; its ends reach a and b
@@ -169,8 +170,8 @@ def test_front_of_an_analytic_problem():
     # the exact front f2 = (|ab| - sqrt(f1))^2 bounds the hypervolume from above
     exact = np.stack([np.linspace(0, 1, 2001) ** 2 * (ab @ ab),
                       (1 - np.linspace(0, 1, 2001)) ** 2 * (ab @ ab)], 1)
-    assert pareto.hypervolume(f, ref) <= pareto.hypervolume(exact, ref) + 1e-9
-    assert pareto.hypervolume(f, ref) >= 0.9 * pareto.hypervolume(exact, ref)  # 16 points kept
+    assert front.hypervolume(f, ref) <= front.hypervolume(exact, ref) + 1e-9
+    assert front.hypervolume(f, ref) >= 0.9 * front.hypervolume(exact, ref)  # 16 points kept
 
 
 def test_wrapper_rejects_bad_objectives():

@@ -122,7 +122,7 @@ def test_bench_pareto_optimum_runs_one_objective_alone(tmp_path):
     from jaxarrival.config import load_config
     from jaxarrival.model import build_model
     from jaxarrival.populations import load_population
-    from jaxarrival.search.driver import reevaluate_float64
+    from jaxarrival.search.finalise import reevaluate_float64
 
     sets = ["parameterization.order=4", "parameterization.nodes=21", "optimizer.population_size=8",
             "optimizer.checkpoint_every=1"]

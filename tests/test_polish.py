@@ -46,7 +46,7 @@ def setup():
     line = normalised_from_control_points(straight_line_control_points(model, ORDER), model)
     ga = G.make_ga(restarts=R - 1, population_size=16, n_free=N_FREE)
     runner = make_runner(ga, ev.evaluate)
-    carry, _ = runner.run_chunk(runner.init(0, line[None]), 21)
+    carry, _ = runner.run_chunk(runner.init(jax.random.PRNGKey(0), line[None]), 21)
     best = ga.best(carry.state).x
     p_ga = jnp.concatenate([best, jnp.asarray(degenerate_point(model), jnp.float32)[None]])
     first = polish(p_ga)

@@ -646,8 +646,7 @@ def test_fault_injection_every_file_of_a_finished_run(finished, tmp_path):
     directory unchanged, or accepts it with the checkpoint's state exactly the run's."""
     import shutil
 
-    from jaxarrival.cli.optimize import optimize
-    from jaxarrival.search import driver
+    from jaxarrival.cli import optimize as cli
 
     work, full = finished
     typed, config_dict = _typed_for(work)
@@ -657,11 +656,11 @@ def test_fault_injection_every_file_of_a_finished_run(finished, tmp_path):
     rng = np.random.default_rng(FAULT_SEED)
     outcomes = {}
 
-    def accept(typed, pop, model, *, carry=None, convergence=None, **kwargs):
+    def accept(strategy, evaluate, rule, key, *, carry=None, convergence=None, **kwargs):
         raise _Accepted(carry, convergence)
 
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(driver, "run_search", accept)
+        mp.setattr(cli, "run_search", accept)
         for name in RUN_FILES:
             for case in range(4):
                 run = tmp_path / f"{name}-{case}"
@@ -673,7 +672,7 @@ def test_fault_injection_every_file_of_a_finished_run(finished, tmp_path):
                 except InputError as err:
                     assert str(run / name) in one_line(err), (name, what)
                 try:
-                    optimize(typed, run, config_dict, resume_dir=run)
+                    cli.optimize(typed, run, config_dict, resume_dir=run)
                 except InputError as err:
                     assert str(run) in one_line(err), (name, what)
                     assert digests(run) == before, (name, what, "a refused resume changed a file")

@@ -12,15 +12,16 @@ import numpy as np
 import pytest
 
 from helpers import small_model, small_observers
-from jaxarrival.config import STRATEGY_SCHEMAS, load_config
+from jaxarrival.config import load_config
 from jaxarrival.evaluate import make_batch_evaluator
 from jaxarrival.model.feasibility import compare
 from jaxarrival.populations import Population
-from jaxarrival.search import driver
+from jaxarrival.registry import kinds
+from jaxarrival.search import assemble, driver
 from jaxarrival.search.base import CONVERGENCE_COLUMNS, Elite, Metrics
 
 ORDER, NODES = 4, 21
-STRATEGIES = sorted(STRATEGY_SCHEMAS)
+STRATEGIES = sorted(kinds("optimizer"))
 
 
 def tree_equal(a, b) -> bool:
@@ -51,7 +52,7 @@ def run(request, problem):
     """(name, strategy, runner, carry after 1 generation, after 7, the metrics of 6)."""
     model, ev, _ = problem
     typed = small_opt(request.param)
-    strategy = driver.make_strategy(typed.optimizer, ev.n_free, model.feasibility_tolerance)
+    strategy = assemble.make_strategy(typed.optimizer, ev.n_free, model.feasibility_tolerance)
     calls = {"n": 0}
 
     def counting(p):  # runs at trace time only
@@ -59,7 +60,7 @@ def run(request, problem):
         return ev.evaluate(p)
 
     runner = driver.make_runner(strategy, counting)
-    first, _ = runner.run_chunk(runner.init(3), 1)
+    first, _ = runner.run_chunk(runner.init(jax.random.PRNGKey(3)), 1)
     seven, metrics = runner.run_chunk(first, 6)
     return dict(name=request.param, strategy=strategy, runner=runner, first=first, seven=seven,
                 metrics=metrics, calls=calls, ev=ev)
@@ -70,7 +71,7 @@ def test_every_strategy_has_the_interface(run):
     s = run["strategy"]
     assert s.name == run["name"] and (s.restarts, s.population_size, s.n_free) == (2, 8, 9)
     assert isinstance(run["seven"].state, s.state_type)
-    assert driver.strategy_module(run["name"]).STATE_TYPE is s.state_type
+    assert kinds("optimizer")[run["name"]].build is not None
     x, _ = s.ask(jax.random.PRNGKey(0), run["seven"].state)
     assert x.shape == (2, 8, 9)
     x = np.asarray(x)
@@ -112,9 +113,9 @@ def test_chunks_equal_one_chunk_and_a_numpy_carry_does_not_recompile(run, tmp_pa
 @pytest.mark.slow
 def test_same_seed_same_search_other_seed_other_search(run):
     runner = run["runner"]
-    again, _ = runner.run_chunk(runner.init(3), 1)
+    again, _ = runner.run_chunk(runner.init(jax.random.PRNGKey(3)), 1)
     assert tree_equal(again, run["first"])
-    other, _ = runner.run_chunk(runner.init(4), 1)
+    other, _ = runner.run_chunk(runner.init(jax.random.PRNGKey(4)), 1)
     assert not tree_equal(other.state, run["first"].state)
 
 
@@ -187,12 +188,19 @@ def test_run_search_resumes_bit_identically(problem, name):
     def keep(carry, conv):
         saved.append((jax.tree.map(np.asarray, carry), conv.copy()))
 
-    full = driver.run_search(typed, pop, model, on_chunk=keep)
+    plan = assemble.plan_search(typed, pop, model)
+
+    def search(**kw):
+        run = driver.run_search(plan.strategy, plan.evaluate, plan.rule, plan.key, seeds=plan.seeds,
+                                checkpoint_every=plan.checkpoint_every, **kw)
+        return plan.finalise(run)
+
+    full = search(on_chunk=keep)
     assert full.stop_reason == "144 evaluations" and full.evaluations == 144
     assert len(saved) == 4  # the initial carry and 3 chunks of 3 generations
     assert full.convergence.shape == (9 * 2, len(CONVERGENCE_COLUMNS))
     carry, conv = saved[2]
-    resumed = driver.run_search(typed, pop, model, carry=driver.Carry(*carry), convergence=conv)
+    resumed = search(carry=driver.Carry(*carry), convergence=conv)
     assert tree_equal(resumed.carry, full.carry)
     np.testing.assert_array_equal(resumed.convergence, full.convergence)
     np.testing.assert_array_equal(resumed.points, full.points)

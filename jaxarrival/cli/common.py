@@ -1,19 +1,40 @@
-"""What the command-line entry points share: one-line errors and exit statuses."""
+"""What the command-line entry points share: one-line errors, one-line warnings, exit statuses."""
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import sys
-from typing import Callable
+import warnings
+from typing import Callable, Iterator
 
-from jaxarrival.config import CONF_DIR, CONF_MODULE, CONF_PATH, compose_config, load_config  # noqa: F401  (re-exported)
+from jaxarrival.cli.interrupt import Interrupted, InterruptGuard
+from jaxarrival.config import CONF_PATH  # noqa: F401  (the Hydra apps' config path)
 from jaxarrival.errors import InputError
+
+
+@contextlib.contextmanager
+def one_line_warnings() -> Iterator[None]:
+    """While a command runs: warnings print as ``warning: <message>`` and JAX logs only warnings.
+
+    Both are put back as they were when the command returns (in-process callers, tests and
+    notebooks keep their own settings).
+    """
+    jax_log = logging.getLogger("jax")
+    level, fmt = jax_log.level, warnings.formatwarning
+    jax_log.setLevel(logging.WARNING)
+    warnings.formatwarning = lambda message, category, *args, **kwargs: f"warning: {message}\n"
+    try:
+        yield
+    finally:
+        warnings.formatwarning = fmt
+        jax_log.setLevel(level)
+
 
 def run_cli(main: Callable[[list[str]], int], argv: list[str] | None = None) -> None:
     """Run ``main(argv)``: bad input is one line on stderr and exit status 2, never a traceback;
     SIGINT / SIGTERM one line and exit status 130 / 143 (every file written atomically, so none is
     left half-written)."""
-    from jaxarrival.cli.interrupt import Interrupted, InterruptGuard
-
     argv = sys.argv[1:] if argv is None else argv
     try:
         with InterruptGuard():

@@ -17,17 +17,27 @@ census raster, .asc or GeoTIFF, and ``population.threshold_x_m=``, ``population.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import math
 from pathlib import Path
 
+import jax
+import jax.numpy as jnp
 import numpy as np
+from omegaconf import OmegaConf
 
-from jaxarrival.cli.common import compose_config, run_cli
+from jaxarrival.cli.common import one_line_warnings, run_cli
+from jaxarrival.config import EvaluateConfig, check_model_config, compose_config, typed_config
 from jaxarrival.errors import InputError
+from jaxarrival.evaluate import as_observers, evaluate_trajectory, straight_line_control_points
 from jaxarrival.io.atomic import atomic_write_json
 from jaxarrival.io.report import trajectory_columns
+from jaxarrival.io.rundir import input_digests
+from jaxarrival.model import build_model
+from jaxarrival.model.feasibility import worst_by_kind
+from jaxarrival.populations import load_population, warn_if_box_uncovered
 
 log = logging.getLogger("jaxarrival.evaluate")
 
@@ -89,8 +99,6 @@ def report_dict(report, population, model, config: dict, inputs: dict | None = N
 
     ``inputs``: :func:`jaxarrival.io.rundir.input_digests` of the population and trajectory files.
     """
-    from jaxarrival.model.feasibility import worst_by_kind
-
     st = report.states
     by_kind = worst_by_kind(report.violations)
     # every column of trajectory.csv (jaxarrival.io.report), as lists
@@ -141,32 +149,20 @@ def main(argv: list[str]) -> int:
     if any(a in ("-h", "--help") for a in argv):
         print(HELP)
         return 0
-    from omegaconf import OmegaConf
-
-    from jaxarrival.config import EvaluateConfig, check_model_config, typed_config
-
     cfg = compose_config("evaluate", argv)
     typed = typed_config(cfg, EvaluateConfig)
     if typed.precision not in ("float64", "float32"):
         raise InputError(f"precision: must be float64 or float32, got {typed.precision!r}")
     cp = read_trajectory(typed.trajectory) if typed.trajectory else None
-    if cp is not None:
-        typed.parameterization.order = cp.shape[1] - 1
+    resolved = OmegaConf.to_container(cfg, resolve=True)
+    if cp is not None:  # the trajectory's order is the one evaluated, and the one reported
+        order = int(cp.shape[1] - 1)
+        typed = dataclasses.replace(typed, parameterization=dataclasses.replace(
+            typed.parameterization, order=order))
+        resolved["parameterization"]["order"] = order
     check_model_config(typed)
-
-    import jax
-
     if typed.precision == "float64":
         jax.config.update("jax_enable_x64", True)
-    import jax.numpy as jnp
-
-    from jaxarrival.evaluate import (
-        as_observers,
-        evaluate_trajectory,
-        straight_line_control_points,
-    )
-    from jaxarrival.model import build_model
-    from jaxarrival.populations import load_population, warn_if_box_uncovered
 
     model = build_model(typed)
     pop = load_population(typed.population, model.frame)
@@ -184,10 +180,6 @@ def main(argv: list[str]) -> int:
     print(SUMMARY_HEADER)
     print(summary_lines(pop.name, rep))
     if typed.output:
-        resolved = OmegaConf.to_container(cfg, resolve=True)
-        resolved["parameterization"]["order"] = int(cp.shape[1] - 1)
-        from jaxarrival.io.rundir import input_digests
-
         atomic_write_json(typed.output, report_dict(rep, pop, model, resolved, input_digests(typed)))
         print(f"wrote {typed.output}")
     return 0
@@ -196,10 +188,8 @@ def main(argv: list[str]) -> int:
 def entry() -> None:
     """Console-script entry point."""
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
-    import warnings
-
-    warnings.formatwarning = lambda message, category, *args, **kwargs: f"warning: {message}\n"
-    run_cli(main)
+    with one_line_warnings():
+        run_cli(main)
 
 
 if __name__ == "__main__":

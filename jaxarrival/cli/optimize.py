@@ -17,17 +17,35 @@ finished and checkpointed, one line gives the command that resumes, exit status 
 
 from __future__ import annotations
 
+import dataclasses
+import importlib.util
 import logging
-import os
+import shlex
 import sys
 import time
 from pathlib import Path
 
-from jaxarrival.cli.common import CONF_PATH, compose_config
+import hydra
+import numpy as np
+from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
+from hydra.utils import get_original_cwd, to_absolute_path
+from omegaconf import OmegaConf
+
+from jaxarrival.cli.common import CONF_PATH, one_line_warnings
 from jaxarrival.cli.interrupt import InterruptGuard, Interrupted
+from jaxarrival.cli.precheck import precheck
+from jaxarrival.config import OptimizeConfig, check_config, typed_config
 from jaxarrival.errors import InputError
+from jaxarrival.evaluate import evaluate_trajectory
 from jaxarrival.io import rundir
 from jaxarrival.io.atomic import atomic_write_text
+from jaxarrival.io.report import trajectory_columns
+from jaxarrival.model import build_model
+from jaxarrival.populations import load_population, warn_if_box_uncovered
+from jaxarrival.search.assemble import plan_search
+from jaxarrival.search.driver import Carry, generations_done, run_search
+from jaxarrival.viz import save_front_figures, save_run_figures
 
 log = logging.getLogger("jaxarrival.optimize")
 
@@ -56,18 +74,18 @@ def optimize(typed, out_dir: Path, config_dict: dict, resume_dir: Path | None = 
     guard = guard or InterruptGuard.installed() or InterruptGuard()
     saved = {"generation": None}
     try:
-        return _optimize(typed, out_dir, config_dict, resume_dir, guard, saved)
+        return run_directory(typed, out_dir, config_dict, resume_dir, guard, saved)
     except Interrupted as err:
         err.generation, err.out_dir = saved["generation"], out_dir
         raise
 
 
-def _optimize(typed, out_dir, config_dict, resume_dir, guard, saved) -> dict:
-    from jaxarrival.model import build_model
-    from jaxarrival.populations import load_population, warn_if_box_uncovered
-    from jaxarrival.search.driver import Carry, checkpoint_state_type, generations_done, run_search
+def read_inputs(typed):
+    """(model, population, input digests): the inputs read once, their digests of what was read.
 
-    t_start = time.perf_counter()
+    Raises:
+        InputError: bad input, or a population file that changed while it was being read.
+    """
     model = build_model(typed)
     try:
         before = rundir.input_digests(typed)
@@ -79,12 +97,19 @@ def _optimize(typed, out_dir, config_dict, resume_dir, guard, saved) -> dict:
         raise InputError(f"population.path: {typed.population.path} changed while it was being read")
     box = {k: getattr(typed.parameterization.box, k) for k in ("x_min_m", "x_max_m", "y_min_m", "y_max_m")}
     warn_if_box_uncovered(pop, box, typed.population.margin_m)
+    return model, pop, inputs
 
+
+def run_directory(typed, out_dir, config_dict, resume_dir, guard, saved) -> dict:
+    """:func:`optimize`'s work: inputs, lock, checkpoints, search, finalisation, output files."""
+    t_start = time.perf_counter()
+    model, pop, inputs = read_inputs(typed)
     rundir.check_writable(out_dir)
     ckpt_path = out_dir / rundir.CHECKPOINT
     cfg = rundir.run_config(config_dict, typed.population.path, inputs)
     digest = rundir.config_sha256(cfg)
-    name, state_type = checkpoint_state_type(typed)
+    plan = plan_search(typed, pop, model)
+    name, state_type = plan.strategy.name, plan.strategy.state_type
     with rundir.lock_run_dir(out_dir):
         carry = conv = None
         if resume_dir is not None:
@@ -115,12 +140,18 @@ def _optimize(typed, out_dir, config_dict, resume_dir, guard, saved) -> dict:
         # the search: a first signal lets the chunk being computed finish and checkpoint (the
         # initial state's checkpoint on a fresh start), then stops
         guard.deferring = True
-        search = run_search(typed, pop, model, carry=carry, convergence=conv, on_chunk=on_chunk,
-                            on_search_end=on_search_end)
+        run = run_search(plan.strategy, plan.evaluate, plan.rule, plan.key, seeds=plan.seeds,
+                         carry=carry, convergence=conv, checkpoint_every=plan.checkpoint_every,
+                         dtype=plan.dtype, monitor=plan.monitor, on_chunk=on_chunk,
+                         on_search_end=on_search_end)
         guard.deferring = False
         guard.check()
+        search = plan.finalise(run)
         wall = time.perf_counter() - t_start
-        result = rundir.result_dict(typed, config_dict, model, pop, search, wall, inputs)
+        record = rundir.RunRecord(search=search, model=model, population=pop,
+                                  population_settings=typed.population, seed=typed.optimizer.seed,
+                                  inputs=inputs, config=config_dict, wall_time_s=wall)
+        result = rundir.result_dict(record)
         rep = search.finalists[search.best_restart]["report"]
         rundir.write_trajectory_csv(out_dir / rundir.TRAJECTORY_CSV, rep, model)
         rundir.write_observers_csv(out_dir / rundir.OBSERVERS_CSV, rep, pop, model)
@@ -131,12 +162,8 @@ def _optimize(typed, out_dir, config_dict, resume_dir, guard, saved) -> dict:
             write_geographic_outputs(out_dir, typed, model, pop, rep)
         rundir.write_result(out_dir, result)
         if typed.figures:
-            from jaxarrival.viz import save_run_figures
-
             save_run_figures(out_dir)
             if search.front is not None and search.front["chosen"]:
-                from jaxarrival.viz.run import save_front_figures
-
                 save_front_figures(out_dir)
     log.info("best: %.1f awakenings, %.1f s, feasible %s (restart %d); wrote %s",
              rep.awakenings, rep.flight_time_s, rep.feasible, search.best_restart, out_dir)
@@ -146,11 +173,6 @@ def _optimize(typed, out_dir, config_dict, resume_dir, guard, saved) -> dict:
 def resume_command(out_dir: Path) -> str:
     """The shell command that resumes this Hydra job's run in ``out_dir`` (its overrides, from the
     directory the command was started in, ``resume=`` the run directory)."""
-    import shlex
-
-    from hydra.core.hydra_config import HydraConfig
-    from hydra.utils import get_original_cwd
-
     task = [o for o in HydraConfig.get().overrides.task if not o.split("=", 1)[0].lstrip("+~") == "resume"]
     args = [*task, f"resume={out_dir}"]
     return (f"cd {shlex.quote(get_original_cwd())} && {shlex.quote(sys.executable)} -m "
@@ -167,43 +189,57 @@ def interrupted_line(err: Interrupted, command: str | None) -> str:
 
 def contour_grid(box, step_m: float, margin_m: float = 5000.0):
     """(x (nx,), y (ny,)) metres: the contour grid over the search box and the threshold, plus a margin."""
-    import numpy as np
-
     x = np.arange(box.x_min_m - margin_m, max(box.x_max_m, 0.0) + margin_m + 0.5 * step_m, step_m)
     y = np.arange(box.y_min_m - margin_m, box.y_max_m + margin_m + 0.5 * step_m, step_m)
     return x, y
 
 
-def write_geographic_outputs(out_dir: Path, typed, model, pop, rep) -> list[str]:
+def write_geographic_outputs(out_dir: Path, cfg, model, pop, rep) -> list[str]:
     """A runway scenario's geographic files (:func:`jaxarrival.io.rundir.write_geographic`).
 
     The contours come from the best trajectory re-evaluated, in the report's precision, on a
     grid of observers (``geo_outputs.contour_step_m``) over the search box plus 5 km.
     """
-    import numpy as np
-
-    from jaxarrival.evaluate import evaluate_trajectory
-    from jaxarrival.io.report import trajectory_columns
-
-    gx, gy = contour_grid(typed.parameterization.box, float(typed.geo_outputs.contour_step_m))
+    gx, gy = contour_grid(cfg.parameterization.box, float(cfg.geo_outputs.contour_step_m))
     grid_x, grid_y = np.meshgrid(gx, gy)
     observers = np.column_stack([grid_x.ravel(), grid_y.ravel(), np.ones(grid_x.size)])
-    grid = evaluate_trajectory(rep.control_points_m, observers, model, nodes=typed.parameterization.nodes,
+    grid = evaluate_trajectory(rep.control_points_m, observers, model, nodes=cfg.parameterization.nodes,
                                dtype=rep.sel_db.dtype.type)
     props = {"awakenings": rep.awakenings, "flight_time_s": rep.flight_time_s, "feasible": rep.feasible,
              "max_violation": rep.max_violation}
     written = rundir.write_geographic(out_dir, model.frame, trajectory_columns(rep, model), pop, gx, gy,
                                       grid.sel_db.reshape(grid_x.shape), grid.lamax_db.reshape(grid_x.shape),
-                                      typed.geo_outputs, props)
+                                      cfg.geo_outputs, props)
     log.info("wrote %s", ", ".join(written))
     return written
 
 
-def _is_multirun() -> bool:
-    from hydra.core.hydra_config import HydraConfig
-    from hydra.types import RunMode
-
+def is_multirun() -> bool:
+    """Whether the Hydra job running now is one of a sweep (``-m``)."""
     return HydraConfig.get().mode == RunMode.MULTIRUN
+
+
+def with_absolute_paths(typed):
+    """The config with its file paths taken from the directory the command was started in
+    (``population.path``, ``scenario.runway.runways_csv``), also with ``hydra.job.chdir=true``.
+
+    A new object: the config as given (result.json's ``config``) keeps the paths as given.
+    """
+    pop, sc = typed.population, typed.scenario
+    if pop.path is not None:
+        typed = dataclasses.replace(typed, population=dataclasses.replace(
+            pop, path=to_absolute_path(str(pop.path))))
+    if sc.runway is not None and sc.runway.runways_csv is not None:
+        runway = dataclasses.replace(sc.runway, runways_csv=to_absolute_path(str(sc.runway.runways_csv)))
+        typed = dataclasses.replace(typed, scenario=dataclasses.replace(sc, runway=runway))
+    return typed
+
+
+def require_folium() -> None:
+    """Raise the one-line InputError of a runway run asking for map.html without folium."""
+    if importlib.util.find_spec("folium") is None:  # the optional extra 'map'
+        raise InputError("geo_outputs.map_html: map.html needs folium, which is not installed "
+                         "(pip install 'jaxarrival[map]'), or set geo_outputs.map_html=false")
 
 
 def run_job(cfg) -> dict | None:
@@ -215,42 +251,12 @@ def run_job(cfg) -> dict | None:
     (``population.path``, ``resume``) are taken from the directory the command was started in,
     also with ``hydra.job.chdir=true``.
     """
-    import dataclasses
-
-    from hydra.core.hydra_config import HydraConfig
-    from hydra.utils import to_absolute_path
-    from omegaconf import OmegaConf
-
-    from jaxarrival.config import (
-        OptimizeConfig,
-        check_geo_outputs,
-        check_model_config,
-        check_objectives_config,
-        check_optimizer_config,
-        typed_config,
-    )
-
     out_dir = Path(HydraConfig.get().runtime.output_dir)
     try:
-        typed = typed_config(cfg, OptimizeConfig)
-        runway = typed.scenario.runway
-        if runway is not None and runway.runways_csv is not None:  # from the starting directory
-            runway.runways_csv = to_absolute_path(str(runway.runways_csv))
-        check_model_config(typed)
-        check_optimizer_config(typed.optimizer)
-        check_geo_outputs(typed.geo_outputs)
+        typed = with_absolute_paths(typed_config(cfg, OptimizeConfig))
+        check_config(typed)
         if typed.scenario.runway is not None and typed.geo_outputs.map_html:
-            try:
-                import folium  # noqa: F401
-            except ImportError:
-                raise InputError("geo_outputs.map_html: map.html needs folium, which is not installed "
-                                 "(pip install 'jaxarrival[map]'), or set geo_outputs.map_html=false") from None
-        check_objectives_config(typed)
-        if typed.population.path is not None:
-            # the typed copy (read, compared on resume, result.json's population.path);
-            # result.json's config keeps the path as given
-            typed.population = dataclasses.replace(
-                typed.population, path=to_absolute_path(str(typed.population.path)))
+            require_folium()
         resume_dir = None
         if typed.resume:
             resume_dir = Path(to_absolute_path(str(typed.resume)))
@@ -270,105 +276,38 @@ def run_job(cfg) -> dict | None:
         print(interrupted_line(err, command), file=sys.stderr)
         sys.exit(err.exit_status)
     except InputError as err:
-        if _is_multirun():
+        if is_multirun():
             log.error("job failed: %s", err)
             atomic_write_text(out_dir / "error.txt", f"{err}\n")
             return None
         print(f"error: {err}", file=sys.stderr)
         sys.exit(2)
     except Exception as err:
-        if _is_multirun():
+        if is_multirun():
             message = " ".join(f"{type(err).__name__}: {err}".split())
             log.error("job failed: %s", message)
             atomic_write_text(out_dir / "error.txt", f"{message}\n")
         raise
 
 
-def _overrides_to_check(argv: list[str]) -> list[list[str]]:
-    """Override lists that cover every value of every sweep (the others at their first value)."""
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-    from hydra.errors import HydraException
-
-    plain = [a for a in argv if not a.startswith("-")
-             and not a.lstrip("+~").startswith("hydra.") and not a.lstrip("+~").startswith("hydra/")]
-    try:
-        parsed = OverridesParser.create().parse_overrides(plain)
-    except HydraException as err:
-        raise InputError(" ".join(str(err).split())) from None
-    choices = []
-    for text, ov in zip(plain, parsed):
-        if ov.is_sweep_override():
-            values = [f"{ov.get_key_element()}={v}" for v in ov.sweep_string_iterator()]
-            choices.append(values or [None])
-        else:
-            choices.append([text])
-    firsts = [c[0] for c in choices]
-    lists = [[o for o in firsts if o is not None]]
-    for i, values in enumerate(choices):
-        for v in values[1:]:
-            lists.append([o for o in firsts[:i] + [v] + firsts[i + 1:] if o is not None])
-    return lists
-
-
-def precheck_output_dir(argv: list[str]) -> None:
-    """Fail before Hydra starts if the run (or sweep) directory cannot be created or written, or
-    (a single run into an existing ``hydra.run.dir``) another run holds it locked.
-
-    Raises:
-        InputError: naming the setting (hydra.run.dir / hydra.sweep.dir) and the path, or the
-            locked directory.
-    """
-    multirun = any(a in ("-m", "--multirun") for a in argv)
-    key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
-    value, given = ("multirun" if multirun else "outputs"), False
-    for a in argv:
-        if a.startswith(key + "="):
-            value, given = a.split("=", 1)[1], True
-    path = Path(value.split("${", 1)[0] or ".")
-    if not path.is_absolute():
-        path = Path.cwd() / path
-    probe = path
-    while not probe.exists():
-        probe = probe.parent
-    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
-        raise InputError(f"{key}: cannot write to {value} ({probe} is not a writable directory)")
-    if given and not multirun and "${" not in value and path.is_dir():
-        # another run writing there: refuse before Hydra writes its .hydra/ files and log into it
-        with rundir.lock_run_dir(path):
-            pass
-
-
 def main() -> None:
     """Console entry point (``jaxarrival-optimize``, ``python -m jaxarrival.optimize``)."""
-    import hydra
-
     argv = sys.argv[1:]
     try:
-        precheck_output_dir(argv)
+        precheck(argv)
     except InputError as err:
         print(f"error: {err}", file=sys.stderr)
         sys.exit(2)
-    try:
-        # Check the overrides ourselves first, so that a typo is one line and exit status 2
-        # (every value of a sweep over a config group: Hydra would stop the whole sweep on it).
-        for overrides in _overrides_to_check(argv):
-            compose_config("config", overrides)
-    except InputError as err:
-        print(f"error: {err}", file=sys.stderr)
-        sys.exit(2)
-    logging.getLogger("jax").setLevel(logging.WARNING)
-    import warnings
-
-    warnings.formatwarning = lambda message, category, *args, **kwargs: f"warning: {message}\n"
     task = hydra.main(config_path=CONF_PATH, config_name="config", version_base="1.3")(run_job)
-    try:
-        task()
-    except KeyboardInterrupt:  # Ctrl-C before the run started (run_job handles it from there)
-        print("interrupted by SIGINT during start-up: nothing was written", file=sys.stderr)
-        sys.exit(130)
-    except SystemExit as ex:
-        # Hydra reports its own configuration errors with status 1: bad input is status 2 here.
-        sys.exit(2 if ex.code == 1 else ex.code)
+    with one_line_warnings():
+        try:
+            task()
+        except KeyboardInterrupt:  # Ctrl-C before the run started (run_job handles it from there)
+            print("interrupted by SIGINT during start-up: nothing was written", file=sys.stderr)
+            sys.exit(130)
+        except SystemExit as ex:
+            # Hydra reports its own configuration errors with status 1: bad input is status 2 here.
+            sys.exit(2 if ex.code == 1 else ex.code)
 
 
 if __name__ == "__main__":

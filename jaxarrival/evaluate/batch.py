@@ -1,7 +1,8 @@
-"""The batched population evaluator the search calls: (P, D) -> three (P,), one jitted call."""
+"""The batched population evaluator the search calls: (P, D) -> (P,) arrays, one jitted call."""
 
 from __future__ import annotations
 
+import enum
 from typing import Callable, NamedTuple
 
 import jax
@@ -27,6 +28,13 @@ from jaxarrival.model.noise import search_sel_db, sel_db
 SEARCH_SEGMENT_BLOCK = 2
 
 
+class NoiseKernel(enum.Enum):
+    """Which noise kernel a float32 evaluator runs (float64 always runs the reference one)."""
+
+    SEARCH = "search"        # the fused float32 search kernel (model.noise.search_sel_db)
+    REFERENCE = "reference"  # model.noise.sel_db, in either precision
+
+
 class BatchEvaluator(NamedTuple):
     """A compiled population evaluator and what it was built for."""
 
@@ -37,12 +45,13 @@ class BatchEvaluator(NamedTuple):
     dtype: object
     to_control_points: Callable  # p (..., 3(n-1)) -> (..., 3, n+1) metres
     fuel: Callable | None = None  # p (P, 3(n-1)) -> (P,) fuel burnt, kg, in dtype; None: no fuel model
+    with_fuel: Callable | None = None  # p -> evaluate's three and fuel (P,) kg from the same pass
 
 
 def make_batch_evaluator(order: int, nodes: int, observers, model: Model, dtype=jnp.float32,
                          chunk: int = 2, observer_tile: int = 2048, devices=None,
                          segment_block: int = SEARCH_SEGMENT_BLOCK,
-                         kernel: str = "search") -> BatchEvaluator:
+                         kernel: NoiseKernel | str = NoiseKernel.SEARCH) -> BatchEvaluator:
     """Build the batched population evaluator once; every call is ONE jitted call.
 
     The population axis is sharded over ``devices`` (default: every JAX device of the default
@@ -59,15 +68,17 @@ def make_batch_evaluator(order: int, nodes: int, observers, model: Model, dtype=
         observer_tile: observers per step inside one trajectory (memory is bounded by
             chunk x segments x tile whatever the number of observers).
         segment_block: segments per step of the float32 search kernel.
-        kernel: "search" (default): in float32 the fused search kernel
-            :func:`jaxarrival.model.noise.search_sel_db`, within 1e-4 of float64 awakenings;
-            "reference": :func:`jaxarrival.model.noise.sel_db` in either precision (the float32
-            kernel before issue 12, for benchmarks). In float64 both are the exact reference
-            kernel, so every reported number is the same.
+        kernel: a :class:`NoiseKernel` (or its value): ``SEARCH`` (default), in float32 the
+            fused search kernel :func:`jaxarrival.model.noise.search_sel_db`, within 1e-4 of
+            float64 awakenings; ``REFERENCE``: :func:`jaxarrival.model.noise.sel_db` in either
+            precision (the earlier float32 kernel, for benchmarks). In float64 both are the
+            exact reference kernel, so every reported number is the same.
 
     Returns:
         :class:`BatchEvaluator`. ``evaluate(p)`` takes any P >= 1 (padded internally to a multiple
-        of the device count); values outside [0, 1] are evaluated as given.
+        of the device count); values outside [0, 1] are evaluated as given. ``with_fuel(p)``
+        (a model with a fuel model only) also returns each trajectory's fuel, computed from the
+        same node states in the same call (a front run that minimises fuel uses it).
     """
     k = make_kernel(model, order, nodes, dtype)
     obs = observers if isinstance(observers, Observers) else as_observers(observers, dtype)
@@ -75,40 +86,53 @@ def make_batch_evaluator(order: int, nodes: int, observers, model: Model, dtype=
     opts = model.noise_options
     n_free = 3 * (order - 1)
 
-    if kernel not in ("search", "reference"):
-        raise ValueError(f"kernel: expected 'search' or 'reference', got {kernel!r}")
+    try:
+        kernel = NoiseKernel(kernel)
+    except ValueError:
+        known = " or ".join(repr(k.value) for k in NoiseKernel)
+        raise ValueError(f"kernel: expected {known}, got {kernel!r}") from None
     tiles_x, tiles_y, tiles_r = tile_observers(obs, observer_tile)
-    if jnp.dtype(dtype) == jnp.float64 or kernel == "reference":
+    if jnp.dtype(dtype) == jnp.float64 or kernel is NoiseKernel.REFERENCE:
         def levels(seg, x, y):
             return sel_db(seg, x, y, k.model.noise, opts)
     else:  # the fused float32 search kernel: the same model, within 1e-4 of float64 awakenings
         def levels(seg, x, y):
             return search_sel_db(seg, x, y, k.model.noise, opts, segment_block=segment_block)
 
-    def one(p):
+    def one_states(p):
         cp = control_points_from_normalised(p, model, order)
         st, viol, finite, seg = physics(k, cp)
         # observer tiles keep the (segments x tile) intermediates in cache
         sel = jax.lax.map(lambda xy: levels(seg, xy[0], xy[1]), (tiles_x, tiles_y))
-        return finish(k, st, viol, finite, sel.reshape(-1), tiles_r.reshape(-1))
+        return st, finish(k, st, viol, finite, sel.reshape(-1), tiles_r.reshape(-1))
 
-    def local(p):  # (P_local, n_free) on one device
-        return jax.lax.map(one, p, batch_size=min(chunk, p.shape[0]))
+    def one(p):
+        return one_states(p)[1]
 
-    body = shard_rows(local, devices, n_out=3)
+    def one_with_fuel(p):
+        st, out = one_states(p)
+        return (*out, fuel(k, st)[1])
 
-    @jax.jit
-    def run(p):
-        return body(jnp.asarray(p, dtype))
+    def compiled(single, n_out):
+        def local(p):  # (P_local, n_free) on one device
+            return jax.lax.map(single, p, batch_size=min(chunk, p.shape[0]))
 
-    def evaluate(p):
-        p = jnp.asarray(p, dtype)
-        if p.ndim != 2 or p.shape[1] != n_free:
-            raise InputError(f"p: expected shape (P, {n_free}) for order {order}, got {tuple(p.shape)}")
-        return run(p)
+        body = shard_rows(local, devices, n_out=n_out)
+        run = jax.jit(lambda p: body(jnp.asarray(p, dtype)))
 
-    fuel_of = None
+        def call(p):
+            p = jnp.asarray(p, dtype)
+            if p.ndim != 2 or p.shape[1] != n_free:
+                raise InputError(f"p: expected shape (P, {n_free}) for order {order}, got {tuple(p.shape)}")
+            return run(p)
+
+        return call
+
+    evaluate = compiled(one, 3)
+    fuel_of = with_fuel = None
     if model.fuel is not None:
+        with_fuel = compiled(one_with_fuel, 4)
+
         @jax.jit
         def fuel_of(p):  # (P, n_free) -> (P,): the fuel of each trajectory (physics only, no noise)
             def one_fuel(q):
@@ -119,5 +143,5 @@ def make_batch_evaluator(order: int, nodes: int, observers, model: Model, dtype=
     return BatchEvaluator(
         evaluate=evaluate, order=order, nodes=nodes, n_free=n_free, dtype=dtype,
         to_control_points=lambda p: control_points_from_normalised(jnp.asarray(p), model, order),
-        fuel=fuel_of,
+        fuel=fuel_of, with_fuel=with_fuel,
     )

@@ -7,7 +7,7 @@ differentiates it.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Callable, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -64,12 +64,29 @@ def straight_line_control_points(model: Model, order: int) -> np.ndarray:
     return ends[:, :1] + (ends[:, 1:] - ends[:, :1]) * s
 
 
+def npd_segments_plain(seg, st, model):
+    """The NPD entered with the net thrust per engine F_n (the paper's table)."""
+    return seg
+
+
+def npd_segments_corrected(seg, st, model):
+    """The NPD entered with the corrected net thrust per engine F_n/delta (Doc 29; ANP types,
+    docs/ANP_MODEL.md section 5)."""
+    return seg._replace(thrust_per_engine_lbf=corrected_thrust_per_engine_lbf(
+        st.thrust_n, st.h_m, model.aircraft.engines, model.atmosphere, LBF_TO_N))
+
+
+NPD_THRUST = {"plain": npd_segments_plain, "corrected": npd_segments_corrected}
+"""``aircraft.npd_thrust``: the thrust the NPD table is entered with, chosen when a kernel is built."""
+
+
 class Kernel(NamedTuple):
     """What a trajectory kernel is built from: the basis, the node grid, the model in its dtype."""
 
     basis: BernsteinBasis
     grid: NodeGrid
     model: Model  # cast to the kernel's dtype
+    npd_segments: Callable = npd_segments_plain  # (segments, states, model) -> the NPD's thrust
 
 
 def tile_observers(obs: Observers, tile: int) -> Observers:
@@ -105,6 +122,7 @@ def make_kernel(model: Model, order: int, nodes: int, dtype) -> Kernel:
         grid=make_node_grid(nodes, model.v_initial_kt, model.v_final_kt, model.v_min_kt,
                             model.aircraft, KT_TO_MS, dtype),
         model=model.cast(dtype),
+        npd_segments=NPD_THRUST[model.npd_thrust],
     )
 
 
@@ -114,10 +132,7 @@ def physics(k: Kernel, control_points_m: jax.Array):
     st = node_states(control_points_m, k.basis, k.grid, m.aircraft, m.atmosphere)
     viol = violations(st, k.grid, m.aircraft, m.constraints, m.atmosphere)
     finite = states_finite(st)
-    seg = make_segments(st, m.aircraft.engines, LBF_TO_N)
-    if m.npd_thrust == "corrected":  # the NPD entered with F_n/delta (docs/ANP_MODEL.md section 5)
-        seg = seg._replace(thrust_per_engine_lbf=corrected_thrust_per_engine_lbf(
-            st.thrust_n, st.h_m, m.aircraft.engines, m.atmosphere, LBF_TO_N))
+    seg = k.npd_segments(make_segments(st, m.aircraft.engines, LBF_TO_N), st, m)
     return st, viol, finite, seg
 
 

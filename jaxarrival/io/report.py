@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from jaxarrival.model.cost import percent_awakened
 from jaxarrival.units import KT_TO_MS, LBF_TO_N
 
 TRAJECTORY_COLUMNS: tuple[str, ...] = (
@@ -77,8 +78,6 @@ def observer_columns(rep, pop, model) -> dict[str, Any]:
     Percent and number awakened come from :func:`jaxarrival.model.cost.percent_awakened` with the
     model's dose-response and indoor reduction.
     """
-    from jaxarrival.model.cost import percent_awakened
-
     sel = np.asarray(rep.sel_db, float)
     pct = np.asarray(percent_awakened(sel - model.cost_options.indoor_reduction_db, model.dose,
                                       model.cost_options.dose_response), float)

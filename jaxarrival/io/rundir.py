@@ -1,5 +1,9 @@
 """The run directory: every file a run writes, each writer beside its reader.
 
+(About 540 lines, over the house's 500: the writers of every run file stay in one module, so
+that the directory's layout reads in one place; the readers, which the figures use without
+JAX, are in :mod:`jaxarrival.io.readers`, the checkpoint in :mod:`jaxarrival.io.checkpoint`.)
+
 A run directory (written by ``python -m jaxarrival.optimize``, read by the figures, the notebooks
 and ``resume``) holds:
 
@@ -24,8 +28,8 @@ and ``resume``) holds:
 
 Every file is written atomically (:mod:`jaxarrival.io.atomic`); every reader checks what it reads
 and answers a damaged or foreign file with one :class:`InputError` line naming the file, never a
-traceback. While a run writes into a directory it holds an OS-level lock on it
-(:func:`lock_run_dir`). Nothing here imports JAX at module level.
+traceback; the readers (:mod:`jaxarrival.io.readers`, no JAX) are offered here too. While a run
+writes into a directory it holds an OS-level lock on it (:func:`lock_run_dir`).
 """
 
 from __future__ import annotations
@@ -39,17 +43,55 @@ import json
 import math
 import os
 import warnings
-from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import jax
 import numpy as np
 
+import jaxarrival
 from jaxarrival.errors import InputError
+from jaxarrival.geo.export import contours_geojson, route_kml, trajectory_geojson
+from jaxarrival.geo.webmap import make_map
 from jaxarrival.io.atomic import (
-    atomic_write_bytes,
     atomic_write_json,
     atomic_write_text,
+)
+from jaxarrival.io.checkpoint import (  # noqa: F401  (the run directory's checkpoint)
+    CHECKPOINT_FORMAT,
+    arrays_sha256,
+    load_checkpoint,
+    save_checkpoint,
+)
+from jaxarrival.io.readers import (  # noqa: F401  (each file's reader, offered beside its writer)
+    CHECKPOINT,
+    CONFIG_JSON,
+    CONTOURS_GEOJSON,
+    CONVERGENCE_CSV,
+    CONVERGENCE_REQUIRED,
+    INT_COLUMNS,
+    MAP_HTML,
+    OBSERVERS_CSV,
+    OBSERVERS_REQUIRED,
+    PARETO_CSV,
+    PARETO_DIR,
+    RESULT_JSON,
+    RESULT_REQUIRED,
+    ROUTE_KML,
+    TRAJECTORY_CSV,
+    TRAJECTORY_GEOJSON,
+    TRAJECTORY_REQUIRED,
+    chosen_trajectory_path,
+    read_convergence_csv,
+    read_csv_columns,
+    read_geojson,
+    read_json_object,
+    read_observers_csv,
+    read_pareto_csv,
+    read_result,
+    read_route_kml,
+    read_trajectory_csv,
 )
 from jaxarrival.io.report import (
     OBSERVER_COLUMNS,
@@ -57,22 +99,8 @@ from jaxarrival.io.report import (
     observer_columns,
     trajectory_columns,
 )
-from jaxarrival.parsing import parses_as_float
+from jaxarrival.model.feasibility import worst_by_kind
 from jaxarrival.search.base import CONVERGENCE_COLUMNS
-
-CHECKPOINT = "checkpoint.npz"
-CONFIG_JSON = "config.json"
-RESULT_JSON = "result.json"
-TRAJECTORY_CSV = "trajectory.csv"
-OBSERVERS_CSV = "observers.csv"
-CONVERGENCE_CSV = "convergence.csv"
-TRAJECTORY_GEOJSON = "trajectory.geojson"
-CONTOURS_GEOJSON = "contours.geojson"
-ROUTE_KML = "route.kml"
-MAP_HTML = "map.html"
-PARETO_CSV = "pareto.csv"
-PARETO_DIR = "pareto"
-
 
 def csv_text(header, rows) -> str:
     buf = io.StringIO()
@@ -91,109 +119,10 @@ def fmt(x) -> str:
     return repr(x) if math.isfinite(x) else ("inf" if x > 0 else "-inf")
 
 
-CHECKPOINT_FORMAT = 3
-"""Version of the checkpoint layout (3: format 2 plus ``checksum``, a SHA-256 over every array's
-name, dtype, shape and bytes, and ``config_sha256``, the digest of the run config it belongs to;
-2: strategy state fields as ``state.<name>``, the carried key, the strategy's name; 1, before the
-strategy interface, held the GA's fields bare). Other formats are refused in one line."""
-
-def arrays_sha256(arrays: dict[str, np.ndarray]) -> str:
-    """SHA-256 (hex) over each array's name, dtype, shape and bytes, in name order."""
-    h = hashlib.sha256()
-    for name in sorted(arrays):
-        a = np.ascontiguousarray(arrays[name])
-        h.update(f"{name}|{a.dtype.str}|{a.shape}|".encode())
-        h.update(a.tobytes())
-    return h.hexdigest()
-
-
 def config_sha256(cfg: dict) -> str:
     """SHA-256 (hex) of a run config's canonical JSON (sorted keys): what a checkpoint belongs to."""
     text = json.dumps(cfg, sort_keys=True, separators=(",", ":"), allow_nan=True)
     return hashlib.sha256(text.encode()).hexdigest()
-
-
-def save_checkpoint(path: Path, strategy: str, state, key, conv: np.ndarray,
-                    config_digest: str = "") -> None:
-    """A search's carry (strategy state + key) and convergence rows as an .npz, atomically.
-
-    No pickle: every entry is a plain array (the strategy's name, the digests unicode scalars).
-
-    Args:
-        config_digest: :func:`config_sha256` of the run config (config.json) the state belongs to.
-    """
-    arrays = {f"state.{name}": np.asarray(getattr(state, name)) for name in state._fields}
-    arrays.update(key=np.asarray(key), convergence=np.asarray(conv, np.float64),
-                  format=np.asarray(CHECKPOINT_FORMAT), strategy=np.asarray(strategy),
-                  config_sha256=np.asarray(config_digest))
-    arrays["checksum"] = np.asarray(arrays_sha256(arrays))
-    buf = io.BytesIO()
-    np.savez(buf, **arrays)
-    atomic_write_bytes(path, buf.getvalue())
-
-
-def load_checkpoint(path: Path, strategy: str, state_type, config_digest: str | None = None):
-    """Read and verify a checkpoint written by :func:`save_checkpoint` (``allow_pickle=False``).
-
-    Args:
-        path: the checkpoint.
-        strategy: the strategy the config asks for.
-        state_type: its state's NamedTuple.
-        config_digest: :func:`config_sha256` of the run config; a checkpoint of another is refused.
-
-    Returns:
-        (state, key, convergence) as NumPy arrays (the driver places them on the devices).
-
-    Raises:
-        InputError: unreadable, cut short or damaged (checksum), of another format, strategy or
-            run, or lacking a field: one line naming the file.
-    """
-    where = f"resume: {path}"
-    try:
-        with open(path, "rb") as fh:
-            magic = fh.read(4)
-    except FileNotFoundError:
-        raise InputError(f"{where}: no such file") from None
-    except OSError as err:
-        raise InputError(f"{where}: cannot read ({err.strerror or err})") from None
-    if magic != b"PK\x03\x04":
-        raise InputError(f"{where}: damaged or not a checkpoint (not an .npz archive)")
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {name: np.array(data[name]) for name in data.files}
-    except FileNotFoundError:
-        raise InputError(f"{where}: no such file") from None
-    except Exception as err:  # noqa: BLE001  (zipfile, zlib, numpy format errors: all mean damage)
-        message = " ".join(str(err).split()) or type(err).__name__
-        raise InputError(f"{where}: damaged or not a checkpoint ({message})") from None
-    try:
-        fmt = int(arrays["format"]) if "format" in arrays else 1
-    except (TypeError, ValueError):
-        raise InputError(f"{where}: damaged or not a checkpoint (format {arrays['format']!r})") from None
-    if fmt != CHECKPOINT_FORMAT:
-        raise InputError(f"{where} is a checkpoint of format {fmt}, this version reads format "
-                         f"{CHECKPOINT_FORMAT}: start the run afresh")
-    names = ["checksum", "strategy", "key", "convergence", "config_sha256",
-             *(f"state.{name}" for name in state_type._fields)]
-    missing = [n for n in names if n not in arrays]
-    if missing:
-        raise InputError(f"{where}: damaged or not a checkpoint (no {missing[0]!r})")
-    stored = arrays.pop("checksum")
-    if stored.shape != () or stored.dtype.kind != "U" or str(stored) != arrays_sha256(arrays):
-        raise InputError(f"{where}: damaged (its arrays do not match the checksum it was written with)")
-    saved = str(arrays["strategy"])
-    if saved != strategy:
-        raise InputError(f"{where} holds a {saved} search, the config asks for {strategy}")
-    if config_digest is not None and str(arrays["config_sha256"]) != config_digest:
-        raise InputError(f"{where} belongs to another run (it was written for another config.json)")
-    conv = arrays["convergence"]
-    # a front run's rows (strategy "<name>+pareto") carry a 7th column, the hypervolume
-    columns = len(CONVERGENCE_COLUMNS) + int(strategy.endswith("+pareto"))
-    if conv.ndim != 2 or conv.shape[1] != columns or arrays["key"].shape != (2,):
-        raise InputError(f"{where}: damaged or not a checkpoint (convergence {conv.shape}, key "
-                         f"{arrays['key'].shape})")
-    state = state_type(**{name: arrays[f"state.{name}"] for name in state_type._fields})
-    return state, arrays["key"], conv
 
 
 def config_for_compare(cfg: dict) -> dict:
@@ -287,30 +216,6 @@ def write_config(out_dir: Path, cfg: dict) -> None:
     atomic_write_json(out_dir / CONFIG_JSON, cfg)
 
 
-def read_json_object(path: Path, what: str) -> dict[str, Any]:
-    """A JSON object from a file (UTF-8, a byte-order mark allowed), or one InputError line.
-
-    Raises:
-        InputError: unreadable, not UTF-8, not JSON (cut short or damaged) or not an object.
-    """
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except UnicodeDecodeError as err:
-        raise InputError(f"{what} {path}: damaged, not UTF-8 text (byte {err.start})") from None
-    except OSError as err:
-        raise InputError(f"{what} {path}: cannot read ({err.strerror or err})") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as err:
-        raise InputError(f"{what} {path}: not valid JSON, cut short or damaged ({err.msg}, line "
-                         f"{err.lineno})") from None
-    except RecursionError:
-        raise InputError(f"{what} {path}: not valid JSON (nested too deeply)") from None
-    if not isinstance(data, dict):
-        raise InputError(f"{what} {path}: expected a JSON object, got {type(data).__name__}")
-    return data
-
-
 def check_inputs(saved: Any, now: dict[str, dict[str, str]], where: str) -> None:
     """Refuse, in one line, when an input file's content differs from the one a run recorded.
 
@@ -367,7 +272,7 @@ def lock_run_dir(out_dir: Path):
     Raises:
         InputError: another process holds the lock (one line naming the directory).
     """
-    import fcntl
+    import fcntl  # POSIX only: imported where a lock is taken, so the readers work anywhere
 
     fd = None
     try:
@@ -440,17 +345,14 @@ def write_pareto_csv(path: Path, search) -> None:
     for i, f in enumerate(search.finalists if len(fr["values"]) else []):
         rep = f["report"]
         vals = {"awakenings": rep.awakenings, "flight_time_s": rep.flight_time_s,
-                "fuel_kg": rep.fuel_kg if rep.fuel_kg is not None else math.nan}
+                "fuel_kg": rep.fuel_kg if rep.fuel_kg is not None else math.nan,
+                **{n: fr["values"][i, j] for j, n in enumerate(names)
+                   if n not in ("awakenings", "flight_time_s", "fuel_kg")}}
         rows.append([str(i)] + [fmt(vals[c]) for c in cols[1:len(cols) - search.points.shape[1] - 4]]
                     + [fmt(rep.max_violation), str(bool(rep.feasible)).lower(),
                        str(i == fr["knee"]).lower(), str(i in fr["chosen"]).lower()]
                     + [fmt(v) for v in search.points[i]])
     atomic_write_text(path, csv_text(cols, rows))
-
-
-def chosen_trajectory_path(out_dir: Path, point: int) -> Path:
-    """Where a chosen front point's trajectory.csv goes: ``pareto/point_<i>_trajectory.csv``."""
-    return Path(out_dir) / PARETO_DIR / f"point_{int(point)}_trajectory.csv"
 
 
 def write_chosen_trajectories(out_dir: Path, search, model) -> list[Path]:
@@ -462,23 +364,6 @@ def write_chosen_trajectories(out_dir: Path, search, model) -> list[Path]:
         write_trajectory_csv(path, search.finalists[i]["report"], model)
         paths.append(path)
     return paths
-
-
-def read_pareto_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
-    """Read a front run's ``pareto.csv`` (the file or its run directory): {column: (F,) array},
-    point int64, feasible / knee / chosen bool, the rest float64."""
-    path = Path(path)
-    if path.is_dir():
-        path = path / PARETO_CSV
-    cols = _read_csv_columns(path, ("point", "max_violation"), "pareto")
-    for key in ("feasible", "knee", "chosen"):
-        if key in cols and len(cols[key]):
-            bad = [v for v in cols[key] if v not in ("true", "false")]
-            if bad:
-                raise InputError(f"pareto {path}: column {key}: expected true or false, got {bad[0]!r}")
-            cols[key] = np.asarray(cols[key]) == "true"
-    cols["point"] = np.asarray(cols["point"], float).astype(np.int64)
-    return cols
 
 
 def front_dict(search, model) -> dict:
@@ -493,6 +378,8 @@ def front_dict(search, model) -> dict:
                     "feasible": rep.feasible,
                     "control_points_m": {k: cp[j].tolist() for j, k in enumerate(("x_m", "y_m", "h_m"))},
                     "control_points_normalised": np.asarray(search.points[i], float).tolist()})
+        for j, name in enumerate(fr["objectives"]):  # a registered objective beyond the three
+            pts[-1].setdefault(name, float(fr["values"][i, j]))
     ends = {}
     if len(fr["values"]):
         for j, name in enumerate(fr["objectives"]):
@@ -513,24 +400,23 @@ def front_dict(search, model) -> dict:
     }
 
 
-def result_dict(typed, config_dict: dict, model, pop, search, wall_s: float,
-                inputs: dict | None = None) -> dict:
-    """The content of ``result.json``.
+@dataclass(frozen=True)
+class RunRecord:
+    """One finished run, as result.json records it: what was searched, on what, with what."""
 
-    Args:
-        typed: the validated :class:`jaxarrival.config.OptimizeConfig`.
-        config_dict: the resolved configuration as given (recorded as ``config``).
-        model: the :class:`jaxarrival.model.Model`.
-        pop: the :class:`jaxarrival.populations.Population`.
-        search: the :class:`jaxarrival.search.driver.SearchResult`.
-        wall_s: wall time of the whole run, s.
-        inputs: :func:`input_digests` of the run (as config.json records them).
-    """
-    import jax
+    search: Any               # the finalised jaxarrival.search.finalise.SearchResult
+    model: Any                # the jaxarrival.model.Model searched
+    population: Any           # the jaxarrival.populations.Population read
+    population_settings: Any  # the ``population`` settings it was read with (path, cell sizes)
+    seed: int                 # optimizer.seed
+    inputs: dict              # input_digests of the run (as config.json records them)
+    config: dict              # the resolved configuration as given
+    wall_time_s: float        # wall time of the whole run, s
 
-    import jaxarrival
-    from jaxarrival.model.feasibility import worst_by_kind
 
+def result_dict(record: RunRecord) -> dict:
+    """The content of ``result.json`` of a :class:`RunRecord`."""
+    search, model, pop = record.search, record.model, record.population
     finalists, best_r = search.finalists, search.best_restart
     rep = finalists[best_r]["report"]
     feas_j = [f["awakenings"] for f in finalists if f["feasible"]]
@@ -565,18 +451,18 @@ def result_dict(typed, config_dict: dict, model, pop, search, wall_s: float,
         "search_awakenings_float32": search.search_objective,
         "search_fuel_kg_float32": getattr(search, "search_fuel_kg", None),
         "evaluations": int(search.evaluations),
-        "wall_time_s": wall_s,
+        "wall_time_s": record.wall_time_s,
         "search_time_s": search.search_seconds,
         "strategy": search.strategy,
         "stop_reason": search.stop_reason,
         "evals_per_s": (search.generations_here * search.per_generation / search.search_seconds
                         if search.search_seconds > 0 and search.generations_here else None),
         "population": {
-            "name": pop.name, "path": typed.population.path,
+            "name": pop.name, "path": record.population_settings.path,
             "observers": int(len(pop.x_m)), "residents": float(np.sum(pop.residents)),
             "grid_shape": list(pop.grid_shape) if pop.grid_shape else None,
-            "cell_dx_m": getattr(typed.population, "cell_dx_m", None),
-            "cell_dy_m": getattr(typed.population, "cell_dy_m", None),
+            "cell_dx_m": getattr(record.population_settings, "cell_dx_m", None),
+            "cell_dy_m": getattr(record.population_settings, "cell_dy_m", None),
             "extent_m": list(pop.extent_m),
         },
         "scenario": {
@@ -587,9 +473,9 @@ def result_dict(typed, config_dict: dict, model, pop, search, wall_s: float,
         "aircraft": dict(model.aircraft_info),
         "versions": {"jaxarrival": jaxarrival.__version__, "jax": jax.__version__,
                      "backend": jax.default_backend(), "devices": len(jax.devices())},
-        "seed": typed.optimizer.seed,
-        "inputs": inputs if inputs is not None else input_digests(typed),
-        "config": config_dict,
+        "seed": record.seed,
+        "inputs": record.inputs,
+        "config": record.config,
     }
     if getattr(search, "front", None) is not None:
         # a front run: the top-level trajectory is the knee point; the front replaces restarts
@@ -618,7 +504,6 @@ def write_observers_csv(path: Path, rep, pop, model) -> None:
     atomic_write_text(path, csv_text(OBSERVER_COLUMNS, rows))
 
 
-
 MAP_OBSERVERS_MAX = 20000
 """map.html draws at most this many observers (the most populous): a browser page stays light."""
 
@@ -640,8 +525,6 @@ def write_geographic(out_dir: Path, frame, columns: dict, pop, grid_x_m, grid_y_
     Returns:
         The names of the files written.
     """
-    from jaxarrival.geo.export import contours_geojson, route_kml, trajectory_geojson
-
     atomic_write_json(out_dir / TRAJECTORY_GEOJSON, trajectory_geojson(frame, columns, properties=properties))
     contours = contours_geojson(frame, np.asarray(grid_x_m), np.asarray(grid_y_m),
                                 {"sel_db": (np.asarray(sel_grid), list(geo_outputs.sel_levels_db)),
@@ -650,8 +533,6 @@ def write_geographic(out_dir: Path, frame, columns: dict, pop, grid_x_m, grid_y_
     atomic_write_text(out_dir / ROUTE_KML, route_kml(frame, columns))
     written = [TRAJECTORY_GEOJSON, CONTOURS_GEOJSON, ROUTE_KML]
     if geo_outputs.map_html:
-        from jaxarrival.geo.webmap import make_map
-
         res = np.asarray(pop.residents, np.float64)
         keep = np.argsort(-res, kind="stable")[:MAP_OBSERVERS_MAX]
         observers = {"x_m": np.asarray(pop.x_m)[keep], "y_m": np.asarray(pop.y_m)[keep], "residents": res[keep]}
@@ -662,175 +543,3 @@ def write_geographic(out_dir: Path, frame, columns: dict, pop, grid_x_m, grid_y_
     return written
 
 
-def read_geojson(path: str | os.PathLike) -> dict[str, Any]:
-    """Read ``trajectory.geojson`` or ``contours.geojson`` (the file) as a dict."""
-    path = Path(path)
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as err:
-        raise InputError(f"GeoJSON {path}: cannot read ({err.strerror or err})") from None
-    except json.JSONDecodeError as err:
-        raise InputError(f"GeoJSON {path}: not valid JSON ({err.msg}, line {err.lineno})") from None
-    if not isinstance(data, dict) or data.get("type") != "FeatureCollection":
-        raise InputError(f"GeoJSON {path}: expected a FeatureCollection")
-    return data
-
-
-def read_route_kml(path: str | os.PathLike) -> np.ndarray:
-    """The (K, 3) lon, lat, altitude (m MSL) of the LineString in a run's ``route.kml``."""
-    import xml.etree.ElementTree as ET
-
-    path = Path(path)
-    if path.is_dir():
-        path = path / ROUTE_KML
-    try:
-        root = ET.parse(path).getroot()
-    except (OSError, ET.ParseError) as err:
-        raise InputError(f"KML {path}: cannot read ({err})") from None
-    ns = {"kml": "http://www.opengis.net/kml/2.2"}
-    node = root.find(".//kml:LineString/kml:coordinates", ns)
-    if node is None or not (node.text or "").strip():
-        raise InputError(f"KML {path}: no LineString coordinates")
-    try:
-        return np.array([[float(v) for v in t.split(",")] for t in node.text.split()], dtype=np.float64)
-    except ValueError:
-        raise InputError(f"KML {path}: a coordinate is not lon,lat,alt numbers") from None
-
-
-_INT_COLUMNS = frozenset({"configuration_index", "generation", "restart"})
-_TRAJECTORY_REQUIRED = ("x_m", "y_m", "h_m")
-_OBSERVERS_REQUIRED = ("x_m", "y_m", "residents")
-_CONVERGENCE_REQUIRED = ("generation", "restart", "best_feasible")
-
-
-# --------------------------------------------------------------------------------------------
-# Readers
-
-
-def _read_csv_columns(path: str | os.PathLike, required: Sequence[str], what: str) -> dict[str, np.ndarray]:
-    """A CSV with a header row -> {column: array}.
-
-    A column whose every value parses as a float becomes a float64 array ('inf', '-inf' and 'nan'
-    included); the integer columns (configuration_index, generation, restart) become int64; any
-    other column stays a str array. A UTF-8 byte-order mark and CRLF line ends (a file saved by a
-    spreadsheet) are read as plain UTF-8 and LF; a file that does not end with a line break was
-    cut short (every writer here ends with one) and is refused.
-    """
-    path = Path(path)
-    try:
-        with path.open(newline="", encoding="utf-8-sig") as fh:
-            text = fh.read()
-        rows = list(csv.reader(io.StringIO(text)))
-    except UnicodeDecodeError as err:
-        raise InputError(f"{what} {path}: damaged, not UTF-8 text (byte {err.start})") from None
-    except OSError as err:
-        raise InputError(f"{what} {path}: cannot read ({err.strerror or err})") from None
-    except csv.Error as err:
-        raise InputError(f"{what} {path}: damaged, not CSV ({err})") from None
-    if not rows or not rows[0]:
-        raise InputError(f"{what} {path}: empty file, expected a header row")
-    if not text.endswith(("\n", "\r")):
-        raise InputError(f"{what} {path}: ends in the middle of a line (cut short?)")
-    header = [h.strip() for h in rows[0]]
-    if len(set(header)) != len(header):
-        raise InputError(f"{what} {path}: repeated column in header {header}")
-    missing = [c for c in required if c not in header]
-    if missing:
-        raise InputError(f"{what} {path}: missing column(s) {missing} (header: {header})")
-    body = [r for r in rows[1:] if r and any(cell.strip() for cell in r)]
-    for i, r in enumerate(body):
-        if len(r) != len(header):
-            raise InputError(f"{what} {path}: data row {i + 1} has {len(r)} values, header has {len(header)}")
-    out: dict[str, np.ndarray] = {}
-    for j, name in enumerate(header):
-        cells = [r[j].strip() for r in body]
-        try:
-            values = np.array([float(c) for c in cells], dtype=np.float64)
-        except ValueError:
-            if name in _INT_COLUMNS or name in required:
-                bad = next(c for c in cells if not parses_as_float(c))
-                raise InputError(f"{what} {path}: column {name} holds a non-number {bad!r}") from None
-            out[name] = np.array(cells, dtype=str)
-            continue
-        if name in _INT_COLUMNS:
-            if not np.all(np.isfinite(values)) or np.any(values != np.round(values)):
-                raise InputError(f"{what} {path}: column {name} must hold integers")
-            values = values.astype(np.int64)
-        out[name] = values
-    return out
-
-
-
-
-def read_trajectory_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
-    """Read a run's ``trajectory.csv``.
-
-    Args:
-        path: the file, or a run directory holding it.
-
-    Returns:
-        {column: (K,) array}: float64 for the numeric columns, int64 ``configuration_index``,
-        str ``configuration``.
-
-    Raises:
-        InputError: unreadable file, missing x_m / y_m / h_m, ragged rows.
-    """
-    path = Path(path)
-    if path.is_dir():
-        path = path / TRAJECTORY_CSV
-    traj = _read_csv_columns(path, _TRAJECTORY_REQUIRED, "trajectory")
-    if "configuration" in traj:
-        traj["configuration"] = traj["configuration"].astype(str)
-    return traj
-
-
-def read_observers_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
-    """Read a run's ``observers.csv``.
-
-    Args:
-        path: the file, or a run directory holding it.
-
-    Returns:
-        {column: (N,) float64 array}: x_m, y_m, residents, and sel_db, lamax_db,
-        percent_awakened, awakenings where present; rows in the file's (row-major map) order.
-    """
-    path = Path(path)
-    if path.is_dir():
-        path = path / OBSERVERS_CSV
-    return _read_csv_columns(path, _OBSERVERS_REQUIRED, "observers")
-
-
-def read_convergence_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
-    """Read a run's ``convergence.csv``.
-
-    Args:
-        path: the file, or a run directory holding it.
-
-    Returns:
-        {column: (G*R,) array}: int64 generation and restart, float64 best_feasible ('inf' while a
-        restart has no feasible individual), median_feasible, feasible_share, best_violation.
-    """
-    path = Path(path)
-    if path.is_dir():
-        path = path / CONVERGENCE_CSV
-    return _read_csv_columns(path, _CONVERGENCE_REQUIRED, "convergence")
-
-
-RESULT_REQUIRED = ("awakenings", "feasible")
-
-
-def read_result(path: str | os.PathLike) -> dict[str, Any]:
-    """Read a run's ``result.json`` (the file, or a run directory holding it) as a dict.
-
-    Raises:
-        InputError: unreadable, not JSON (cut short or damaged), not an object, or not a result
-            (lacking awakenings or feasible): one line naming the file.
-    """
-    path = Path(path)
-    if path.is_dir():
-        path = path / RESULT_JSON
-    data = read_json_object(path, "result")
-    missing = [k for k in RESULT_REQUIRED if k not in data]
-    if missing:
-        raise InputError(f"result {path}: not a jaxarrival result (no {missing[0]!r})")
-    return data

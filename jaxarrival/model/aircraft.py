@@ -1,12 +1,18 @@
-"""Aircraft data as a pytree and the flap configuration by speed (paper tables 1-2, MODEL.md section 5)."""
+"""Aircraft data as a pytree and the flap configuration by speed (paper tables 1-2, docs/model.md section 5)."""
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from dataclasses import dataclass
+from typing import List, NamedTuple
 
 import jax
 import jax.numpy as jnp
+from omegaconf import MISSING
 
+from jaxarrival.errors import require
+from jaxarrival.parsing import is_finite_number
+from jaxarrival.config.schemas import AircraftBaseCfg, FlapConfigurationCfg
+from jaxarrival.registry import register_kind
 from jaxarrival.units import FT_TO_M
 
 
@@ -126,3 +132,60 @@ def corrected_thrust_per_engine_lbf(thrust_n: jax.Array, h_m: jax.Array, engines
     """
     per_node = thrust_n / (engines * lbf_to_n * pressure_ratio(h_m, atm))
     return 0.5 * (per_node[1:] + per_node[:-1])
+
+
+# --------------------------------------------------------------------------------------------
+# Settings: the paper's table aircraft (``aircraft.kind=table``, conf/aircraft/b747_400.yaml)
+
+
+@dataclass
+class AircraftCfg(AircraftBaseCfg):
+    """conf/aircraft/b747_400.yaml: an aircraft given by its tables (the paper's)."""
+
+    kind: str = "table"
+    mass_kg: float = MISSING
+    wing_area_m2: float = MISSING
+    engines: int = MISSING
+    thrust_per_engine_min_lbf: float = MISSING
+    thrust_per_engine_max_lbf: float = MISSING
+    configurations: List[FlapConfigurationCfg] = MISSING
+
+
+def check_table_aircraft(ac, cfg) -> None:
+    """Value checks of a table aircraft (``aircraft.kind=table``) against the scenario it flies."""
+    sc = cfg.scenario
+    for key in ("mass_kg", "wing_area_m2"):
+        require(is_finite_number(getattr(ac, key)) and getattr(ac, key) > 0, f"aircraft.{key}",
+                getattr(ac, key), "must be positive")
+    require(ac.engines >= 1, "aircraft.engines", ac.engines, "must be at least 1")
+    require(is_finite_number(ac.thrust_per_engine_min_lbf) and is_finite_number(ac.thrust_per_engine_max_lbf)
+            and ac.thrust_per_engine_min_lbf < ac.thrust_per_engine_max_lbf,
+            "aircraft.thrust_per_engine_min_lbf", ac.thrust_per_engine_min_lbf,
+            f"must be below thrust_per_engine_max_lbf = {ac.thrust_per_engine_max_lbf}")
+    confs = ac.configurations
+    require(len(confs) >= 1, "aircraft.configurations", len(confs), "needs at least one configuration")
+    for i, c in enumerate(confs):
+        where = f"aircraft.configurations[{i}]"
+        for key in ("v_max_kt", "v_min_kt", "cl_slope_per_deg", "cl_offset", "alpha_min_deg",
+                    "alpha_max_deg"):
+            require(is_finite_number(getattr(c, key)), f"{where}.{key}", getattr(c, key), "must be finite")
+        require(c.v_min_kt < c.v_max_kt, f"{where}.v_min_kt", c.v_min_kt,
+                f"must be below v_max_kt = {c.v_max_kt}")
+        require(c.alpha_min_deg < c.alpha_max_deg, f"{where}.alpha_min_deg", c.alpha_min_deg,
+                f"must be below alpha_max_deg = {c.alpha_max_deg}")
+        require(c.cl_slope_per_deg > 0, f"{where}.cl_slope_per_deg", c.cl_slope_per_deg,
+                "must be positive")
+        require(len(c.cd) == 3 and all(is_finite_number(v) for v in c.cd), f"{where}.cd", list(c.cd),
+                "must be three finite coefficients [C_L^2, C_L, 1]")
+        if i > 0:
+            prev = confs[i - 1]
+            require(c.v_max_kt == prev.v_min_kt, f"{where}.v_max_kt", c.v_max_kt,
+                    f"must equal the previous configuration's v_min_kt = {prev.v_min_kt} "
+                    "(the schedule's speeds must decrease without gaps)")
+    require(confs[0].v_max_kt >= sc.initial.v_kt, "aircraft.configurations[0].v_max_kt",
+            confs[0].v_max_kt, f"must cover scenario.initial.v_kt = {sc.initial.v_kt}")
+    require(confs[-1].v_min_kt <= sc.final.v_kt, f"aircraft.configurations[{len(confs) - 1}].v_min_kt",
+            confs[-1].v_min_kt, f"must cover scenario.final.v_kt = {sc.final.v_kt}")
+
+
+register_kind("aircraft", "table", AircraftCfg, check=check_table_aircraft)

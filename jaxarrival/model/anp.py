@@ -16,13 +16,18 @@ import csv
 import difflib
 import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import ClassVar, Optional
 
 import numpy as np
+from omegaconf import MISSING
 
-from jaxarrival.errors import InputError
+from jaxarrival.errors import InputError, require
+from jaxarrival.config.schemas import AircraftBaseCfg
 from jaxarrival.model.aircraft import rating_corrected_lbf
+from jaxarrival.parsing import is_finite_number
+from jaxarrival.registry import register_kind
 
 ANP_DIR = Path(__file__).resolve().parent.parent / "data" / "anp"
 ANP_SOURCE = "EASA/EUROCONTROL ANP database, version 2.3"
@@ -487,3 +492,55 @@ def _replace(c: Configuration, **kw) -> Configuration:
     import dataclasses
 
     return dataclasses.replace(c, **kw)
+
+
+# --------------------------------------------------------------------------------------------
+# Settings: conf/aircraft/anp.yaml
+
+
+@dataclass
+class ANPAircraftCfg(AircraftBaseCfg):
+    """conf/aircraft/anp.yaml: any ANP jet (:mod:`jaxarrival.model.anp`, docs/ANP_MODEL.md)."""
+
+    kind: str = "anp"
+    brings_approach_speed: ClassVar[bool] = True  # the type's own approach speed (ANP steps)
+    anp_id: str = MISSING
+    npd_thrust: str = "corrected"
+    mass_fraction_of_mlw: float = 0.9          # approach mass = fraction x max landing weight
+    mass_kg: Optional[float] = None            # null: the fraction above
+    steps_weight_fraction_of_mlw: float = 0.9  # weight at which ANP computed its default steps
+    wing_area_m2: Optional[float] = None       # null: openap's wing area of openap_type
+    stall_margin: float = 1.3                  # V_ref = stall_margin V_stall
+    max_thrust_rating: str = "MaxTakeoff"
+    idle_thrust_rating: str = "IdleApproach"
+    idle_without_rating: str = "fleet"         # fleet (ANP fleet median idle ratio) or constant
+    idle_reference_rating: str = "MaxClimb"    # the rating the fleet's idle ratio scales
+    idle_fit_speed_kt: list = field(default_factory=lambda: [130.0, 260.0])
+    idle_fit_altitude_ft: list = field(default_factory=lambda: [0.0, 12000.0])
+    idle_thrust_per_engine_lbf: float = 0.0    # idle_without_rating=constant: this floor
+
+
+def check_anp_aircraft(ac, cfg) -> None:
+    """Value checks of an ANP aircraft's settings (the type itself is read by build_model)."""
+    for key, lo, hi in (("mass_fraction_of_mlw", 0.0, 1.0), ("steps_weight_fraction_of_mlw", 0.0, 1.0)):
+        v = getattr(ac, key)
+        require(is_finite_number(v) and lo < v <= hi, f"aircraft.{key}", v, f"must be in ({lo}, {hi}]")
+    for key in ("mass_kg", "wing_area_m2"):
+        v = getattr(ac, key)
+        if v is not None:
+            require(is_finite_number(v) and v > 0, f"aircraft.{key}", v, "must be positive (or null)")
+    require(is_finite_number(ac.stall_margin) and ac.stall_margin >= 1.0, "aircraft.stall_margin",
+           ac.stall_margin, "must be at least 1")
+    require(is_finite_number(ac.idle_thrust_per_engine_lbf) and ac.idle_thrust_per_engine_lbf >= 0,
+           "aircraft.idle_thrust_per_engine_lbf", ac.idle_thrust_per_engine_lbf, "must be >= 0")
+    require(ac.idle_without_rating in ("fleet", "constant"), "aircraft.idle_without_rating",
+           ac.idle_without_rating, "must be fleet or constant")
+    for key, top in (("idle_fit_speed_kt", 400.0), ("idle_fit_altitude_ft", 45000.0)):
+        rng = list(getattr(ac, key))
+        require(len(rng) == 2 and all(is_finite_number(x) for x in rng) and 0.0 <= rng[0] < rng[1] <= top
+                and (key != "idle_fit_speed_kt" or rng[0] > 0.0), f"aircraft.{key}", rng,
+                f"must be [low, high] with 0 < low < high <= {top:g}" if key == "idle_fit_speed_kt"
+                else f"must be [low, high] with 0 <= low < high <= {top:g}")
+
+
+register_kind("aircraft", "anp", ANPAircraftCfg, check=check_anp_aircraft)

@@ -16,7 +16,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxarrival.config import scenario_end_points
+from jaxarrival.geo.scenario import scenario_end_points
 from jaxarrival.model.aircraft import Aircraft
 from jaxarrival.model.atmosphere import Atmosphere
 from jaxarrival.model.cost import CostOptions, DoseResponse

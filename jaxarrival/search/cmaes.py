@@ -43,6 +43,7 @@ for bit.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from functools import partial
 from typing import NamedTuple, Optional
 
@@ -50,7 +51,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxarrival.config.schemas import OptimizerCfg
+from jaxarrival.errors import require
 from jaxarrival.model.feasibility import FEASIBILITY_TOLERANCE, clean, compare, ranking
+from jaxarrival.parsing import is_finite_number
+from jaxarrival.registry import register_kind
 from jaxarrival.search.base import Elite, Fitness, Metrics, Strategy
 
 BOUND_MARGIN = 0.05  # a: quadratic zone at each bound, pycma's (1 + |lb|) / 20 for lb = 0
@@ -510,3 +515,47 @@ def from_config(opt, n_free: int, tol: float) -> Strategy:
                       tol_x=opt.tol_x, restart_in_place=opt.restart_in_place,
                       population_growth=opt.population_growth,
                       max_population_size=opt.max_population_size)
+
+
+# --------------------------------------------------------------------------------------------
+# Settings: conf/optimizer/cmaes.yaml
+
+
+@dataclass
+class CMAESOptimizerCfg(OptimizerCfg):
+    """conf/optimizer/cmaes.yaml: CMA-ES with restarts (:mod:`jaxarrival.search.cmaes`)."""
+
+    strategy: str = "cmaes"
+    sigma0: float = 0.25
+    mean_low: float = 0.2
+    mean_high: float = 0.8
+    restart_in_place: bool = True
+    restart_stall_generations: Optional[int] = None  # None: 10 + ceil(30 D / P) (Hansen's TolHistFun)
+    tol_fun: Optional[float] = None   # None: 10 float32 eps (relative)
+    tol_x: Optional[float] = None     # None: 10 float32 eps
+    population_growth: int = 1        # IPOP: lambda times this at each restart (1: off)
+    max_population_size: Optional[int] = None  # None: population_size * growth^3
+
+
+def check_cmaes(opt: CMAESOptimizerCfg, cfg=None) -> None:
+    """Value checks of ``optimizer=cmaes`` (one-line InputError naming the setting)."""
+    require(is_finite_number(opt.sigma0) and 0.0 < opt.sigma0 <= 1.0, "optimizer.sigma0", opt.sigma0,
+            "must be in (0, 1] (the normalised box)")
+    require(is_finite_number(opt.mean_low) and is_finite_number(opt.mean_high)
+            and 0.0 <= opt.mean_low < opt.mean_high <= 1.0, "optimizer.mean_high", opt.mean_high,
+            f"must satisfy 0 <= mean_low ({opt.mean_low}) < mean_high <= 1")
+    require(opt.restart_stall_generations is None or opt.restart_stall_generations >= 1,
+            "optimizer.restart_stall_generations", opt.restart_stall_generations,
+            "must be at least 1 (or null: Hansen's default)")
+    for key in ("tol_fun", "tol_x"):
+        v = getattr(opt, key)
+        require(v is None or (is_finite_number(v) and v >= 0.0), f"optimizer.{key}", v,
+               "must be >= 0 (or null: the default)")
+    require(opt.population_growth >= 1, "optimizer.population_growth", opt.population_growth,
+            "must be an integer >= 1 (1: no IPOP growth)")
+    require(opt.max_population_size is None or opt.max_population_size >= opt.population_size,
+            "optimizer.max_population_size", opt.max_population_size,
+            f"must be at least optimizer.population_size ({opt.population_size}) or null")
+
+
+register_kind("optimizer", "cmaes", CMAESOptimizerCfg, check=check_cmaes, build=from_config)

@@ -10,10 +10,16 @@ and one-to-one survival by the feasibility rules (Deb 2000). The state is the GA
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import jax
 import jax.numpy as jnp
 
+from jaxarrival.config.schemas import OptimizerCfg
+from jaxarrival.errors import require
 from jaxarrival.model.feasibility import FEASIBILITY_TOLERANCE, clean
+from jaxarrival.parsing import is_finite_number
+from jaxarrival.registry import register_kind
 from jaxarrival.search.base import Fitness, Strategy
 from jaxarrival.search.ga import GAState, make_ga, survive_one_to_one
 
@@ -71,3 +77,27 @@ def from_config(opt, n_free: int, tol: float) -> Strategy:
     """The DE of an ``optimizer=de`` config (:class:`jaxarrival.config.DEOptimizerCfg`)."""
     return make_de(restarts=opt.restarts, population_size=opt.population_size, n_free=n_free,
                    f=opt.differential_weight, cr=opt.crossover_prob, tol=tol)
+
+
+# --------------------------------------------------------------------------------------------
+# Settings: conf/optimizer/de.yaml
+
+
+@dataclass
+class DEOptimizerCfg(OptimizerCfg):
+    """conf/optimizer/de.yaml: plain DE/rand/1/bin (:mod:`jaxarrival.search.de`), the reference."""
+
+    strategy: str = "de"
+    differential_weight: float = 0.5
+    crossover_prob: float = 0.9
+
+
+def check_de(opt: DEOptimizerCfg, cfg=None) -> None:
+    """Value checks of ``optimizer=de`` (one-line InputError naming the setting)."""
+    require(is_finite_number(opt.differential_weight) and 0.0 < opt.differential_weight <= 2.0,
+            "optimizer.differential_weight", opt.differential_weight, "must be in (0, 2]")
+    require(is_finite_number(opt.crossover_prob) and 0.0 <= opt.crossover_prob <= 1.0,
+            "optimizer.crossover_prob", opt.crossover_prob, "must be in [0, 1]")
+
+
+register_kind("optimizer", "de", DEOptimizerCfg, check=check_de, build=from_config)

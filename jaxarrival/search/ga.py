@@ -1,4 +1,4 @@
-"""Real-coded genetic algorithm over the normalised free control points (MODEL.md section 11).
+"""Real-coded genetic algorithm over the normalised free control points (docs/model.md section 11).
 
 The paper's method, behind the strategy interface of :mod:`jaxarrival.search.base`
 (``init``/``ask``/``tell`` over a NamedTuple state, explicit keys). One generation is
@@ -24,13 +24,18 @@ Operators are module-level pure functions; :data:`VARIATIONS` and :data:`SURVIVA
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import NamedTuple, Optional
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxarrival.config.schemas import OptimizerCfg
+from jaxarrival.errors import require
 from jaxarrival.model.feasibility import FEASIBILITY_TOLERANCE, clean, compare, ranking
+from jaxarrival.parsing import is_finite_number
+from jaxarrival.registry import register_kind
 from jaxarrival.search.base import Elite, Fitness, Metrics, Strategy
 
 
@@ -340,7 +345,6 @@ def seed_cloud(key, point, n: int, sigma: float) -> np.ndarray:
     return np.clip(np.concatenate([point[None], point + sigma * noise]), 0.0, 1.0)[:n]
 
 
-
 def _raw_key(key) -> jax.Array:
     """A raw (2,) uint32 key from an int seed, a raw key or a typed key."""
     if isinstance(key, (int, np.integer)):
@@ -368,7 +372,7 @@ def make_ga(*, restarts: int, population_size: int, n_free: int, params: GAParam
         params: the numeric settings (:func:`ga_params`; None: its defaults).
         elite: how many of the best parents survive under ``comma`` (0 <= elite < P).
         tournament: tournament size (>= 1; 1 is random selection).
-        tol: feasibility tolerance on max_violation (the model's, MODEL.md section 6).
+        tol: feasibility tolerance on max_violation (the model's, docs/model.md section 6).
         survival: a key of :data:`SURVIVALS` (``one_to_one`` needs ``differential``).
         variation: a key of :data:`VARIATIONS`.
         dtype: population dtype.
@@ -465,3 +469,52 @@ def from_config(opt, n_free: int, tol: float) -> Strategy:
 
 
 STATE_TYPE = GAState
+
+
+# --------------------------------------------------------------------------------------------
+# Settings: conf/optimizer/ga.yaml
+
+
+@dataclass
+class GAOptimizerCfg(OptimizerCfg):
+    """conf/optimizer/ga.yaml: the paper's real-coded GA (:mod:`jaxarrival.search.ga`)."""
+
+    strategy: str = "ga"
+    elite: int = 2
+    tournament: int = 2
+    crossover_prob: float = 0.9
+    crossover_eta: float = 15.0
+    mutation_prob: Optional[float] = None
+    mutation_eta: float = 20.0
+    variation: str = "differential"
+    differential_weight: float = 0.5
+    survival: str = "one_to_one"
+
+
+def check_ga(opt: GAOptimizerCfg, cfg=None) -> None:
+    """Value checks of ``optimizer=ga`` (one-line InputError naming the setting)."""
+    require(0 <= opt.elite < opt.population_size, "optimizer.elite", opt.elite,
+            f"must be in [0, population_size = {opt.population_size})")
+    require(2 <= opt.tournament <= opt.population_size, "optimizer.tournament", opt.tournament,
+            "must be between 2 and population_size")
+    for key in ("crossover_prob", "mutation_prob"):
+        v = getattr(opt, key)
+        if v is None and key == "mutation_prob":
+            continue
+        require(is_finite_number(v) and 0.0 <= v <= 1.0, f"optimizer.{key}", v, "must be in [0, 1]")
+    for key in ("crossover_eta", "mutation_eta"):
+        v = getattr(opt, key)
+        require(is_finite_number(v) and v >= 0.0, f"optimizer.{key}", v,
+                "must be a non-negative distribution index")
+    require(opt.variation in ("sbx", "differential"), "optimizer.variation", opt.variation,
+            "must be sbx or differential")
+    require(opt.survival in ("plus", "comma", "one_to_one"), "optimizer.survival", opt.survival,
+            "must be plus, comma or one_to_one")
+    require(opt.survival != "one_to_one" or opt.variation == "differential", "optimizer.survival",
+            opt.survival, "one_to_one needs optimizer.variation=differential (with sbx, set "
+            "optimizer.survival=plus or comma)")
+    require(is_finite_number(opt.differential_weight) and 0.0 < opt.differential_weight <= 2.0,
+            "optimizer.differential_weight", opt.differential_weight, "must be in (0, 2]")
+
+
+register_kind("optimizer", "ga", GAOptimizerCfg, check=check_ga, build=from_config)

@@ -37,11 +37,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxarrival.model.feasibility import clean
+from jaxarrival.registry import lookup_objective
 from jaxarrival.search.base import Elite, Fitness, Metrics, Strategy
-
-OBJECTIVES = ("awakenings", "fuel_kg", "flight_time_s")
-"""The objectives a run may combine (``objectives=[...]``), in the units the reports use."""
-
 
 class MOFitness(NamedTuple):
     """What the evaluator returns in a multi-objective run, reshaped to (R, P)."""
@@ -52,11 +49,10 @@ class MOFitness(NamedTuple):
     fuel_kg: jax.Array      # (R, P) kg
 
 
-def objective_values(fitness: MOFitness, names) -> jax.Array:
-    """(..., m) the named objectives of a fitness, in ``names``' order (NaN -> +inf)."""
-    table = {"awakenings": fitness.objective, "fuel_kg": fitness.fuel_kg,
-             "flight_time_s": fitness.flight_time}
-    return jnp.stack([clean(jnp.asarray(table[n])) for n in names], axis=-1)
+def objective_values(fitness: MOFitness, objectives) -> jax.Array:
+    """(..., m) the objectives (:class:`jaxarrival.search.objectives.Objective`) of a fitness,
+    in order (NaN -> +inf)."""
+    return jnp.stack([clean(jnp.asarray(o.of_fitness(fitness))) for o in objectives], axis=-1)
 
 
 def dominates(a: jax.Array, b: jax.Array) -> jax.Array:
@@ -226,6 +222,15 @@ def chebyshev_slot_fitness(f: jax.Array, violation: jax.Array, weights: jax.Arra
             violation)
 
 
+SCALARISATIONS = {
+    "chebyshev": lambda f, viol, cap, weights, bounds, m, anchors: chebyshev_slot_fitness(
+        f, viol, weights, bounds, m, anchors),
+    "epsilon": lambda f, viol, cap, weights, bounds, m, anchors: slot_fitness(
+        f, viol, cap, m, anchors),
+}
+"""``pareto.scalarisation``: what the non-anchor slots minimise, chosen when the front is built."""
+
+
 def make_state_type(inner_type: type) -> type:
     """The flat state: the inner strategy's fields, then the archive and the caps."""
     fields = [(name, jax.Array) for name in inner_type._fields]
@@ -241,8 +246,8 @@ def make_epsilon_front(inner: Strategy, objectives, *, archive_size: int, tol: f
 
     Args:
         inner: the strategy whose restarts become the slots.
-        objectives: m (2 or 3) names of :data:`OBJECTIVES`, the first the one the epsilon slots
-            minimise.
+        objectives: m (2 or 3) names of registered objectives
+            (:mod:`jaxarrival.search.objectives`), the first the one the epsilon slots minimise.
         archive_size: A, most front points kept.
         scalarisation: what the R - N_a non-anchor slots minimise: "chebyshev" (augmented
             Chebyshev of the scaled objectives, one weight vector per slot) or "epsilon" (the
@@ -259,8 +264,9 @@ def make_epsilon_front(inner: Strategy, objectives, *, archive_size: int, tol: f
     """
     names = tuple(objectives)
     m, R, P, D = len(names), inner.restarts, inner.population_size, inner.n_free
-    if not 2 <= m <= 3 or len(set(names)) != m or any(n not in OBJECTIVES for n in names):
-        raise ValueError(f"objectives: need two or three distinct of {OBJECTIVES}, got {names}")
+    if not 2 <= m <= 3 or len(set(names)) != m:
+        raise ValueError(f"objectives: need two or three distinct objectives, got {names}")
+    chosen = tuple(lookup_objective(n) for n in names)  # InputError (a ValueError): unknown
     anchors = (1,) * m if anchors is None else tuple(int(a) for a in anchors)
     if len(anchors) != m or min(anchors) < 1:
         raise ValueError(f"pareto.anchor_slots: need one count >= 1 per objective, got {anchors}")
@@ -268,8 +274,10 @@ def make_epsilon_front(inner: Strategy, objectives, *, archive_size: int, tol: f
     if R < n_anchor + 1:
         raise ValueError(f"pareto.slots: need at least {n_anchor + 1} for {m} objectives with "
                          f"{n_anchor} anchor slots, got {R}")
-    if scalarisation not in ("chebyshev", "epsilon"):
-        raise ValueError(f"pareto.scalarisation: must be chebyshev or epsilon, got {scalarisation!r}")
+    if scalarisation not in SCALARISATIONS:
+        raise ValueError(f"pareto.scalarisation: must be one of {', '.join(SCALARISATIONS)}, "
+                         f"got {scalarisation!r}")
+    scalarise = SCALARISATIONS[scalarisation]
     fractions = jnp.asarray(cap_fractions(R - n_anchor, m - 1), dtype)
     weights = jnp.asarray(chebyshev_weights(cap_fractions(R - n_anchor, m - 1)), dtype)
     state_type = make_state_type(inner.state_type)
@@ -296,15 +304,12 @@ def make_epsilon_front(inner: Strategy, objectives, *, archive_size: int, tol: f
 
     def tell(state, candidates, fitness: MOFitness):
         inner_state, arch = split(state)
-        f = objective_values(fitness, names)                                  # (R, P, m)
+        f = objective_values(fitness, chosen)                                 # (R, P, m)
         viol = clean(jnp.asarray(fitness.violation, dtype))
         arch = update_archive(arch, candidates.reshape(R * P, D), f.reshape(R * P, m),
                               (viol <= tol).reshape(-1))
         cap, bounds = caps(arch, fractions), ideal_nadir(arch)
-        if scalarisation == "epsilon":
-            obj, sviol = slot_fitness(f, viol, cap, m, anchors)
-        else:
-            obj, sviol = chebyshev_slot_fitness(f, viol, weights, bounds, m, anchors)
+        obj, sviol = scalarise(f, viol, cap, weights, bounds, m, anchors)
         inner_state = inner.tell(inner_state, candidates,
                                  Fitness(obj, sviol, clean(jnp.asarray(fitness.flight_time, dtype))))
         # the reference, once set, never moves: 1.1 x the first non-empty front's worst values
@@ -322,76 +327,3 @@ def make_epsilon_front(inner: Strategy, objectives, *, archive_size: int, tol: f
     return Strategy(name=f"{inner.name}+pareto", init=init, ask=ask, tell=tell, best=best,
                     metrics=metrics, restarts=R, population_size=P, n_free=D,
                     state_type=state_type, fitness_type=MOFitness)
-
-
-def front(state) -> tuple[np.ndarray, np.ndarray]:
-    """The archive's points as NumPy: (x (F, D), f (F, m)), sorted by the first objective."""
-    ok = np.asarray(state.archive_ok)
-    x, f = np.asarray(state.archive_x)[ok], np.asarray(state.archive_f)[ok]
-    order = np.lexsort(f.T[::-1])
-    return x[order], f[order]
-
-
-# --------------------------------------------------------------------------------------------
-# Host-side front figures (NumPy; exact)
-
-
-def hypervolume(f: np.ndarray, reference: np.ndarray) -> float:
-    """Exact hypervolume dominated by the points f (F, m), m <= 3, up to ``reference`` (m,).
-
-    Points not strictly better than the reference in every objective add nothing. Two objectives:
-    the sum of the staircase's rectangles; three: slices along the third objective, each a 2-D
-    staircase (Fonseca, Paquete & Lopez-Ibanez 2006's setting; exact, O(F^2 log F)).
-    """
-    f = np.asarray(f, np.float64).reshape(-1, len(reference))
-    ref = np.asarray(reference, np.float64)
-    f = f[np.all(f < ref, axis=1) & np.all(np.isfinite(f), axis=1)]
-    if len(f) == 0:
-        return 0.0
-    if f.shape[1] == 1:
-        return float(ref[0] - f[:, 0].min())
-    if f.shape[1] == 2:
-        f = f[np.argsort(f[:, 0], kind="stable")]
-        best_y, area = ref[1], 0.0
-        for i in range(len(f)):
-            if f[i, 1] < best_y:
-                area += (ref[0] - f[i, 0]) * (best_y - f[i, 1])
-                best_y = f[i, 1]
-        return float(area)
-    f = f[np.argsort(f[:, -1], kind="stable")]
-    total = 0.0
-    for i in range(len(f)):
-        top = ref[-1] if i == len(f) - 1 else f[i + 1, -1]
-        if top > f[i, -1]:
-            total += hypervolume(f[: i + 1, :-1], ref[:-1]) * (top - f[i, -1])
-    return float(total)
-
-
-def knee_index(f: np.ndarray) -> int:
-    """The knee of a front (F, m): the point farthest from the hyperplane through the
-    extremes in objectives scaled to [0, 1] (Das 1999's normal-boundary knee; for two
-    objectives, the farthest point below the chord between the two ends)."""
-    f = np.asarray(f, np.float64)
-    if len(f) <= 2:
-        return 0
-    lo, hi = f.min(axis=0), f.max(axis=0)
-    g = (f - lo) / np.where(hi > lo, hi - lo, 1.0)
-    # distance below the plane sum(g) = 1 through the unit points (each objective's best at 0)
-    return int(np.argmax(1.0 - g.sum(axis=1)))
-
-
-def chosen_indices(f: np.ndarray, count: int, knee: int) -> list[int]:
-    """``count`` points of a front f (F, m): both ends of the first objective, the knee, then
-    greedily the point farthest (objectives scaled to [0, 1]) from those already chosen."""
-    f = np.asarray(f, np.float64)
-    n = len(f)
-    if n <= count:
-        return list(range(n))
-    lo, hi = f.min(axis=0), f.max(axis=0)
-    g = (f - lo) / np.where(hi > lo, hi - lo, 1.0)
-    picks = [int(np.argmin(f[:, 0])), int(np.argmax(f[:, 0])), int(knee)]
-    picks = list(dict.fromkeys(picks))[:count]
-    while len(picks) < count:
-        gap = np.min(np.linalg.norm(g[:, None, :] - g[None, picks, :], axis=-1), axis=1)
-        picks.append(int(np.argmax(gap)))
-    return sorted(picks)

@@ -13,7 +13,7 @@ dose-response), ``fronts`` (a front run's trade-offs), ``run`` (a run directory 
 ``style`` (what they share).
 """
 
-from jaxarrival.io.rundir import (
+from jaxarrival.io.readers import (
     read_convergence_csv,
     read_observers_csv,
     read_result,

@@ -12,7 +12,7 @@ from matplotlib.figure import Figure
 from mpl_toolkits.mplot3d import Axes3D  # noqa: F401
 
 from jaxarrival.io.atomic import atomic_write_bytes
-from jaxarrival.io.rundir import (
+from jaxarrival.io.readers import (
     chosen_trajectory_path,
     read_convergence_csv,
     read_observers_csv,

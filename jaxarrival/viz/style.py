@@ -1,7 +1,7 @@
 """What every figure shares: the paper's colours and markers, the run data's plain-dict forms,
 map axes, tracks coloured by flap configuration, population layers.
 
-Conventions of every figure: maps in km on both axes with an equal aspect ratio (MODEL.md §1
+Conventions of every figure: maps in km on both axes with an equal aspect ratio (docs/model.md §1
 frame: runway threshold at the origin, x along the landing direction, y to the left); altitude in
 ft; speeds in kt; thrust per engine in lbf; angles in deg; time in s. The flap configurations
 keep the paper's colours (figures 6-8): flaps up red, flaps 1 gold, flaps 5 blue, flaps 10 green,
@@ -21,9 +21,9 @@ from matplotlib.colors import BoundaryNorm, ListedColormap
 from matplotlib.lines import Line2D
 from mpl_toolkits.mplot3d import Axes3D  # noqa: F401
 
-from jaxarrival.io.rundir import (
-    _CONVERGENCE_REQUIRED,
-    _TRAJECTORY_REQUIRED,
+from jaxarrival.io.readers import (
+    CONVERGENCE_REQUIRED,
+    TRAJECTORY_REQUIRED,
     read_convergence_csv,
     read_observers_csv,
     read_result,
@@ -58,7 +58,7 @@ def _as_table(value, reader, required, what: str) -> dict[str, np.ndarray]:
 
 
 def _as_traj(traj) -> dict[str, np.ndarray]:
-    return _as_table(traj, read_trajectory_csv, _TRAJECTORY_REQUIRED, "traj")
+    return _as_table(traj, read_trajectory_csv, TRAJECTORY_REQUIRED, "traj")
 
 
 def _as_observers(observers) -> dict[str, Any]:
@@ -82,7 +82,7 @@ def _as_observers(observers) -> dict[str, Any]:
 
 
 def _as_conv(conv) -> dict[str, np.ndarray]:
-    return _as_table(conv, read_convergence_csv, _CONVERGENCE_REQUIRED, "conv")
+    return _as_table(conv, read_convergence_csv, CONVERGENCE_REQUIRED, "conv")
 
 
 def _as_result(result) -> dict[str, Any]:

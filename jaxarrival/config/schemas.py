@@ -1,0 +1,298 @@
+"""The schemas of the config groups every run has (the kinds' own live beside each kind).
+
+Hydra composes the YAML files of ``conf/``; the loader (:mod:`jaxarrival.config.compose`) merges
+the result into these dataclasses (OmegaConf structured configs), with the schema of the chosen
+kind (:mod:`jaxarrival.registry`) in place of each kind group's base schema, so that an unknown
+key, a wrong type or a missing value fails at start-up with one line naming the key.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import ClassVar, Dict, List, Optional
+
+from omegaconf import MISSING
+
+from jaxarrival.registry import register_group
+
+AIRCRAFT_GROUP = register_group("aircraft", key="kind", default="table", packages=("jaxarrival.model",))
+"""The aircraft kinds: each a module of jaxarrival.model with a schema extending AircraftBaseCfg,
+registered as ``register_kind("aircraft", NAME, SCHEMA, check=...)``."""
+
+OPTIMIZER_GROUP = register_group("optimizer", key="strategy", default="ga",
+                                 packages=("jaxarrival.search",))
+"""The strategies: each a module of jaxarrival.search with a schema extending OptimizerCfg,
+registered as ``register_kind("optimizer", NAME, SCHEMA, check=..., build=from_config)``, where
+``from_config(opt, n_free, tol) -> Strategy``."""
+
+
+@dataclass
+class FlapConfigurationCfg:
+    name: str = MISSING
+    v_max_kt: float = MISSING
+    v_min_kt: float = MISSING
+    cl_slope_per_deg: float = MISSING
+    cl_offset: float = MISSING
+    alpha_min_deg: float = MISSING
+    alpha_max_deg: float = MISSING
+    cd: List[float] = MISSING
+
+
+@dataclass
+class AircraftBaseCfg:
+    """What every aircraft kind shares (``aircraft.kind`` picks the schema)."""
+
+    kind: str = "table"
+    name: Optional[str] = None
+    npd_thrust: str = "plain"          # plain: NPD entered with F_n; corrected: with F_n/delta (Doc 29)
+    openap_type: Optional[str] = None  # openap type of the fuel model (null: no fuel model / the ANP map)
+    openap_engine: Optional[str] = None
+    brings_approach_speed: ClassVar[bool] = False  # scenario.final.v_kt may be null: the kind's own
+
+
+@dataclass
+class PolishCfg:
+    enabled: bool = True
+    steps: int = 200
+    learning_rate: float = 0.003
+    penalty: float = 1000.0
+
+
+@dataclass
+class OptimizerCfg:
+    """What every strategy shares: sizes, the stop rule, seeds, checkpoints, the polish."""
+
+    strategy: str = MISSING          # a registered strategy (ga, cmaes, de, ...)
+    population_size: int = MISSING   # candidates per restart and generation
+    restarts: int = MISSING          # independent searches side by side
+    generations: Optional[int] = None        # stop after this many generations (None: no limit)
+    max_evaluations: Optional[int] = None    # stop after this many evaluations (whole chunks)
+    max_seconds: Optional[float] = None      # stop after this much search time (not reproducible)
+    stall_generations: Optional[int] = None  # stop when the best gained < stall_tolerance ...
+    stall_tolerance: float = 1e-4            # ... (relative) over this many generations
+    seed: int = 0
+    checkpoint_every: int = 25
+    seed_straight_line: bool = True
+    eval_chunk: int = 2
+    observer_tile: int = 2048
+    polish: PolishCfg = field(default_factory=PolishCfg)
+
+
+@dataclass
+class RunwayCfg:
+    """scenario.runway: the threshold itself, or a runway end from an OurAirports runways.csv."""
+
+    latitude_deg: Optional[float] = None     # the threshold, WGS 84 degrees
+    longitude_deg: Optional[float] = None
+    elevation_ft: Optional[float] = None     # the threshold's elevation above mean sea level
+    heading_true_deg: Optional[float] = None  # landing course, degrees clockwise from true north
+    runways_csv: Optional[str] = None        # or: an OurAirports-format runways.csv ...
+    airport: Optional[str] = None            # ... its airport_ident (e.g. EGLL) ...
+    ident: Optional[str] = None              # ... and the runway end landed on (e.g. 27L)
+    name: Optional[str] = None               # a label for maps (default: 'AIRPORT IDENT' or 'runway')
+
+
+@dataclass
+class EndPointCfg:
+    # a runway-frame scenario (no scenario.runway): the point itself
+    x_m: Optional[float] = None
+    y_m: Optional[float] = None
+    h_ft: Optional[float] = None             # above the threshold
+    v_kt: Optional[float] = MISSING          # indicated airspeed (both kinds of scenario); final:
+                                             # null takes the aircraft's approach speed (ANP)
+    # a runway scenario, initial point: a bearing and distance from the threshold, or a fix
+    bearing_deg: Optional[float] = None      # true bearing from the threshold to the point
+    distance_nm: Optional[float] = None      # geodesic distance from the threshold
+    latitude_deg: Optional[float] = None     # or the point itself, WGS 84 degrees
+    longitude_deg: Optional[float] = None
+    altitude_ft: Optional[float] = None      # above mean sea level
+    # a runway scenario, final point: the glide-slope intercept
+    glide_path_deg: Optional[float] = None
+    threshold_crossing_height_ft: Optional[float] = None
+    intercept_height_ft: Optional[float] = None  # above the threshold
+
+
+@dataclass
+class ScenarioCfg:
+    initial: EndPointCfg = field(default_factory=EndPointCfg)
+    final: EndPointCfg = field(default_factory=EndPointCfg)
+    runway: Optional[RunwayCfg] = None       # set: a runway scenario (conf/scenario/runway.yaml)
+
+
+@dataclass
+class AtmosphereCfg:
+    k_coeff: float = MISSING
+    t0: float = MISSING
+    lapse_per_m: float = MISSING
+    exponent: float = MISSING
+    rho0_kg_m3: float = MISSING
+    g_m_s2: float = MISSING
+    pressure_lapse_per_ft: float = 6.8756e-6    # ISA delta = (1 - a h_ft)^b (Doc 29 vol. 2 app. B)
+    pressure_exponent: float = 5.2559
+    temperature_sl_c: float = 15.0
+    temperature_lapse_c_per_ft: float = 0.0019812
+
+
+@dataclass
+class EstablishedCfg:
+    """constraints.established: established on the final approach course at the end point."""
+
+    enabled: Optional[bool] = None           # None: on for a runway scenario, off otherwise
+    heading_tolerance_deg: float = MISSING   # |heading - runway course| at the end point
+    gamma_min_deg: float = MISSING           # flight-path angle bounds at the end point
+    gamma_max_deg: float = MISSING
+
+
+@dataclass
+class ConstraintsCfg:
+    bank_max_deg: float = MISSING
+    gamma_min_deg: float = MISSING
+    gamma_max_deg: float = MISSING
+    flight_time_max_s: Optional[float] = None
+    feasibility_tolerance: float = 1e-9
+    established: EstablishedCfg = field(default_factory=EstablishedCfg)
+
+
+@dataclass
+class BoxCfg:
+    x_min_m: float = MISSING
+    x_max_m: float = MISSING
+    y_min_m: float = MISSING
+    y_max_m: float = MISSING
+    h_min_m: float = MISSING
+    h_max_m: float = MISSING
+
+
+@dataclass
+class ParameterizationCfg:
+    order: int = MISSING
+    nodes: int = MISSING
+    box: BoxCfg = field(default_factory=BoxCfg)
+
+
+@dataclass
+class NPDCfg:
+    thrusts_lbf: List[float] = MISSING
+    distances_ft: List[float] = MISSING
+    sel_db: List[List[float]] = MISSING
+    lamax_db: List[List[float]] = MISSING
+
+
+@dataclass
+class LateralCfg:
+    gamma_a: float = MISSING
+    gamma_k_per_m: float = MISSING
+    gamma_l_max_m: float = MISSING
+    lambda_a: float = MISSING
+    lambda_b_per_deg: float = MISSING
+    lambda_c: float = MISSING
+    lambda_k_per_deg: float = MISSING
+    lambda_beta_max_deg: float = MISSING
+
+
+@dataclass
+class InstallationCfg:
+    a: float = MISSING
+    exponent: float = MISSING
+    b: float = MISSING
+
+
+@dataclass
+class NoiseCfg:
+    model: str = MISSING
+    scaled_distance: str = MISSING
+    reference_speed_kt: float = MISSING
+    min_distance_m: float = MISSING
+    noise_fraction_floor: float = MISSING
+    indoor_reduction_db: float = MISSING
+    npd: NPDCfg = field(default_factory=NPDCfg)
+    lateral: LateralCfg = field(default_factory=LateralCfg)
+    installation: InstallationCfg = field(default_factory=InstallationCfg)
+
+
+@dataclass
+class DoseResponseCfg:
+    kind: str = MISSING
+    coeff: Optional[float] = None
+    threshold_db: Optional[float] = None
+    exponent: Optional[float] = None
+    cap_percent: Optional[float] = None
+    intercept: Optional[float] = None
+    slope_per_db: Optional[float] = None
+
+
+@dataclass
+class PopulationCfg:
+    kind: str = MISSING
+    name: Optional[str] = None
+    path: Optional[str] = None
+    x_min_m: Optional[float] = None
+    y_max_m: Optional[float] = None
+    cell_dx_m: Optional[float] = None
+    cell_dy_m: Optional[float] = None
+    symbols: Optional[Dict[str, float]] = None
+    threshold_x_m: Optional[float] = None  # raster only: the threshold's easting, metres
+    threshold_y_m: Optional[float] = None  # raster only: the threshold's northing, metres
+    runway_heading_deg: Optional[float] = None  # raster only: landing direction from grid north
+    crs: Optional[str] = None  # raster in a runway scenario: its coordinate system if the file lacks one
+    margin_m: float = 5000.0
+
+
+@dataclass
+class ModelConfig:
+    """Everything the model needs (shared by the evaluate and optimize entry points)."""
+
+    aircraft: AircraftBaseCfg = field(default_factory=AircraftBaseCfg)  # the kind's schema, when typed
+    scenario: ScenarioCfg = field(default_factory=ScenarioCfg)
+    atmosphere: AtmosphereCfg = field(default_factory=AtmosphereCfg)
+    constraints: ConstraintsCfg = field(default_factory=ConstraintsCfg)
+    parameterization: ParameterizationCfg = field(default_factory=ParameterizationCfg)
+    noise: NoiseCfg = field(default_factory=NoiseCfg)
+    dose_response: DoseResponseCfg = field(default_factory=DoseResponseCfg)
+    population: PopulationCfg = field(default_factory=PopulationCfg)
+
+
+@dataclass
+class EvaluateConfig(ModelConfig):
+    """``python -m jaxarrival.evaluate`` (conf/evaluate.yaml)."""
+
+    trajectory: Optional[str] = None
+    output: Optional[str] = None
+    precision: str = "float64"
+
+
+@dataclass
+class GeoOutputsCfg:
+    """geo_outputs: what a runway scenario's run writes in geographic coordinates (conf/config.yaml)."""
+
+    contour_step_m: float = MISSING          # spacing of the grid of observers the contours come from
+    sel_levels_db: List[float] = MISSING     # SEL contour levels, outdoor, dB(A)
+    lamax_levels_db: List[float] = MISSING   # LAmax contour levels, outdoor, dB(A)
+    map_html: bool = True                    # map.html (needs folium: pip install 'jaxarrival[map]')
+
+
+@dataclass
+class ParetoCfg:
+    """conf/config.yaml ``pareto``: the front of a run with two or three ``objectives``."""
+
+    slots: int = 16                 # restarts side by side (replaces optimizer.restarts in a front run)
+    anchor_slots: Dict[str, int] = field(default_factory=lambda: {
+        "awakenings": 4, "fuel_kg": 4, "flight_time_s": 1})  # slots minimising one objective alone
+    evaluations_per_slot: Optional[int] = 20800  # budget: slots x this (null: optimizer's stop rule)
+    population_size: Optional[int] = None  # each slot's population (null: optimizer.population_size)
+    archive: int = 64               # most non-dominated points kept (and reported)
+    chosen_points: int = 4          # points of the front drawn as ground tracks and profiles (3-5)
+    scalarisation: str = "chebyshev"  # what the non-anchor slots minimise: chebyshev or epsilon
+    reference: Optional[list] = None  # hypervolume reference per objective (null: see README)
+
+
+@dataclass
+class OptimizeConfig(ModelConfig):
+    """``python -m jaxarrival.optimize`` (conf/config.yaml)."""
+
+    optimizer: OptimizerCfg = field(default_factory=OptimizerCfg)
+    geo_outputs: GeoOutputsCfg = field(default_factory=GeoOutputsCfg)
+    objectives: list = field(default_factory=lambda: ["awakenings"])
+    pareto: ParetoCfg = field(default_factory=ParetoCfg)
+    resume: Optional[str] = None
+    figures: bool = True

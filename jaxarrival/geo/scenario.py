@@ -1,0 +1,124 @@
+"""The scenario's two end points in the runway frame, from the ``scenario`` settings.
+
+The paper's scenario gives each end in the runway frame (docs/model.md section 1); a runway
+scenario places them from the runway it reads (:mod:`jaxarrival.geo`). The model
+(:func:`jaxarrival.model.build_model`) and the config checks both take the end points from here
+(geometry only: no model, so that the config may use it).
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple, Optional
+
+from jaxarrival.errors import InputError, require
+from jaxarrival.geo.approach import glide_slope_intercept_x_m
+from jaxarrival.geo.frame import runway_frame_from_config
+from jaxarrival.parsing import is_finite_number
+from jaxarrival.units import FT_TO_M, NM_TO_M
+
+
+class EndPoint(NamedTuple):
+    """One end of the arrival in the runway frame, as the model takes it."""
+
+    x_m: float
+    y_m: float
+    h_ft: float   # above the threshold
+    v_kt: Optional[float]  # None: the final point at the aircraft's approach speed (ANP)
+    setting: dict  # {"x": ..., "y": ..., "h": ...}: the setting that placed each coordinate
+
+
+class ScenarioEnds(NamedTuple):
+    initial: EndPoint
+    final: EndPoint
+    frame: Any  # jaxarrival.geo.RunwayFrame of a runway scenario, None for a runway-frame one
+
+
+_FRAME_KEYS = ("x_m", "y_m", "h_ft")
+_RUNWAY_INITIAL_KEYS = ("bearing_deg", "distance_nm", "latitude_deg", "longitude_deg", "altitude_ft")
+_RUNWAY_FINAL_KEYS = ("glide_path_deg", "threshold_crossing_height_ft", "intercept_height_ft")
+
+
+def _set_keys(pt, keys) -> list[str]:
+    return [k for k in keys if getattr(pt, k, None) is not None]
+
+
+def _finite(pt, key: str, where: str) -> float:
+    v = getattr(pt, key, None)
+    if v is None:
+        raise InputError(f"{where}.{key}: missing value")
+    require(is_finite_number(v), f"{where}.{key}", v, "must be finite")
+    return float(v)
+
+
+def scenario_end_points(sc) -> ScenarioEnds:
+    """The two end points of a scenario in the runway frame.
+
+    A runway-frame scenario (no ``scenario.runway``, the paper's) gives x_m, y_m, h_ft and v_kt
+    of each end. A runway scenario (``conf/scenario/runway.yaml``) places them from the runway
+    (:mod:`jaxarrival.geo`): the initial point at ``bearing_deg`` and ``distance_nm`` from the
+    threshold or at ``latitude_deg``, ``longitude_deg``, with ``altitude_ft`` above mean sea
+    level; the final point at the glide-slope intercept (``glide_path_deg``,
+    ``threshold_crossing_height_ft``, ``intercept_height_ft`` above the threshold).
+
+    Raises:
+        InputError: a missing, extra or bad setting (one line naming it).
+    """
+    for end in ("initial", "final"):
+        pt = getattr(sc, end)
+        if end == "final" and pt.v_kt is None:
+            continue  # the aircraft's approach speed (an ANP type; check_model_config)
+        require(is_finite_number(pt.v_kt), f"scenario.{end}.v_kt", pt.v_kt, "must be finite")
+        require(pt.v_kt > 0, f"scenario.{end}.v_kt", pt.v_kt, "must be positive")
+    if sc.runway is None:
+        ends = []
+        for end in ("initial", "final"):
+            pt = getattr(sc, end)
+            extra = _set_keys(pt, _RUNWAY_INITIAL_KEYS + _RUNWAY_FINAL_KEYS)
+            if extra:
+                raise InputError(f"scenario.{end}.{extra[0]}: only a runway scenario uses it "
+                                 "(set scenario.runway, e.g. scenario=runway)")
+            x, y, h = (_finite(pt, k, f"scenario.{end}") for k in _FRAME_KEYS)
+            ends.append(EndPoint(x, y, h, None if pt.v_kt is None else float(pt.v_kt),
+                                 {"x": f"scenario.{end}.x_m", "y": f"scenario.{end}.y_m",
+                                  "h": f"scenario.{end}.h_ft"}))
+        return ScenarioEnds(ends[0], ends[1], None)
+
+    frame = runway_frame_from_config(sc.runway)
+    elevation_ft = frame.elevation_m / FT_TO_M
+    ini, fin = sc.initial, sc.final
+    for end, pt, allowed in (("initial", ini, _RUNWAY_INITIAL_KEYS), ("final", fin, _RUNWAY_FINAL_KEYS)):
+        extra = _set_keys(pt, _FRAME_KEYS) + [k for k in _set_keys(pt, _RUNWAY_INITIAL_KEYS + _RUNWAY_FINAL_KEYS)
+                                              if k not in allowed]
+        if extra:
+            raise InputError(f"scenario.{end}.{extra[0]}: a runway scenario places its {end} point with "
+                             f"{', '.join(allowed)} (not {extra[0]})")
+    by_bearing, by_fix = _set_keys(ini, ("bearing_deg", "distance_nm")), _set_keys(ini, ("latitude_deg", "longitude_deg"))
+    if by_bearing and by_fix:
+        raise InputError(f"scenario.initial.{by_fix[0]}: give the start point by bearing_deg and distance_nm "
+                         "or by latitude_deg and longitude_deg, not both")
+    if by_fix:
+        lat, lon = _finite(ini, "latitude_deg", "scenario.initial"), _finite(ini, "longitude_deg", "scenario.initial")
+        require(-90 < lat < 90, "scenario.initial.latitude_deg", lat, "must be in (-90, 90)")
+        require(-180 <= lon <= 180, "scenario.initial.longitude_deg", lon, "must be in [-180, 180]")
+        x, y = (float(v) for v in frame.from_lonlat(lon, lat))
+        named = {"x": "scenario.initial.longitude_deg", "y": "scenario.initial.latitude_deg"}
+    else:
+        if not by_bearing:
+            raise InputError("scenario.initial.bearing_deg: missing value (a runway scenario's start point: "
+                             "bearing_deg and distance_nm from the threshold, or latitude_deg and longitude_deg)")
+        bearing = _finite(ini, "bearing_deg", "scenario.initial")
+        distance = _finite(ini, "distance_nm", "scenario.initial")
+        require(distance > 0, "scenario.initial.distance_nm", distance, "must be positive")
+        x, y = frame.bearing_distance(bearing, distance * NM_TO_M)
+        named = {"x": "scenario.initial.distance_nm", "y": "scenario.initial.bearing_deg"}
+    altitude = _finite(ini, "altitude_ft", "scenario.initial")
+    named["h"] = "scenario.initial.altitude_ft"
+    initial = EndPoint(x, y, altitude - elevation_ft, float(ini.v_kt), named)
+    gp, tch, hi = (_finite(fin, k, "scenario.final") for k in _RUNWAY_FINAL_KEYS)
+    x_f = glide_slope_intercept_x_m(gp, tch, hi)
+    final = EndPoint(x_f, 0.0, hi, None if fin.v_kt is None else float(fin.v_kt),
+                     {"x": "scenario.final.intercept_height_ft", "y": "scenario.final.intercept_height_ft",
+                      "h": "scenario.final.intercept_height_ft"})
+    return ScenarioEnds(initial, final, frame)
+
+

@@ -1,0 +1,139 @@
+"""From a typed optimiser config to the pieces the search takes: the one place that reads it.
+
+:func:`plan_search` builds, once, the strategy (the registered kind ``optimizer.strategy``
+names, wrapped into the front's slots for two or three ``objectives``), the batched evaluator,
+the stop rule, the run's key and seeds, the progress monitor and the finalisation step. The
+search loop (:func:`jaxarrival.search.driver.run_search`) and the finalisation
+(:mod:`jaxarrival.search.finalise`, :mod:`jaxarrival.search.front`) take these, never the config.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from functools import partial
+from typing import Callable, NamedTuple, Optional
+
+import jax
+import numpy as np
+
+from jaxarrival.config.checks import anchor_counts
+from jaxarrival.evaluate import (
+    as_observers,
+    make_batch_evaluator,
+    normalised_from_control_points,
+    straight_line_control_points,
+)
+from jaxarrival.registry import lookup
+from jaxarrival.search.base import Strategy
+from jaxarrival.search.driver import Monitor, StopRule, single_objective_monitor
+from jaxarrival.search.finalise import Polish, finalise, reevaluate_float64
+from jaxarrival.search.front import finalise_front, front_evaluator, front_monitor, objective_row
+from jaxarrival.search.pareto import make_epsilon_front
+from jaxarrival.search.polish import make_polisher
+
+
+class SearchPlan(NamedTuple):
+    """Everything a search needs, built once from the config (see :func:`plan_search`)."""
+
+    strategy: Strategy       # the (possibly front-wrapped) strategy
+    evaluate: Callable       # (M, D) -> fitness arrays, jit-safe
+    rule: StopRule
+    key: jax.Array           # (2,) uint32: PRNGKey(optimizer.seed)
+    seeds: Optional[np.ndarray]  # (S, D) points the first candidates contain, or None
+    checkpoint_every: int    # generations per chunk
+    dtype: object            # the search precision
+    monitor: Monitor
+    finalise: Callable       # SearchRun -> SearchResult
+
+
+def is_front_run(cfg) -> bool:
+    """Whether ``objectives`` asks for a Pareto front (two or three objectives)."""
+    return len(getattr(cfg, "objectives", ("awakenings",))) > 1
+
+
+def make_strategy(opt, n_free: int, tol: float) -> Strategy:
+    """The registered strategy ``optimizer.strategy`` names, built from the optimizer settings."""
+    return lookup("optimizer", opt.strategy).build(opt, n_free, tol)
+
+
+def make_search_strategy(cfg, n_free: int, tol: float) -> Strategy:
+    """The configured strategy; in a front run wrapped by
+    :func:`jaxarrival.search.pareto.make_epsilon_front` with ``pareto.slots`` restarts of
+    ``pareto.population_size`` each."""
+    opt = cfg.optimizer
+    if not is_front_run(cfg):
+        return make_strategy(opt, n_free, tol)
+    size = cfg.pareto.population_size or opt.population_size
+    inner = make_strategy(dataclasses.replace(opt, restarts=cfg.pareto.slots, population_size=size),
+                          n_free, tol)
+    reference = None if cfg.pareto.reference is None else np.asarray(cfg.pareto.reference, np.float64)
+    return make_epsilon_front(inner, cfg.objectives, archive_size=cfg.pareto.archive, tol=tol,
+                              reference=reference, scalarisation=cfg.pareto.scalarisation,
+                              anchors=anchor_counts(cfg))
+
+
+def stop_rule(opt, pareto=None) -> StopRule:
+    """The optimizer's stop rule; in a front run (``pareto`` given) with
+    ``pareto.evaluations_per_slot`` set, the evaluation budget is slots x that instead."""
+    evaluations = opt.max_evaluations
+    if pareto is not None and pareto.evaluations_per_slot is not None:
+        evaluations = pareto.slots * pareto.evaluations_per_slot
+    return StopRule(generations=opt.generations, evaluations=evaluations,
+                    seconds=opt.max_seconds, stall_generations=opt.stall_generations,
+                    stall_tolerance=opt.stall_tolerance)
+
+
+def make_polish(cfg, pop, model, ev) -> Optional[Polish]:
+    """The optax polish of ``optimizer.polish`` (None where it is off)."""
+    opt, par = cfg.optimizer, cfg.parameterization
+    if not (opt.polish.enabled and opt.polish.steps > 0):
+        return None
+    run = make_polisher(par.order, par.nodes, as_observers(pop), model, steps=opt.polish.steps,
+                        learning_rate=opt.polish.learning_rate, penalty=opt.polish.penalty,
+                        evaluator=ev, observer_tile=opt.observer_tile,
+                        tol=model.feasibility_tolerance)
+    return Polish(run=run, steps=opt.polish.steps)
+
+
+def straight_line_objectives(cfg, pop, model) -> list[float]:
+    """The straight line's objectives in float64 (the reference route; it is infeasible)."""
+    order, nodes = cfg.parameterization.order, cfg.parameterization.nodes
+    p = normalised_from_control_points(straight_line_control_points(model, order), model)
+    rep = reevaluate_float64(p[None], order, nodes, pop, model)[0]["report"]
+    return objective_row(rep, cfg.objectives)
+
+
+def plan_search(cfg, pop, model) -> SearchPlan:
+    """Build everything the search needs from a validated :class:`jaxarrival.config.OptimizeConfig`.
+
+    Args:
+        cfg: the typed, checked optimiser config.
+        pop: the :class:`jaxarrival.populations.Population`.
+        model: the :class:`jaxarrival.model.Model`.
+
+    Raises:
+        InputError: a front objective the aircraft cannot compute (fuel without a fuel model).
+    """
+    opt, par = cfg.optimizer, cfg.parameterization
+    tol = model.feasibility_tolerance
+    ev = make_batch_evaluator(par.order, par.nodes, pop, model, chunk=opt.eval_chunk,
+                              observer_tile=opt.observer_tile)
+    strategy = make_search_strategy(cfg, ev.n_free, tol)
+    reevaluate = partial(reevaluate_float64, order=par.order, nodes=par.nodes, pop=pop, model=model)
+    seeds = None
+    if opt.seed_straight_line:
+        line = straight_line_control_points(model, par.order)
+        seeds = np.clip(normalised_from_control_points(line, model), 0.0, 1.0)[None, :]
+    common = dict(strategy=strategy, key=jax.random.PRNGKey(int(opt.seed)), seeds=seeds,
+                  checkpoint_every=opt.checkpoint_every, dtype=ev.dtype)
+    if is_front_run(cfg):
+        return SearchPlan(
+            evaluate=front_evaluator(ev, cfg.objectives), rule=stop_rule(opt, cfg.pareto),
+            monitor=front_monitor(), **common,
+            finalise=lambda run: finalise_front(
+                run, strategy, cfg.objectives, reevaluate,
+                straight_line_objectives(cfg, pop, model), cfg.pareto.chosen_points))
+    polish = make_polish(cfg, pop, model, ev)
+    return SearchPlan(
+        evaluate=ev.evaluate, rule=stop_rule(opt), monitor=single_objective_monitor(), **common,
+        finalise=lambda run: finalise(run, strategy, reevaluate, polish=polish, fuel=ev.fuel))
