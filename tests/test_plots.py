@@ -165,26 +165,26 @@ def test_readers_reject_bad_files(tmp_path):
 
 def test_configuration_runs_join_and_colours():
     idx = np.array([0, 0, 1, 1, 1, 4])
-    assert style._runs(idx) == [(0, 0, 3), (1, 2, 6), (4, 5, 6)]
+    assert style.runs(idx) == [(0, 0, 3), (1, 2, 6), (4, 5, 6)]
     assert [plots.configuration_colour(i) for i in range(5)] == ["red", "gold", "blue", "green", "black"]
     # indices are recovered from names when the index column is missing
     traj = {k: v for k, v in synthetic_trajectory().items() if k != "configuration_index"}
-    np.testing.assert_array_equal(style._configuration_indices(traj, NAMES),
+    np.testing.assert_array_equal(style.configuration_indices(traj, NAMES),
                                   synthetic_trajectory()["configuration_index"])
 
 
 def test_grid_detection(run_dir):
     obs = plots.read_observers_csv(run_dir)
     meta = synthetic_result()["population"]
-    rows, cols, extent = style._grid(obs, meta)
+    rows, cols, extent = style.map_grid(obs, meta)
     assert (rows, cols) == (ROWS, COLS)
     assert extent == pytest.approx((-60.0, 0.0, -5.0, 15.0))
     # without an extent it is rebuilt from the cell centres
-    assert style._grid(obs, {"grid_shape": [ROWS, COLS]})[2] == pytest.approx(extent)
+    assert style.map_grid(obs, {"grid_shape": [ROWS, COLS]})[2] == pytest.approx(extent)
     # scrambled order is not drawn as a grid
     shuffled = {k: v[::-1] for k, v in obs.items()}
-    assert style._grid(shuffled, meta) is None
-    assert style._grid(obs, {"grid_shape": None}) is None
+    assert style.map_grid(shuffled, meta) is None
+    assert style.map_grid(obs, {"grid_shape": None}) is None
 
 
 # --------------------------------------------------------------------------------------------

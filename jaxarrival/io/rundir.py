@@ -698,9 +698,9 @@ def read_route_kml(path: str | os.PathLike) -> np.ndarray:
 
 
 _INT_COLUMNS = frozenset({"configuration_index", "generation", "restart"})
-_TRAJECTORY_REQUIRED = ("x_m", "y_m", "h_m")
+TRAJECTORY_REQUIRED = ("x_m", "y_m", "h_m")
 _OBSERVERS_REQUIRED = ("x_m", "y_m", "residents")
-_CONVERGENCE_REQUIRED = ("generation", "restart", "best_feasible")
+CONVERGENCE_REQUIRED = ("generation", "restart", "best_feasible")
 
 
 # --------------------------------------------------------------------------------------------
@@ -778,7 +778,7 @@ def read_trajectory_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
     path = Path(path)
     if path.is_dir():
         path = path / TRAJECTORY_CSV
-    traj = _read_csv_columns(path, _TRAJECTORY_REQUIRED, "trajectory")
+    traj = _read_csv_columns(path, TRAJECTORY_REQUIRED, "trajectory")
     if "configuration" in traj:
         traj["configuration"] = traj["configuration"].astype(str)
     return traj
@@ -813,7 +813,7 @@ def read_convergence_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
     path = Path(path)
     if path.is_dir():
         path = path / CONVERGENCE_CSV
-    return _read_csv_columns(path, _CONVERGENCE_REQUIRED, "convergence")
+    return _read_csv_columns(path, CONVERGENCE_REQUIRED, "convergence")
 
 
 RESULT_REQUIRED = ("awakenings", "feasible")

@@ -10,7 +10,7 @@ import numpy as np
 
 from jaxarrival.errors import InputError
 
-_MISSING = "???"  # omegaconf's mark for a mandatory value nobody set
+MISSING = "???"  # omegaconf's mark for a mandatory value nobody set
 
 
 class Population(NamedTuple):
@@ -40,7 +40,7 @@ class Population(NamedTuple):
 # Small validators
 
 
-def _number(value: Any, setting: str) -> float:
+def finite_number(value: Any, setting: str) -> float:
     """``value`` as a finite float, or InputError naming ``setting``."""
     if isinstance(value, bool) or value is None:
         raise InputError(f"{setting}: expected a finite number, got {value!r}")
@@ -53,19 +53,19 @@ def _number(value: Any, setting: str) -> float:
     return result
 
 
-def _positive(value: Any, setting: str) -> float:
-    result = _number(value, setting)
+def positive(value: Any, setting: str) -> float:
+    result = finite_number(value, setting)
     if result <= 0.0:
         raise InputError(f"{setting}: cell size must be positive, got {value!r}")
     return result
 
 
-def _check_total(residents: np.ndarray, where: str) -> None:
+def check_total(residents: np.ndarray, where: str) -> None:
     if not float(np.sum(residents)) > 0.0:
         raise InputError(f"{where}: zero residents in total; the cost would be zero for every trajectory")
 
 
-def _finite_fields(fields: list[str], index: dict[str, int], names, where: str, line: int) -> list[float]:
+def finite_fields(fields: list[str], index: dict[str, int], names, where: str, line: int) -> list[float]:
     """The named fields of one CSV row as finite floats, in the order of ``names``.
 
     Raises:
@@ -84,7 +84,7 @@ def _finite_fields(fields: list[str], index: dict[str, int], names, where: str, 
     return values
 
 
-def _km(distance_m: float) -> str:
+def km(distance_m: float) -> str:
     """A distance for a message: '12.5 km', or metres when it would round to 0.0 km."""
     if abs(distance_m) >= 50.0 or distance_m == 0.0:
         return f"{distance_m / 1000.0:.1f} km"
@@ -101,7 +101,7 @@ def _file_error(err: OSError, path: str | os.PathLike, what: str) -> InputError:
     return InputError(f"{what} file {shown!r} cannot be read ({err.strerror})")
 
 
-def _read_text(path: str | os.PathLike, what: str) -> str:
+def read_text(path: str | os.PathLike, what: str) -> str:
     """The text of ``path`` (UTF-8, BOM allowed), or InputError naming the file."""
     shown = os.fspath(path)
     try:
@@ -113,7 +113,7 @@ def _read_text(path: str | os.PathLike, what: str) -> str:
         raise _file_error(err, path, what) from None
 
 
-def _read_head(path: str | os.PathLike, what: str) -> bytes:
+def read_head(path: str | os.PathLike, what: str) -> bytes:
     """The first four bytes of ``path`` (to tell a TIFF by its signature), or InputError."""
     try:
         with open(path, "rb") as handle:
@@ -125,12 +125,12 @@ def _read_head(path: str | os.PathLike, what: str) -> bytes:
 # --------------------------------------------------------------------------------------------
 # Rasters
 
-_ASC_KEYS: tuple[str, ...] = (
+ASC_KEYS: tuple[str, ...] = (
     "ncols", "nrows", "xllcorner", "xllcenter", "yllcorner", "yllcenter", "cellsize", "dx", "dy",
     "nodata_value",
 )
-_TIFF_MAGIC: tuple[bytes, ...] = (b"II*\x00", b"MM\x00*", b"II+\x00", b"MM\x00+")  # TIFF, BigTIFF
-_RUNWAY_HELP: dict[str, str] = {
+TIFF_MAGIC: tuple[bytes, ...] = (b"II*\x00", b"MM\x00*", b"II+\x00", b"MM\x00+")  # TIFF, BigTIFF
+RUNWAY_HELP: dict[str, str] = {
     "threshold_x_m": "the threshold's easting in the raster's coordinates, metres",
     "threshold_y_m": "the threshold's northing in the raster's coordinates, metres",
     "runway_heading_deg": "the landing direction, degrees clockwise from grid north",

@@ -6,7 +6,7 @@ import warnings
 from collections.abc import Mapping
 
 from jaxarrival.errors import InputError
-from jaxarrival.populations.base import Population, _km, _number
+from jaxarrival.populations.base import Population, km, finite_number
 
 _BOX_KEYS: tuple[str, ...] = ("x_min_m", "x_max_m", "y_min_m", "y_max_m")
 _SIDES: tuple[str, ...] = ("west", "east", "south", "north")
@@ -41,7 +41,7 @@ def coverage_shortfall(pop: Population, box: Mapping[str, float], margin_m: floa
     Raises:
         InputError: a missing or non-finite box bound, min above max, or a negative margin.
     """
-    margin = _number(margin_m, "population.margin_m")
+    margin = finite_number(margin_m, "population.margin_m")
     if margin < 0.0:
         raise InputError(f"population.margin_m: must be >= 0, got {margin_m!r}")
     if not isinstance(box, Mapping):
@@ -50,7 +50,7 @@ def coverage_shortfall(pop: Population, box: Mapping[str, float], margin_m: floa
     for key in _BOX_KEYS:
         if key not in box:
             raise InputError(f"box.{key}: missing (need {', '.join(_BOX_KEYS)})")
-        bounds[key] = _number(box[key], f"box.{key}")
+        bounds[key] = finite_number(box[key], f"box.{key}")
     for axis in ("x", "y"):
         if bounds[f"{axis}_min_m"] > bounds[f"{axis}_max_m"]:
             raise InputError(
@@ -81,8 +81,8 @@ def warn_if_box_uncovered(pop: Population, box: Mapping[str, float], margin_m: f
     for side, distance_m in coverage_shortfall(pop, box, margin_m).items():
         warnings.warn(
             f"population {pop.name!r} does not cover the search box "
-            f"with the {_km(float(margin_m))} margin: "
-            f"the box reaches {_km(distance_m)} beyond it on the {side} side; "
+            f"with the {km(float(margin_m))} margin: "
+            f"the box reaches {km(distance_m)} beyond it on the {side} side; "
             "the optimiser may route round the edge of the map (MODEL.md section 10)",
             CoverageWarning,
             stacklevel=2,

@@ -7,16 +7,16 @@ from collections.abc import Mapping
 from typing import Any
 
 from jaxarrival.errors import InputError
-from jaxarrival.populations.base import _MISSING, _RUNWAY_HELP, Population
+from jaxarrival.populations.base import MISSING, RUNWAY_HELP, Population
 from jaxarrival.populations.maps import BUILTIN_MAPS, builtin_map, read_map_file
 from jaxarrival.populations.points import read_csv
 from jaxarrival.populations.lonlat import read_lonlat_csv
-from jaxarrival.populations.rasters import _RUNWAY_KEYS, read_raster, read_raster_in_frame
+from jaxarrival.populations.rasters import RUNWAY_KEYS, read_raster, read_raster_in_frame
 
 _KINDS: tuple[str, ...] = ("builtin", "csv", "map", "raster", "points")
 _GEOMETRY_KEYS: tuple[str, ...] = ("x_min_m", "y_max_m", "cell_dx_m", "cell_dy_m", "symbols")
 _CONFIG_KEYS: frozenset[str] = frozenset(
-    {"kind", "name", "path", "margin_m", "crs", *_GEOMETRY_KEYS, *_RUNWAY_KEYS}
+    {"kind", "name", "path", "margin_m", "crs", *_GEOMETRY_KEYS, *RUNWAY_KEYS}
 )
 
 
@@ -38,7 +38,7 @@ def _as_plain_mapping(cfg: Any) -> dict[str, Any]:
 
 
 def _unset(value: Any) -> bool:
-    return value is None or value == _MISSING
+    return value is None or value == MISSING
 
 
 def load_population(cfg: Any, frame: Any = None) -> Population:
@@ -82,7 +82,7 @@ def load_population(cfg: Any, frame: Any = None) -> Population:
         raise InputError(f"population.kind: unknown kind {kind!r} (known: {', '.join(_KINDS)})")
     path = settings.get("path")
     geometry = {key: settings[key] for key in _GEOMETRY_KEYS if not _unset(settings.get(key))}
-    runway = {key: settings[key] for key in _RUNWAY_KEYS if not _unset(settings.get(key))}
+    runway = {key: settings[key] for key in RUNWAY_KEYS if not _unset(settings.get(key))}
     if kind != "raster" and runway:
         key = next(iter(runway))
         raise InputError(
@@ -123,10 +123,10 @@ def load_population(cfg: Any, frame: Any = None) -> Population:
                          "frame from a threshold in map coordinates needs no coordinate system "
                          "(for a reprojection use a runway scenario and leave threshold_* unset)")
     if kind == "raster":
-        missing = [key for key in _RUNWAY_KEYS if key not in runway]
+        missing = [key for key in RUNWAY_KEYS if key not in runway]
         if missing:
             raise InputError(
-                f"population.{missing[0]}: required for kind 'raster' ({_RUNWAY_HELP[missing[0]]}), "
+                f"population.{missing[0]}: required for kind 'raster' ({RUNWAY_HELP[missing[0]]}), "
                 "unless the scenario is a runway scenario (then the raster is reprojected)"
             )
         return read_raster(str(path), **runway)

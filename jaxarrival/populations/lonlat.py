@@ -8,7 +8,7 @@ import os
 import numpy as np
 
 from jaxarrival.errors import InputError
-from jaxarrival.populations.base import Population, _check_total, _finite_fields, _read_text
+from jaxarrival.populations.base import Population, check_total, finite_fields, read_text
 
 LONLAT_COLUMNS: dict[str, tuple[str, ...]] = {
     "lat": ("lat", "latitude"),
@@ -41,7 +41,7 @@ def read_lonlat_csv(path: str | os.PathLike, frame, *, name: str | None = None) 
             [-90, 90] or a longitude outside [-180, 360]; negative residents; zero in total.
     """
     shown = os.fspath(path) if name is None else name
-    text = _read_text(path, "population CSV")
+    text = read_text(path, "population CSV")
     rows = [r for r in csv.reader(text.splitlines())]
     numbered = [(i + 1, r) for i, r in enumerate(rows) if r and any(f.strip() for f in r)]
     if not numbered:
@@ -63,7 +63,7 @@ def read_lonlat_csv(path: str | os.PathLike, frame, *, name: str | None = None) 
     for line, fields in numbered[1:]:
         if len(fields) != len(header):
             raise InputError(f"{shown} line {line}: expected {len(header)} fields, got {len(fields)}")
-        row = _finite_fields(fields, index, ("lon", "lat", "pop"), shown, line)
+        row = finite_fields(fields, index, ("lon", "lat", "pop"), shown, line)
         lon, lat, pop = row
         if not -90.0 <= lat <= 90.0:
             raise InputError(f"{shown} line {line}, column lat: {lat!r} is outside [-90, 90]")
@@ -76,7 +76,7 @@ def read_lonlat_csv(path: str | os.PathLike, frame, *, name: str | None = None) 
         raise InputError(f"{shown}: no observers (only a header)")
     data = np.asarray(values, dtype=np.float64)
     residents = data[:, 2].copy()
-    _check_total(residents, shown)
+    check_total(residents, shown)
     x_m, y_m = frame.from_lonlat(data[:, 0], data[:, 1])
     x_m, y_m = np.asarray(x_m, np.float64), np.asarray(y_m, np.float64)
     if not (np.all(np.isfinite(x_m)) and np.all(np.isfinite(y_m))):

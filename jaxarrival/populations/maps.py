@@ -13,10 +13,10 @@ import numpy as np
 from jaxarrival.errors import InputError
 from jaxarrival.populations.base import (
     Population,
-    _check_total,
-    _number,
-    _positive,
-    _read_text,
+    check_total,
+    finite_number,
+    positive,
+    read_text,
 )
 
 BUILTIN_MAPS: tuple[str, ...] = ("baseline", "case1", "case2")
@@ -42,7 +42,7 @@ def _symbol_table(symbols: Any) -> dict[str, float]:
     for key, value in symbols.items():
         if not isinstance(key, str) or len(key) != 1 or key in "\r\n":
             raise InputError(f"symbols: key {key!r} must be a single character (not a line break)")
-        residents = _number(value, f"symbols[{key!r}]")
+        residents = finite_number(value, f"symbols[{key!r}]")
         if residents < 0.0:
             raise InputError(f"symbols[{key!r}]: residents per cell must be >= 0, got {value!r}")
         table[key] = residents
@@ -89,10 +89,10 @@ def read_map_text(
         InputError: empty map, ragged rows, a symbol not in ``symbols``, a non-positive or
             non-finite cell size, a bad origin or symbol table, or zero residents in total.
     """
-    x_min = _number(x_min_m, "x_min_m")
-    y_max = _number(y_max_m, "y_max_m")
-    dx = _positive(cell_dx_m, "cell_dx_m")
-    dy = _positive(cell_dy_m, "cell_dy_m")
+    x_min = finite_number(x_min_m, "x_min_m")
+    y_max = finite_number(y_max_m, "y_max_m")
+    dx = positive(cell_dx_m, "cell_dx_m")
+    dy = positive(cell_dy_m, "cell_dy_m")
     table = _symbol_table(symbols)
 
     lines = [line.rstrip("\r") for line in text.split("\n")]
@@ -121,7 +121,7 @@ def read_map_text(
     y_centres = y_max - (np.arange(n_rows, dtype=np.float64) + 0.5) * dy
     x_grid, y_grid = np.meshgrid(x_centres, y_centres)  # (rows, cols) each, row-major
     residents = values.reshape(-1)
-    _check_total(residents, name)
+    check_total(residents, name)
     return Population(
         x_m=x_grid.reshape(-1),
         y_m=y_grid.reshape(-1),
@@ -156,7 +156,7 @@ def read_map_file(
         InputError: missing or unreadable file, or any error of :func:`read_map_text`
             (messages start with the file path).
     """
-    text = _read_text(path, "population map")
+    text = read_text(path, "population map")
     return read_map_text(
         text,
         x_min_m=x_min_m,

@@ -8,7 +8,7 @@ import os
 import numpy as np
 
 from jaxarrival.errors import InputError
-from jaxarrival.populations.base import Population, _check_total, _finite_fields, _read_text
+from jaxarrival.populations.base import Population, check_total, finite_fields, read_text
 
 CSV_COLUMNS: tuple[str, ...] = ("x_m", "y_m", "residents")
 """The header a CSV of observers must have (any order, no other columns)."""
@@ -39,7 +39,7 @@ def read_csv(path: str | os.PathLike) -> Population:
             file, and the line and column where there is one.
     """
     shown = os.fspath(path)
-    text = _read_text(path, "population CSV")
+    text = read_text(path, "population CSV")
     if text.strip() == "":
         raise InputError(f"{shown}: empty file (expected a header {','.join(CSV_COLUMNS)})")
     reader = csv.reader(text.splitlines())
@@ -72,7 +72,7 @@ def read_csv(path: str | os.PathLike) -> Population:
             raise InputError(
                 f"{shown} line {line}: expected {len(header)} fields ({','.join(header)}), got {len(fields)}"
             )
-        values = _finite_fields(fields, columns, CSV_COLUMNS, shown, line)
+        values = finite_fields(fields, columns, CSV_COLUMNS, shown, line)
         if values[2] < 0.0:
             raise InputError(f"{shown} line {line}, column residents: {values[2]!r} is negative")
         rows.append((values[0], values[1], values[2]))
@@ -80,7 +80,7 @@ def read_csv(path: str | os.PathLike) -> Population:
         raise InputError(f"{shown}: no observers (only a header)")
     data = np.asarray(rows, dtype=np.float64)  # (N, 3): x_m, y_m, residents
     x_m, y_m, residents = data[:, 0].copy(), data[:, 1].copy(), data[:, 2].copy()
-    _check_total(residents, shown)
+    check_total(residents, shown)
     return Population(
         x_m=x_m,
         y_m=y_m,

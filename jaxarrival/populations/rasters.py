@@ -13,15 +13,15 @@ import numpy as np
 from jaxarrival.errors import InputError
 from jaxarrival.parsing import parses_as_float
 from jaxarrival.populations.base import (
-    _ASC_KEYS,
-    _TIFF_MAGIC,
+    ASC_KEYS,
+    TIFF_MAGIC,
     Population,
-    _number,
-    _read_head,
-    _read_text,
+    finite_number,
+    read_head,
+    read_text,
 )
 
-_RUNWAY_KEYS: tuple[str, ...] = ("threshold_x_m", "threshold_y_m", "runway_heading_deg")
+RUNWAY_KEYS: tuple[str, ...] = ("threshold_x_m", "threshold_y_m", "runway_heading_deg")
 
 
 _NOT_KEYS = frozenset({"nan", "inf", "infinity"})  # words a row of cells may start with
@@ -80,9 +80,9 @@ def runway_frame(
     Raises:
         InputError: a threshold coordinate or the heading is not a finite number.
     """
-    east0 = _number(threshold_x_m, "population.threshold_x_m")
-    north0 = _number(threshold_y_m, "population.threshold_y_m")
-    sin_psi, cos_psi = _sin_cos_deg(_number(runway_heading_deg, "population.runway_heading_deg"))
+    east0 = finite_number(threshold_x_m, "population.threshold_x_m")
+    north0 = finite_number(threshold_y_m, "population.threshold_y_m")
+    sin_psi, cos_psi = _sin_cos_deg(finite_number(runway_heading_deg, "population.runway_heading_deg"))
     e = np.asarray(easting_m, dtype=np.float64) - east0
     n = np.asarray(northing_m, dtype=np.float64) - north0
     return e * sin_psi + n * cos_psi, -e * cos_psi + n * sin_psi
@@ -156,8 +156,8 @@ def _raster_population(
 def _runway_settings(threshold_x_m: Any, threshold_y_m: Any, runway_heading_deg: Any) -> dict[str, float]:
     """The three runway settings as finite floats (checked before any file is read)."""
     return {
-        key: _number(value, f"population.{key}")
-        for key, value in zip(_RUNWAY_KEYS, (threshold_x_m, threshold_y_m, runway_heading_deg))
+        key: finite_number(value, f"population.{key}")
+        for key, value in zip(RUNWAY_KEYS, (threshold_x_m, threshold_y_m, runway_heading_deg))
     }
 
 
@@ -224,7 +224,7 @@ def parse_ascii_grid(path: str | os.PathLike, shown: str):
         (values (rows, cols) float64, nodata (rows, cols) bool, affine (a, b, c, d, e, f) in
         rasterio's order).
     """
-    text = _read_text(path, "population raster")
+    text = read_text(path, "population raster")
 
     header: dict[str, tuple[str, str, int]] = {}  # lower-case key -> (key as written, value, line)
     rows: list[tuple[int, list[str]]] = []  # (line number, values) per row of cells
@@ -235,7 +235,7 @@ def parse_ascii_grid(path: str | os.PathLike, shown: str):
         word = fields[0]
         if not rows and word[0].isalpha() and word.lower() not in _NOT_KEYS:
             key = word.lower()
-            if key not in _ASC_KEYS:
+            if key not in ASC_KEYS:
                 raise InputError(
                     f"{shown} line {number}: unknown header key {word!r} "
                     "(known: ncols, nrows, xllcorner|xllcenter, yllcorner|yllcenter, cellsize|dx+dy, "
@@ -418,7 +418,7 @@ def open_geotiff(path: str | os.PathLike, shown: str, band: int = 1):
         (values (rows, cols) float64, nodata (rows, cols) bool, affine (a, b, c, d, e, f),
         rasterio CRS or None).
     """
-    _read_head(path, "population raster")
+    read_head(path, "population raster")
     if isinstance(band, bool) or not isinstance(band, int) or band < 1:
         raise InputError(f"{shown}: band must be a whole number >= 1, got {band!r}")
     try:
@@ -486,7 +486,7 @@ def read_raster(
         InputError: as the reader.
     """
     frame = _runway_settings(threshold_x_m, threshold_y_m, runway_heading_deg)
-    reader = read_geotiff if _read_head(path, "population raster") in _TIFF_MAGIC else read_ascii_grid
+    reader = read_geotiff if read_head(path, "population raster") in TIFF_MAGIC else read_ascii_grid
     return reader(path, **frame, name=name)
 
 
@@ -530,7 +530,7 @@ def read_raster_in_frame(
 
     shown = os.fspath(path) if name is None else name
     src = crs_string(crs, "population.crs") if crs is not None else None
-    if _read_head(path, "population raster") in _TIFF_MAGIC:
+    if read_head(path, "population raster") in TIFF_MAGIC:
         values, nodata, affine, file_crs = open_geotiff(path, shown, band)
     else:
         values, nodata, affine = parse_ascii_grid(path, shown)
@@ -540,7 +540,7 @@ def read_raster_in_frame(
     if src is None:
         prj = os.path.splitext(os.fspath(path))[0] + ".prj"
         if os.path.isfile(prj):
-            src = crs_string(_read_text(prj, "coordinate system (.prj)").strip(), prj)
+            src = crs_string(read_text(prj, "coordinate system (.prj)").strip(), prj)
     if src is None:
         raise InputError(f"population.crs: {shown} says nothing of its coordinate system (no GeoTIFF CRS, "
                          "no .prj beside it); set population.crs, e.g. EPSG:4326 for longitude/latitude")

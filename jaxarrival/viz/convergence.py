@@ -10,7 +10,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 from mpl_toolkits.mplot3d import Axes3D  # noqa: F401
 
-from jaxarrival.viz.style import _as_conv, _as_result, _run_title
+from jaxarrival.viz.style import as_conv, as_result, run_title
 
 
 def _by_restart(conv: Mapping[str, np.ndarray], key: str) -> dict[int, tuple[np.ndarray, np.ndarray]]:
@@ -39,8 +39,8 @@ def convergence(conv, result=None) -> Figure:
     Returns:
         The Figure (2 or 3 Axes sharing the generation axis).
     """
-    conv = _as_conv(conv)
-    result = _as_result(result)
+    conv = as_conv(conv)
+    result = as_result(result)
     keys = ["best_feasible"] + [k for k in ("feasible_share", "best_violation") if k in conv]
     fig = Figure(figsize=(10, 3.2 * len(keys) + 1.0), layout="constrained")
     axes = fig.subplots(len(keys), 1, sharex=True, squeeze=False)[:, 0]
@@ -78,7 +78,7 @@ def convergence(conv, result=None) -> Figure:
             ax.set_yscale("symlog", linthresh=1e-4)
     axes[-1].set_xlabel("generation")
     axes[-1].xaxis.set_major_locator(MaxNLocator(integer=True))
-    fig.suptitle(_run_title("GA convergence", result))
+    fig.suptitle(run_title("GA convergence", result))
     return fig
 
 
@@ -91,7 +91,7 @@ def restarts_summary(result) -> Figure:
     Returns:
         The Figure (one Axes).
     """
-    result = _as_result(result)
+    result = as_result(result)
     rs = result.get("restarts")
     if not isinstance(rs, Mapping) or "awakenings" not in rs:
         raise ValueError("result: no restarts.awakenings")
@@ -111,7 +111,7 @@ def restarts_summary(result) -> Figure:
     ax.set_xticks(xs)
     ax.set_xlabel("restart")
     ax.set_ylabel("awakenings (people)")
-    ax.set_title(_run_title("Final awakenings per restart", result))
+    ax.set_title(run_title("Final awakenings per restart", result))
     ax.legend(loc="best", fontsize=8)
     ax.grid(True, axis="y", alpha=0.3)
     return fig

@@ -8,16 +8,16 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from jaxarrival.viz.style import (
-    _as_observers,
-    _as_result,
-    _draw_end_points,
-    _draw_runway,
-    _end_points_km,
-    _grid,
-    _map_axes,
-    _population_meta,
-    _residents_layer,
-    _run_title,
+    as_observers,
+    as_result,
+    draw_end_points,
+    draw_runway,
+    end_points_km,
+    map_grid,
+    map_axes,
+    population_meta,
+    residents_layer,
+    run_title,
 )
 
 LABELS = {"awakenings": "awakenings (people)", "fuel_kg": "fuel burnt (kg)",
@@ -44,7 +44,7 @@ def pareto_front(result) -> Figure:
     Args:
         result: result.json dict or path of a front run.
     """
-    result = _as_result(result)
+    result = as_result(result)
     pr, names, values = _front_table(result)
     pairs = [(0, 1)] if len(names) == 2 else [(0, 1), (0, 2), (1, 2)]
     fig = Figure(figsize=(7.5 * len(pairs), 5.6), layout="constrained")
@@ -81,7 +81,7 @@ def pareto_front(result) -> Figure:
         ax.set_ylabel(LABELS[names[b]])
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize=8)
-    fig.suptitle(_run_title("Pareto front", result), fontsize=10)
+    fig.suptitle(run_title("Pareto front", result), fontsize=10)
     return fig
 
 
@@ -95,30 +95,30 @@ def chosen_tracks(trajs: Sequence[Mapping], labels: Sequence[str], observers=Non
         observers: observers dict / path / Population, optional.
         result: result.json dict or path (population geometry, end points, title), optional.
     """
-    result = _as_result(result)
+    result = as_result(result)
     fig = Figure(figsize=(10, 6.5), layout="constrained")
     ax = fig.subplots()
     if observers is not None:
-        obs = _as_observers(observers)
-        grid = _grid(obs, _population_meta(obs, result)) if "residents" in obs else None
+        obs = as_observers(observers)
+        grid = map_grid(obs, population_meta(obs, result)) if "residents" in obs else None
         if grid is not None:
-            _residents_layer(fig, ax, obs, grid)
+            residents_layer(fig, ax, obs, grid)
     for k, (t, lab) in enumerate(zip(trajs, labels)):
         ax.plot(np.asarray(t["x_m"], float) / 1e3, np.asarray(t["y_m"], float) / 1e3,
                 color=f"C{k}", linewidth=2.2, label=lab)
-    start, end = _end_points_km(trajs[0] if trajs else None, result)[:2]
-    _draw_runway(ax, 0.0)
-    _draw_end_points(ax, start, end)
-    _map_axes(ax, "Ground tracks along the front")
+    start, end = end_points_km(trajs[0] if trajs else None, result)[:2]
+    draw_runway(ax, 0.0)
+    draw_end_points(ax, start, end)
+    map_axes(ax, "Ground tracks along the front")
     ax.legend(loc="best", fontsize=8)
-    fig.suptitle(_run_title("Chosen points of the front", result))
+    fig.suptitle(run_title("Chosen points of the front", result))
     return fig
 
 
 def chosen_profiles(trajs: Sequence[Mapping], labels: Sequence[str], result=None) -> Figure:
     """Altitude, indicated airspeed, thrust per engine and fuel flow against distance flown, one
     colour per chosen point."""
-    result = _as_result(result)
+    result = as_result(result)
     rows = [("h_m", "altitude (ft)", 1 / 0.3048), ("v_i_kt", "V_I (kt)", 1.0),
             ("thrust_per_engine_lbf", "thrust per engine (lbf)", 1.0),
             ("fuel_flow_kg_s", "fuel flow (kg/s)", 1.0)]
@@ -138,5 +138,5 @@ def chosen_profiles(trajs: Sequence[Mapping], labels: Sequence[str], result=None
         ax.grid(True, alpha=0.3)
     axes[0].legend(loc="best", fontsize=8)
     axes[-1].set_xlabel("distance flown (km)")
-    fig.suptitle(_run_title("Profiles of the chosen points", result))
+    fig.suptitle(run_title("Profiles of the chosen points", result))
     return fig

@@ -8,23 +8,23 @@ from matplotlib.lines import Line2D
 from mpl_toolkits.mplot3d import Axes3D  # noqa: F401
 
 from jaxarrival.viz.style import (
-    _as_observers,
-    _as_result,
-    _configuration_handles,
-    _discrete_levels,
-    _draw_end_points,
-    _draw_runway,
-    _draw_track,
-    _end_points_km,
-    _finite_extent_km,
-    _grid,
-    _map_axes,
-    _map_figsize,
-    _population_meta,
-    _residents_layer,
-    _run_title,
-    _search_box_km,
-    _traj_setup,
+    as_observers,
+    as_result,
+    configuration_handles,
+    discrete_levels,
+    draw_end_points,
+    draw_runway,
+    draw_track,
+    end_points_km,
+    finite_extent_km,
+    map_grid,
+    map_axes,
+    map_figsize,
+    population_meta,
+    residents_layer,
+    run_title,
+    search_box_km,
+    traj_setup,
 )
 
 
@@ -45,38 +45,38 @@ def ground_track_map(traj, observers=None, result=None) -> Figure:
     Returns:
         The Figure (one map Axes, equal aspect, km).
     """
-    traj, result, idx, names = _traj_setup(traj, result)
+    traj, result, idx, names = traj_setup(traj, result)
     x = np.asarray(traj["x_m"], float) / 1e3
     y = np.asarray(traj["y_m"], float) / 1e3
-    obs = _as_observers(observers) if observers is not None else None
+    obs = as_observers(observers) if observers is not None else None
     grid = None
     parts = [(x, y)]
     if obs is not None:
-        grid = _grid(obs, _population_meta(obs, result)) if "residents" in obs else None
+        grid = map_grid(obs, population_meta(obs, result)) if "residents" in obs else None
         parts.append((np.asarray(obs["x_m"], float) / 1e3, np.asarray(obs["y_m"], float) / 1e3))
         if grid is not None:
             parts.append((np.array(grid[2][:2]), np.array(grid[2][2:])))
-    extent = _finite_extent_km(*parts)
-    fig = Figure(figsize=_map_figsize(extent, 9.0, extra_w=4.0), layout="constrained")
+    extent = finite_extent_km(*parts)
+    fig = Figure(figsize=map_figsize(extent, 9.0, extra_w=4.0), layout="constrained")
     ax = fig.add_subplot()
     extra: list = []
     if obs is not None and "residents" in obs:
-        _residents_layer(fig, ax, obs, grid)
-    box = _search_box_km(result)
+        residents_layer(fig, ax, obs, grid)
+    box = search_box_km(result)
     if box is not None:
         bx0, bx1, by0, by1 = box
         ax.plot([bx0, bx1, bx1, bx0, bx0], [by0, by0, by1, by1, by0], color="0.35", linestyle=":",
                 linewidth=1.0, zorder=2)
         extra.append(Line2D([], [], color="0.35", linestyle=":", label="search box"))
-    extra = _draw_runway(ax, extent[0]) + extra
-    _draw_track(ax, traj, idx)
-    start, end = _end_points_km(traj, result)
-    extra += _draw_end_points(ax, start, end)
-    _map_axes(ax, _run_title("Ground track", result))
+    extra = draw_runway(ax, extent[0]) + extra
+    draw_track(ax, traj, idx)
+    start, end = end_points_km(traj, result)
+    extra += draw_end_points(ax, start, end)
+    map_axes(ax, run_title("Ground track", result))
     if grid is not None:
         ax.set_xlim(grid[2][0], grid[2][1])
         ax.set_ylim(grid[2][2], grid[2][3])
-    fig.legend(handles=_configuration_handles(names) + extra, loc="outside right upper", fontsize=8,
+    fig.legend(handles=configuration_handles(names) + extra, loc="outside right upper", fontsize=8,
                title="flap configuration")
     return fig
 
@@ -106,10 +106,10 @@ def noise_maps(observers, result=None, traj=None) -> Figure:
     Returns:
         The Figure with the SEL map (left) and the awakenings map (right).
     """
-    obs = _as_observers(observers)
-    result = _as_result(result)
-    meta = _population_meta(obs, result)
-    grid = _grid(obs, meta)
+    obs = as_observers(observers)
+    result = as_result(result)
+    meta = population_meta(obs, result)
+    grid = map_grid(obs, meta)
     if "sel_db" not in obs:
         raise ValueError(f"observers: no sel_db column (has {sorted(obs)})")
     sel = np.asarray(obs["sel_db"], float)
@@ -120,30 +120,30 @@ def noise_maps(observers, result=None, traj=None) -> Figure:
     else:
         raise ValueError("observers: need awakenings, or residents and percent_awakened")
     if traj is not None:
-        traj, _, idx, names = _traj_setup(traj, result)
+        traj, _, idx, names = traj_setup(traj, result)
     ox, oy = np.asarray(obs["x_m"], float) / 1e3, np.asarray(obs["y_m"], float) / 1e3
-    extent = grid[2] if grid is not None else _finite_extent_km((ox, oy))
-    fig = Figure(figsize=_map_figsize(extent, 7.0, panels=2, extra_w=2.5, extra_h=2.4),
+    extent = grid[2] if grid is not None else finite_extent_km((ox, oy))
+    fig = Figure(figsize=map_figsize(extent, 7.0, panels=2, extra_w=2.5, extra_h=2.4),
                  layout="constrained")
     ax_sel, ax_awak = fig.subplots(1, 2, sharex=True, sharey=True)
     _value_layer(fig, ax_sel, obs, grid, sel, "magma", "SEL, outdoor (dB(A))")
     _value_layer(fig, ax_awak, obs, grid, awak, "Reds", "awakenings per cell (people)", vmin=0.0)
     total = float(np.nansum(awak))
-    start, end = _end_points_km(traj, result)
+    start, end = end_points_km(traj, result)
     for ax, title in ((ax_sel, "Sound exposure level by cell"),
                       (ax_awak, f"Awakenings by cell (total {total:,.0f})")):
-        handles = _draw_runway(ax, extent[0])
+        handles = draw_runway(ax, extent[0])
         if traj is not None:
-            _draw_track(ax, traj, idx, linewidth=1.8)
-            handles = _configuration_handles(names, 2.0) + handles
-        handles += _draw_end_points(ax, start, end)
-        _map_axes(ax, title)
+            draw_track(ax, traj, idx, linewidth=1.8)
+            handles = configuration_handles(names, 2.0) + handles
+        handles += draw_end_points(ax, start, end)
+        map_axes(ax, title)
     if grid is not None:
         ax_sel.set_xlim(extent[0], extent[1])
         ax_sel.set_ylim(extent[2], extent[3])
     fig.legend(handles=handles, loc="outside lower center", ncol=min(len(handles), 6), fontsize=8,
                title="flap configuration" if traj is not None else None)
-    fig.suptitle(_run_title("Noise and sleep disturbance", result))
+    fig.suptitle(run_title("Noise and sleep disturbance", result))
     return fig
 
 
@@ -166,17 +166,17 @@ def population_map(observers, result=None, start=None, end=None) -> Figure:
     Returns:
         The Figure (one map Axes, equal aspect, km).
     """
-    obs = _as_observers(observers)
-    result = _as_result(result)
+    obs = as_observers(observers)
+    result = as_result(result)
     if "residents" not in obs:
         raise ValueError("observers: no residents column")
-    meta = _population_meta(obs, result)
-    grid = _grid(obs, meta)
+    meta = population_meta(obs, result)
+    grid = map_grid(obs, meta)
     x = np.asarray(obs["x_m"], float) / 1e3
     y = np.asarray(obs["y_m"], float) / 1e3
     res = np.asarray(obs["residents"], float)
-    extent = grid[2] if grid is not None else _finite_extent_km((x, y))
-    fig = Figure(figsize=_map_figsize(extent, 10.0, extra_w=1.5 if _discrete_levels(res) is not None else 3.0),
+    extent = grid[2] if grid is not None else finite_extent_km((x, y))
+    fig = Figure(figsize=map_figsize(extent, 10.0, extra_w=1.5 if discrete_levels(res) is not None else 3.0),
                  layout="constrained")
     ax = fig.add_subplot()
     if grid is not None:
@@ -185,7 +185,7 @@ def population_map(observers, result=None, start=None, end=None) -> Figure:
         ax.hlines(np.linspace(y0, y1, rows + 1), x0, x1, color="0.8", linewidth=0.5, zorder=1)
         ax.set_xlim(x0, x1)
         ax.set_ylim(y0, y1)
-    levels = _discrete_levels(res)
+    levels = discrete_levels(res)
     handles: list = []
     if levels is not None:
         size = 14 if res.size > 400 else 30
@@ -203,16 +203,16 @@ def population_map(observers, result=None, start=None, end=None) -> Figure:
                          edgecolors="0.5", linewidths=0.3, zorder=2)
         fig.colorbar(art, ax=ax, shrink=0.7).set_label("residents per cell")
     west = float(np.nanmin(x)) if grid is None else grid[2][0]
-    handles += _draw_runway(ax, west)
-    s_pt, e_pt = _end_points_km(None, result)
+    handles += draw_runway(ax, west)
+    s_pt, e_pt = end_points_km(None, result)
     if start is not None:
         s_pt = (float(start[0]) / 1e3, float(start[1]) / 1e3, 0.0)
     if end is not None:
         e_pt = (float(end[0]) / 1e3, float(end[1]) / 1e3, 0.0)
-    handles += _draw_end_points(ax, s_pt, e_pt)
+    handles += draw_end_points(ax, s_pt, e_pt)
     name = meta.get("name")
     total = float(np.nansum(res))
-    _map_axes(ax, f"Population {name}: {total:,.0f} residents" if name else
+    map_axes(ax, f"Population {name}: {total:,.0f} residents" if name else
               f"Population: {total:,.0f} residents")
     ax.legend(handles=handles, loc="upper right", fontsize=8, framealpha=0.9)
     return fig

@@ -12,18 +12,18 @@ from mpl_toolkits.mplot3d import Axes3D  # noqa: F401
 
 from jaxarrival.parsing import is_finite_number
 from jaxarrival.viz.style import (
-    _CENTRELINE_STYLE,
-    _END_STYLE,
-    _RUNWAY_STYLE,
-    _START_STYLE,
+    CENTRELINE_STYLE,
+    END_STYLE,
+    RUNWAY_STYLE,
+    START_STYLE,
     FT_PER_M,
-    _as_observers,
-    _configuration_handles,
-    _finite_extent_km,
-    _plot_by_configuration,
-    _run_title,
-    _runs,
-    _traj_setup,
+    as_observers,
+    configuration_handles,
+    finite_extent_km,
+    plot_by_configuration,
+    run_title,
+    runs,
+    traj_setup,
     configuration_colour,
 )
 
@@ -49,32 +49,32 @@ def trajectory_3d(traj, observers=None, result=None) -> Figure:
     Returns:
         The Figure (one 3-D Axes).
     """
-    traj, result, idx, names = _traj_setup(traj, result)
+    traj, result, idx, names = traj_setup(traj, result)
     x = np.asarray(traj["x_m"], float) / 1e3
     y = np.asarray(traj["y_m"], float) / 1e3
     h = np.asarray(traj["h_m"], float) * FT_PER_M
     fig = Figure(figsize=(11, 7.5), layout="constrained")
     ax = fig.add_subplot(projection="3d")
     if observers is not None:
-        obs = _as_observers(observers)
+        obs = as_observers(observers)
         ox, oy = np.asarray(obs["x_m"], float) / 1e3, np.asarray(obs["y_m"], float) / 1e3
         res = np.asarray(obs.get("residents", np.ones_like(ox)), float)
         keep = res > 0
         ax.scatter(ox[keep], oy[keep], np.zeros(int(keep.sum())), s=2, color="0.75", depthshade=False)
-        xmin, xmax, ymin, ymax = _finite_extent_km((x, y), (ox, oy))
+        xmin, xmax, ymin, ymax = finite_extent_km((x, y), (ox, oy))
     else:
-        xmin, xmax, ymin, ymax = _finite_extent_km((x, y))
+        xmin, xmax, ymin, ymax = finite_extent_km((x, y))
     pad_x = 0.05 * max(xmax - xmin, 1.0)
     pad_y = 0.05 * max(ymax - ymin, 1.0)
     xmin, xmax, ymin, ymax = xmin - pad_x, xmax + pad_x, ymin - pad_y, ymax + pad_y
-    _plot_by_configuration(ax, x, y, idx, z=h, linewidth=2.5)
-    _plot_by_configuration(ax, x, y, idx, z=np.zeros_like(h), linewidth=1.2, alpha=0.55)
+    plot_by_configuration(ax, x, y, idx, z=h, linewidth=2.5)
+    plot_by_configuration(ax, x, y, idx, z=np.zeros_like(h), linewidth=1.2, alpha=0.55)
     for xi, yi, hi in ((x[0], y[0], h[0]), (x[-1], y[-1], h[-1])):  # drop lines to the ground track
         ax.plot([xi, xi], [yi, yi], [0.0, hi], color="0.5", linestyle=":", linewidth=0.8)
-    ax.plot([xmin, 0.0], [0.0, 0.0], [0.0, 0.0], **_CENTRELINE_STYLE)
-    ax.plot([0.0], [0.0], [0.0], **_RUNWAY_STYLE)
-    ax.plot([x[0]], [y[0]], [h[0]], **_START_STYLE)
-    ax.plot([x[-1]], [y[-1]], [h[-1]], **_END_STYLE)
+    ax.plot([xmin, 0.0], [0.0, 0.0], [0.0, 0.0], **CENTRELINE_STYLE)
+    ax.plot([0.0], [0.0], [0.0], **RUNWAY_STYLE)
+    ax.plot([x[0]], [y[0]], [h[0]], **START_STYLE)
+    ax.plot([x[-1]], [y[-1]], [h[-1]], **END_STYLE)
     ax.set_xlim(xmin, xmax)
     ax.set_ylim(ymin, ymax)
     h_top = max(float(np.nanmax(h)) if h.size else 0.0, 1.0) * 1.05
@@ -85,10 +85,10 @@ def trajectory_3d(traj, observers=None, result=None) -> Figure:
     ax.set_ylabel("y, to the left (km)")
     ax.set_zlabel("altitude (ft)")
     ax.view_init(elev=22, azim=-60)
-    ax.set_title(_run_title("Trajectory and ground track", result))
-    handles = _configuration_handles(names) + [
-        Line2D([], [], **_START_STYLE, label="start"), Line2D([], [], **_END_STYLE, label="end"),
-        Line2D([], [], **_RUNWAY_STYLE, label="runway"),
+    ax.set_title(run_title("Trajectory and ground track", result))
+    handles = configuration_handles(names) + [
+        Line2D([], [], **START_STYLE, label="start"), Line2D([], [], **END_STYLE, label="end"),
+        Line2D([], [], **RUNWAY_STYLE, label="runway"),
     ]
     ax.legend(handles=handles, loc="upper left", fontsize=8, title="flap configuration")
     return fig
@@ -163,7 +163,7 @@ def profiles(traj, result=None, limits: Mapping[str, Any] | None = None) -> Figu
     Returns:
         The Figure: 6 rows x 2 columns of Axes.
     """
-    traj, result, idx, names = _traj_setup(traj, result)
+    traj, result, idx, names = traj_setup(traj, result)
     limits = dict(limits or {})
     if "distance_m" in traj:
         dist_km = np.asarray(traj["distance_m"], float) / 1e3
@@ -193,9 +193,9 @@ def profiles(traj, result=None, limits: Mapping[str, Any] | None = None) -> Figu
                 # an ANP type has no lift curve (docs/ANP_MODEL.md section 3): show C_L instead
                 yv = np.asarray(traj["cl"], float)
                 ax.set_ylabel("lift coefficient C_L (no α)")
-            _plot_by_configuration(ax, xv, yv, idx, linewidth=2.0)
+            plot_by_configuration(ax, xv, yv, idx, linewidth=2.0)
             if key == "v_i_kt" and "v_t_kt" in traj:
-                _plot_by_configuration(ax, xv, np.asarray(traj["v_t_kt"], float), idx, linewidth=1.5,
+                plot_by_configuration(ax, xv, np.asarray(traj["v_t_kt"], float), idx, linewidth=1.5,
                                        linestyle="--")
                 ax.legend(handles=[Line2D([], [], color="0.3", label="V_I, indicated"),
                                    Line2D([], [], color="0.3", linestyle="--", label="V_T, true")],
@@ -220,7 +220,7 @@ def profiles(traj, result=None, limits: Mapping[str, Any] | None = None) -> Figu
                     ax.legend(handles=handles, loc="best", fontsize=8)
             elif key == "alpha_deg" and limits.get("alpha_ranges_deg"):
                 ranges = limits["alpha_ranges_deg"]
-                for cfg, a, b in _runs(idx):
+                for cfg, a, b in runs(idx):
                     if 0 <= cfg < len(ranges):
                         for v in ranges[cfg]:
                             ax.plot([xv[a], xv[b - 1]], [v, v], color=configuration_colour(cfg),
@@ -233,7 +233,7 @@ def profiles(traj, result=None, limits: Mapping[str, Any] | None = None) -> Figu
                 for k in ("gamma_min_deg", "gamma_max_deg"):
                     if k in limits:
                         _hline(ax, limits[k])
-    fig.suptitle(_run_title("Node histories", result))
-    fig.legend(handles=_configuration_handles(names), loc="outside lower center",
+    fig.suptitle(run_title("Node histories", result))
+    fig.legend(handles=configuration_handles(names), loc="outside lower center",
                ncol=max(1, len(names)), title="flap configuration")
     return fig

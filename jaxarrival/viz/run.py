@@ -23,7 +23,7 @@ from jaxarrival.viz.convergence import convergence, restarts_summary
 from jaxarrival.viz.fronts import chosen_profiles, chosen_tracks, pareto_front
 from jaxarrival.viz.maps import ground_track_map, noise_maps
 from jaxarrival.viz.profiles import limits_from_config, profiles, trajectory_3d
-from jaxarrival.viz.style import _as_observers, _as_result, _as_traj
+from jaxarrival.viz.style import as_observers, as_result, as_traj
 
 RUN_FIGURES: tuple[str, ...] = (
     "trajectory_3d.png", "ground_track.png", "profiles.png", "noise_maps.png", "convergence.png",
@@ -68,12 +68,12 @@ def save_run_figures(run_dir: str | os.PathLike, traj=None, observers=None, resu
     run_dir = Path(run_dir)
     out = Path(out_dir) if out_dir is not None else run_dir
     out.mkdir(parents=True, exist_ok=True)
-    result = read_result(run_dir) if result is None else _as_result(result)
-    traj = read_trajectory_csv(run_dir) if traj is None else _as_traj(traj)
+    result = read_result(run_dir) if result is None else as_result(result)
+    traj = read_trajectory_csv(run_dir) if traj is None else as_traj(traj)
     if observers is None and (run_dir / "observers.csv").exists():
         observers = read_observers_csv(run_dir)
     if observers is not None:
-        observers = _as_observers(observers)
+        observers = as_observers(observers)
     if conv is None and (run_dir / "convergence.csv").exists():
         conv = read_convergence_csv(run_dir)
     if limits is None:

@@ -22,8 +22,8 @@ from matplotlib.lines import Line2D
 from mpl_toolkits.mplot3d import Axes3D  # noqa: F401
 
 from jaxarrival.io.rundir import (
-    _CONVERGENCE_REQUIRED,
-    _TRAJECTORY_REQUIRED,
+    CONVERGENCE_REQUIRED,
+    TRAJECTORY_REQUIRED,
     read_convergence_csv,
     read_observers_csv,
     read_result,
@@ -39,10 +39,10 @@ CONFIGURATION_COLOURS: tuple[str, ...] = ("red", "gold", "blue", "green", "black
 _GREYS = colormaps["Greys"]
 _EXTRA_COLOURS: tuple[str, ...] = ("tab:purple", "tab:brown", "tab:pink", "tab:cyan", "tab:olive")
 
-_START_STYLE = dict(marker="*", color="blue", markersize=15, markeredgecolor="k", linestyle="none")
-_END_STYLE = dict(marker="*", color="red", markersize=15, markeredgecolor="k", linestyle="none")
-_RUNWAY_STYLE = dict(marker="s", color="black", markersize=8, linestyle="none")
-_CENTRELINE_STYLE = dict(color="black", linestyle="--", linewidth=1.0)
+START_STYLE = dict(marker="*", color="blue", markersize=15, markeredgecolor="k", linestyle="none")
+END_STYLE = dict(marker="*", color="red", markersize=15, markeredgecolor="k", linestyle="none")
+RUNWAY_STYLE = dict(marker="s", color="black", markersize=8, linestyle="none")
+CENTRELINE_STYLE = dict(color="black", linestyle="--", linewidth=1.0)
 
 
 def _as_table(value, reader, required, what: str) -> dict[str, np.ndarray]:
@@ -57,11 +57,11 @@ def _as_table(value, reader, required, what: str) -> dict[str, np.ndarray]:
     return {k: np.asarray(v) for k, v in value.items()}
 
 
-def _as_traj(traj) -> dict[str, np.ndarray]:
-    return _as_table(traj, read_trajectory_csv, _TRAJECTORY_REQUIRED, "traj")
+def as_traj(traj) -> dict[str, np.ndarray]:
+    return _as_table(traj, read_trajectory_csv, TRAJECTORY_REQUIRED, "traj")
 
 
-def _as_observers(observers) -> dict[str, Any]:
+def as_observers(observers) -> dict[str, Any]:
     """Observers as a dict: a dict of arrays, a run's observers.csv path, or a Population."""
     if isinstance(observers, (str, os.PathLike)):
         return read_observers_csv(observers)
@@ -81,11 +81,11 @@ def _as_observers(observers) -> dict[str, Any]:
     return obs
 
 
-def _as_conv(conv) -> dict[str, np.ndarray]:
-    return _as_table(conv, read_convergence_csv, _CONVERGENCE_REQUIRED, "conv")
+def as_conv(conv) -> dict[str, np.ndarray]:
+    return _as_table(conv, read_convergence_csv, CONVERGENCE_REQUIRED, "conv")
 
 
-def _as_result(result) -> dict[str, Any]:
+def as_result(result) -> dict[str, Any]:
     if result is None:
         return {}
     if isinstance(result, (str, os.PathLike)):
@@ -107,7 +107,7 @@ def configuration_colour(index: int) -> str:
     return _EXTRA_COLOURS[(index - len(CONFIGURATION_COLOURS)) % len(_EXTRA_COLOURS)]
 
 
-def _configuration_indices(traj: Mapping[str, np.ndarray], names: Sequence[str] | None) -> np.ndarray:
+def configuration_indices(traj: Mapping[str, np.ndarray], names: Sequence[str] | None) -> np.ndarray:
     """(K,) configuration index per node: the CSV's index, else the name's position in ``names``."""
     n = len(traj["x_m"])
     if "configuration_index" in traj:
@@ -137,7 +137,7 @@ def _configuration_names(traj: Mapping[str, np.ndarray], result: Mapping, idx: n
     return out
 
 
-def _runs(idx: np.ndarray) -> list[tuple[int, int, int]]:
+def runs(idx: np.ndarray) -> list[tuple[int, int, int]]:
     """Maximal runs of equal configuration as (configuration, first node, last node + 1 inclusive).
 
     Each run reaches one node into the next so the coloured pieces join into one line: the
@@ -152,23 +152,23 @@ def _runs(idx: np.ndarray) -> list[tuple[int, int, int]]:
     return [(int(idx[a]), int(a), int(min(b + 1, k))) for a, b in zip(starts, stops)]
 
 
-def _plot_by_configuration(ax, x, y, idx, z=None, **kw) -> None:
-    for cfg, a, b in _runs(idx):
+def plot_by_configuration(ax, x, y, idx, z=None, **kw) -> None:
+    for cfg, a, b in runs(idx):
         if z is None:
             ax.plot(x[a:b], y[a:b], color=configuration_colour(cfg), **kw)
         else:
             ax.plot(x[a:b], y[a:b], z[a:b], color=configuration_colour(cfg), **kw)
 
 
-def _configuration_handles(names: Mapping[int, str], linewidth: float = 2.5) -> list[Line2D]:
+def configuration_handles(names: Mapping[int, str], linewidth: float = 2.5) -> list[Line2D]:
     return [Line2D([], [], color=configuration_colour(i), linewidth=linewidth, label=name)
             for i, name in names.items()]
 
 
-def _traj_setup(traj, result) -> tuple[dict, dict, np.ndarray, dict[int, str]]:
-    traj = _as_traj(traj)
-    result = _as_result(result)
-    idx = _configuration_indices(traj, result.get("configuration_names"))
+def traj_setup(traj, result) -> tuple[dict, dict, np.ndarray, dict[int, str]]:
+    traj = as_traj(traj)
+    result = as_result(result)
+    idx = configuration_indices(traj, result.get("configuration_names"))
     return traj, result, idx, _configuration_names(traj, result, idx)
 
 
@@ -176,7 +176,7 @@ def _traj_setup(traj, result) -> tuple[dict, dict, np.ndarray, dict[int, str]]:
 # Map helpers: grids, end points, runway
 
 
-def _population_meta(observers: Mapping | None, result: Mapping) -> dict[str, Any]:
+def population_meta(observers: Mapping | None, result: Mapping) -> dict[str, Any]:
     """The population's name and geometry: the observers' own (a Population), else result.json's."""
     meta: dict[str, Any] = {}
     pop = result.get("population") if result else None
@@ -189,7 +189,7 @@ def _population_meta(observers: Mapping | None, result: Mapping) -> dict[str, An
     return meta
 
 
-def _grid(obs: Mapping, meta: Mapping) -> tuple[int, int, tuple[float, float, float, float]] | None:
+def map_grid(obs: Mapping, meta: Mapping) -> tuple[int, int, tuple[float, float, float, float]] | None:
     """(rows, cols, extent_km) when the observers are a full row-major map, first row northernmost."""
     shape = meta.get("grid_shape")
     if shape is None or len(shape) != 2:
@@ -217,7 +217,7 @@ def _grid(obs: Mapping, meta: Mapping) -> tuple[int, int, tuple[float, float, fl
     return rows, cols, (xmin / 1e3, xmax / 1e3, ymin / 1e3, ymax / 1e3)
 
 
-def _end_points_km(traj: Mapping | None, result: Mapping) -> tuple[tuple[float, float, float] | None, ...]:
+def end_points_km(traj: Mapping | None, result: Mapping) -> tuple[tuple[float, float, float] | None, ...]:
     """(start, end) as (x km, y km, h ft): the trajectory's end nodes, else result's scenario."""
     if traj is not None:
         x, y, h = (np.asarray(traj[k], float) for k in ("x_m", "y_m", "h_m"))
@@ -237,47 +237,47 @@ def _end_points_km(traj: Mapping | None, result: Mapping) -> tuple[tuple[float, 
     return tuple(out)
 
 
-def _draw_runway(ax, x_west_km: float) -> list[Line2D]:
+def draw_runway(ax, x_west_km: float) -> list[Line2D]:
     """Runway (black square at the threshold) and its extended centreline back to ``x_west_km``."""
-    ax.plot([min(x_west_km, 0.0), 0.0], [0.0, 0.0], **_CENTRELINE_STYLE, zorder=3)
-    ax.plot([0.0], [0.0], **_RUNWAY_STYLE, zorder=6)
-    return [Line2D([], [], **_RUNWAY_STYLE, label="runway"),
-            Line2D([], [], **_CENTRELINE_STYLE, label="extended centreline")]
+    ax.plot([min(x_west_km, 0.0), 0.0], [0.0, 0.0], **CENTRELINE_STYLE, zorder=3)
+    ax.plot([0.0], [0.0], **RUNWAY_STYLE, zorder=6)
+    return [Line2D([], [], **RUNWAY_STYLE, label="runway"),
+            Line2D([], [], **CENTRELINE_STYLE, label="extended centreline")]
 
 
-def _draw_end_points(ax, start, end) -> list[Line2D]:
+def draw_end_points(ax, start, end) -> list[Line2D]:
     handles = []
     if start is not None:
-        ax.plot([start[0]], [start[1]], **_START_STYLE, zorder=7)
-        handles.append(Line2D([], [], **_START_STYLE, label="start"))
+        ax.plot([start[0]], [start[1]], **START_STYLE, zorder=7)
+        handles.append(Line2D([], [], **START_STYLE, label="start"))
     if end is not None:
-        ax.plot([end[0]], [end[1]], **_END_STYLE, zorder=7)
-        handles.append(Line2D([], [], **_END_STYLE, label="end"))
+        ax.plot([end[0]], [end[1]], **END_STYLE, zorder=7)
+        handles.append(Line2D([], [], **END_STYLE, label="end"))
     return handles
 
 
-def _map_axes(ax, title: str) -> None:
+def map_axes(ax, title: str) -> None:
     ax.set_xlabel("x, along the runway (km)")
     ax.set_ylabel("y, to the left (km)")
     ax.set_title(title)
     ax.set_aspect("equal")
 
 
-def _draw_track(ax, traj, idx, **kw) -> None:
+def draw_track(ax, traj, idx, **kw) -> None:
     x = np.asarray(traj["x_m"], float) / 1e3
     y = np.asarray(traj["y_m"], float) / 1e3
     lw = kw.pop("linewidth", 2.2)
     # a white halo keeps every configuration colour readable over any colour map
     halo = [patheffects.Stroke(linewidth=lw + 2.0, foreground="white"), patheffects.Normal()]
-    _plot_by_configuration(ax, x, y, idx, linewidth=lw, zorder=5, path_effects=halo, **kw)
+    plot_by_configuration(ax, x, y, idx, linewidth=lw, zorder=5, path_effects=halo, **kw)
 
 
-def _discrete_levels(values: np.ndarray, most: int = 6) -> np.ndarray | None:
+def discrete_levels(values: np.ndarray, most: int = 6) -> np.ndarray | None:
     levels = np.unique(values[np.isfinite(values)])
     return levels if 0 < levels.size <= most else None
 
 
-def _residents_layer(fig, ax, obs, grid):
+def residents_layer(fig, ax, obs, grid):
     """Cells coloured by residents (imshow on a map grid, scatter sized by residents otherwise).
 
     A map of a few distinct values (the paper's 0 / 3 000 / 6 000) gets one grey per value, light
@@ -285,7 +285,7 @@ def _residents_layer(fig, ax, obs, grid):
     any other gets a continuous grey scale.
     """
     res = np.asarray(obs["residents"], float)
-    levels = _discrete_levels(res)
+    levels = discrete_levels(res)
     if levels is not None:
         values = np.searchsorted(levels, res).astype(float)  # category 0..n-1 per cell
         cmap = ListedColormap(_GREYS(np.linspace(0.0, 0.45, levels.size)) if levels.size > 1
@@ -314,13 +314,13 @@ def _truncated_greys() -> ListedColormap:
     return ListedColormap(_GREYS(np.linspace(0.0, 0.5, 128)))
 
 
-def _finite_extent_km(*arrays_km: tuple[np.ndarray, np.ndarray]) -> tuple[float, float, float, float]:
+def finite_extent_km(*arrays_km: tuple[np.ndarray, np.ndarray]) -> tuple[float, float, float, float]:
     xs = np.concatenate([np.ravel(a) for a, _ in arrays_km] + [np.zeros(1)])
     ys = np.concatenate([np.ravel(b) for _, b in arrays_km] + [np.zeros(1)])
     return float(np.nanmin(xs)), float(np.nanmax(xs)), float(np.nanmin(ys)), float(np.nanmax(ys))
 
 
-def _search_box_km(result: Mapping) -> tuple[float, float, float, float] | None:
+def search_box_km(result: Mapping) -> tuple[float, float, float, float] | None:
     box = (result.get("config") or {}).get("parameterization", {}).get("box") if result else None
     if not isinstance(box, Mapping):
         return None
@@ -330,7 +330,7 @@ def _search_box_km(result: Mapping) -> tuple[float, float, float, float] | None:
         return None
 
 
-def _run_title(what: str, result: Mapping) -> str:
+def run_title(what: str, result: Mapping) -> str:
     parts = []
     pop = result.get("population") if result else None
     if isinstance(pop, Mapping) and pop.get("name"):
@@ -350,7 +350,7 @@ def _run_title(what: str, result: Mapping) -> str:
     return what + (" (" + ", ".join(parts) + ")" if parts else "")
 
 
-def _map_figsize(extent_km, panel_w: float, panels: int = 1, extra_w: float = 1.5,
+def map_figsize(extent_km, panel_w: float, panels: int = 1, extra_w: float = 1.5,
                  extra_h: float = 1.6) -> tuple[float, float]:
     """A figure size whose panels have the map's own aspect, so colorbars match the map height."""
     xmin, xmax, ymin, ymax = extent_km
