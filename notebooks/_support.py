@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from jaxarrival import viz as plots
 from jaxarrival.errors import InputError
 from jaxarrival.io.report import observer_columns, trajectory_columns
 from jaxarrival.units import FT_TO_M
@@ -139,13 +140,13 @@ class FigureLog:
 
     def show(self, fig, name: str) -> None:
         """Display ``fig`` as one PNG (returns None, so the Figure is not displayed twice)."""
-        from IPython.display import Image, display
+        from IPython.display import Image, display  # optional extra: IPython ('jaxarrival[notebooks]')
 
         display(Image(data=self._png(fig, name), format="png"))
 
     def show_row(self, figs: Sequence[tuple[str, Any]]) -> None:
         """Display ``[(name, fig), ...]`` side by side (one HTML row of PNGs, each captioned)."""
-        from IPython.display import HTML, display
+        from IPython.display import HTML, display  # optional extra: IPython ('jaxarrival[notebooks]')
 
         cells = []
         share = 100.0 / max(len(figs), 1)
@@ -293,8 +294,6 @@ def load_run(run_dir: str | os.PathLike) -> dict[str, Any]:
     The missing ones are None (a failed job has only "error"). Observers carry the population's
     grid geometry from result.json, for the maps.
     """
-    from jaxarrival import viz as plots
-
     run_dir = Path(run_dir)
     out: dict[str, Any] = {"path": run_dir, "result": None, "traj": None, "observers": None,
                            "conv": None, "error": None}

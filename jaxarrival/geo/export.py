@@ -15,6 +15,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 from xml.sax.saxutils import escape
 
+import contourpy
 import numpy as np
 
 from jaxarrival.geo.frame import RunwayFrame
@@ -121,8 +122,6 @@ def level_polygons(x_m: np.ndarray, y_m: np.ndarray, level_db: np.ndarray, level
     Returns:
         Polygons, each a list of (M, 2) runway-frame rings: the outer ring first, then its holes.
     """
-    import contourpy
-
     z = np.where(np.isfinite(level_db), level_db, -np.inf)
     top = float(np.max(z))
     if not top >= level:

@@ -30,7 +30,7 @@ LAYER_NAMES = {"population": "Population", "route": "Route (by flap configuratio
 
 def _folium():
     try:
-        import folium
+        import folium  # optional extra: folium (pip install 'jaxarrival[map]')
     except ImportError:
         raise InputError("map.html needs folium, which is not installed (pip install 'jaxarrival[map]'); "
                          "trajectory.geojson, contours.geojson and route.kml need nothing extra") from None

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from fractions import Fraction
 from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from jaxarrival.units import FT_TO_M
 
@@ -102,10 +104,6 @@ def node_configuration(nodes: int, v_initial_kt: float, v_final_kt: float, v_min
     Returns:
         (K,) int32 NumPy array.
     """
-    from fractions import Fraction
-
-    import numpy as np
-
     vi, vf = Fraction(v_initial_kt), Fraction(v_final_kt)
     bounds = [Fraction(v) for v in v_min_kt]
     out = np.empty(nodes, dtype=np.int32)

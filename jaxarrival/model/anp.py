@@ -13,6 +13,7 @@ Pure Python and NumPy at build time; nothing here runs inside jit.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import difflib
 import functools
 import math
@@ -22,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from jaxarrival.errors import InputError
+from jaxarrival.model import fuel as fuel_mod
 from jaxarrival.model.aircraft import rating_corrected_lbf
 
 ANP_DIR = Path(__file__).resolve().parent.parent / "data" / "anp"
@@ -332,8 +334,6 @@ def resolve(ac, v_initial_kt: float, h_final_ft: float, v_final_kt: float | None
         InputError: one line naming the setting (unknown type, propeller, no steps, a rating
             or drag that neither ANP nor openap gives, a wing area nobody gives).
     """
-    from jaxarrival.model import fuel as fuel_mod
-
     t = load_type(ac.anp_id)
     entry = openap_entry(t.acft_id)
     op_type = ac.openap_type or (entry["openap_type"] if entry else None)
@@ -484,6 +484,4 @@ def fleet_idle_coefficients(t: ANPType, idle_rating: str, reference_rating: str,
 
 
 def _replace(c: Configuration, **kw) -> Configuration:
-    import dataclasses
-
     return dataclasses.replace(c, **kw)

@@ -13,6 +13,7 @@ from math import comb
 from typing import NamedTuple
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 
@@ -67,6 +68,4 @@ def basis_matrices(order: int, nodes: int) -> tuple[np.ndarray, np.ndarray, np.n
 
 def make_basis(order: int, nodes: int, dtype=np.float32) -> BernsteinBasis:
     """The basis matrices as device arrays of ``dtype`` (see :func:`basis_matrices`)."""
-    import jax.numpy as jnp
-
     return BernsteinBasis(*(jnp.asarray(a, dtype=dtype) for a in basis_matrices(order, nodes)))

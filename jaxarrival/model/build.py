@@ -17,6 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxarrival.config import scenario_end_points
+from jaxarrival.model import anp
 from jaxarrival.model.aircraft import Aircraft
 from jaxarrival.model.atmosphere import Atmosphere
 from jaxarrival.model.cost import CostOptions, DoseResponse
@@ -213,8 +214,6 @@ def _anp_aircraft(ac, ini, fin, at):
     bounded by [0, C_L,max] of each configuration, so the alpha constraint is the lift limit
     (docs/ANP_MODEL.md section 3); the reports leave alpha_deg empty.
     """
-    from jaxarrival.model import anp
-
     r = anp.resolve(ac, float(ini.v_kt), float(fin.h_ft),
                     None if fin.v_kt is None else float(fin.v_kt),
                     float(at.rho0_kg_m3), float(at.g_m_s2), KT_TO_MS,

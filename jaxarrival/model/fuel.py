@@ -15,12 +15,16 @@ checked against ``openap.jax.FuelFlow.at_thrust`` in the tests.
 
 from __future__ import annotations
 
+import csv
 import functools
+import importlib.util
 import math
+import os
 from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import yaml
 
 from jaxarrival.errors import InputError
 
@@ -58,9 +62,6 @@ def fuel_burnt_kg(flow_kg_s: jax.Array, t_s: jax.Array) -> jax.Array:
 def _openap_data_dir() -> str:
     """The installed openap's data folder, found without importing openap (which imports pandas:
     seconds of start-up for every command)."""
-    import importlib.util
-    import os
-
     spec = importlib.util.find_spec("openap")
     if spec is None or not spec.submodule_search_locations:
         raise InputError("fuel: openap is not installed (pip install openap)")
@@ -70,10 +71,6 @@ def _openap_data_dir() -> str:
 @functools.lru_cache(maxsize=None)
 def _openap_aircraft(openap_type: str) -> dict:
     """openap ``prop.aircraft(type)``: its ``data/aircraft/<type>.yml``."""
-    import os
-
-    import yaml
-
     path = os.path.join(_openap_data_dir(), "aircraft", f"{openap_type.lower()}.yml")
     if not os.path.isfile(path):
         raise InputError(f"aircraft.openap_type: openap has no aircraft {openap_type!r}")
@@ -85,9 +82,6 @@ def _openap_aircraft(openap_type: str) -> dict:
 def _openap_engine(name: str) -> dict:
     """openap ``prop.engine(name)``: the first row of ``data/engine/engines.csv`` whose name starts
     with ``name`` (case-insensitive), as openap picks it."""
-    import csv
-    import os
-
     with open(os.path.join(_openap_data_dir(), "engine", "engines.csv"), newline="") as fh:
         for row in csv.DictReader(fh):
             if row["name"].upper().startswith(name.strip().upper()):
@@ -107,9 +101,6 @@ def openap_fuel_params(openap_type: str, engine: str | None = None) -> FuelParam
     Raises:
         InputError: openap is not installed, or does not know the type or the engine.
     """
-    import csv
-    import os
-
     ac = _openap_aircraft(openap_type)
     eng_name = engine or ac["engine"]["default"]
     eng = _openap_engine(eng_name)
@@ -137,10 +128,6 @@ def openap_wing_area_m2(openap_type: str) -> float:
 def openap_clean_polar(openap_type: str) -> tuple[float, float]:
     """(C_D0, k) of openap's clean drag polar C_D = C_D0 + k C_L^2 (``openap.Drag(type).polar``:
     its ``data/dragpolar/<type>.yml``)."""
-    import os
-
-    import yaml
-
     path = os.path.join(_openap_data_dir(), "dragpolar", f"{openap_type.lower()}.yml")
     if not os.path.isfile(path):
         raise InputError(f"aircraft.openap_type: openap has no drag polar of {openap_type!r}")

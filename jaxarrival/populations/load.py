@@ -6,6 +6,8 @@ import dataclasses
 from collections.abc import Mapping
 from typing import Any
 
+from omegaconf import OmegaConf
+
 from jaxarrival.errors import InputError
 from jaxarrival.populations.base import MISSING, RUNWAY_HELP, Population
 from jaxarrival.populations.maps import BUILTIN_MAPS, builtin_map, read_map_file
@@ -27,8 +29,6 @@ _CONFIG_KEYS: frozenset[str] = frozenset(
 def _as_plain_mapping(cfg: Any) -> dict[str, Any]:
     """A plain dict of the config, omegaconf nodes and dataclasses included (``???`` kept)."""
     if type(cfg).__module__.startswith("omegaconf"):
-        from omegaconf import OmegaConf  # only when handed an omegaconf node
-
         cfg = OmegaConf.to_container(cfg, resolve=True, throw_on_missing=False)
     elif dataclasses.is_dataclass(cfg) and not isinstance(cfg, type):
         cfg = dataclasses.asdict(cfg)

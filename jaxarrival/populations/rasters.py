@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from jaxarrival.errors import InputError
+from jaxarrival.geo.frame import crs_string
 from jaxarrival.parsing import parses_as_float
 from jaxarrival.populations.base import (
     ASC_KEYS,
@@ -392,7 +393,7 @@ def read_geotiff(
     shown = os.fspath(path) if name is None else name
     values, nodata, affine, crs = open_geotiff(path, shown, band)
     if crs is not None:
-        import rasterio.errors
+        import rasterio.errors  # optional extra: rasterio (pip install 'jaxarrival[raster]')
 
         if crs.is_geographic:
             raise InputError(
@@ -422,7 +423,7 @@ def open_geotiff(path: str | os.PathLike, shown: str, band: int = 1):
     if isinstance(band, bool) or not isinstance(band, int) or band < 1:
         raise InputError(f"{shown}: band must be a whole number >= 1, got {band!r}")
     try:
-        import rasterio
+        import rasterio  # optional extra: rasterio (pip install 'jaxarrival[raster]')
         import rasterio.errors
     except ImportError:
         raise InputError(
@@ -526,8 +527,6 @@ def read_raster_in_frame(
         InputError: as :func:`read_ascii_grid` / :func:`read_geotiff` for the cells; a ``crs``
             PROJ does not know; no coordinate system anywhere; a cell PROJ cannot project.
     """
-    from jaxarrival.geo.frame import crs_string
-
     shown = os.fspath(path) if name is None else name
     src = crs_string(crs, "population.crs") if crs is not None else None
     if read_head(path, "population raster") in TIFF_MAGIC:
