@@ -4,7 +4,8 @@
   threshold, x in the landing direction, y to the left) as an azimuthal equidistant projection
   centred at the threshold (pyproj), turned so that +x is the runway's true course; any
   coordinate system <-> the frame.
-* ``runway``: a runway end by its identifier from an OurAirports-format ``runways.csv``.
+* ``runway``: a runway end by its identifier from an OurAirports-format ``runways.csv``, and the
+  frame of a ``scenario.runway`` config (either that or the threshold itself).
 * ``approach``: the glide-slope intercept (the final point of a runway scenario; the start
   point, by bearing and distance or a fix, is :meth:`RunwayFrame.bearing_distance` /
   :meth:`RunwayFrame.from_lonlat`, placed by :func:`jaxarrival.config.scenario_end_points`).
@@ -12,11 +13,11 @@
   ``webmap``: ``map.html`` (folium, an optional extra; Leaflet inlined from ``data/leaflet``).
 
 The room comes first in the chain (geo -> config -> populations -> model -> ...): it knows
-nothing of the model, only of coordinates, and imports no JAX. pyproj is imported when a frame
-is first used.
+nothing of the model, only of coordinates, and imports no JAX. pyproj (a core dependency) is
+imported with the room; folium, for ``map.html`` only, when a map is drawn.
 """
 
-from jaxarrival.geo.frame import RunwayFrame, runway_frame_from_config
-from jaxarrival.geo.runway import read_runway
+from jaxarrival.geo.frame import RunwayFrame
+from jaxarrival.geo.runway import read_runway, runway_frame_from_config
 
 __all__ = ["RunwayFrame", "read_runway", "runway_frame_from_config"]

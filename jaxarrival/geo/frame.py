@@ -24,24 +24,15 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import pyproj
 
 from jaxarrival.errors import InputError
-from jaxarrival.units import FT_TO_M
 
 WGS84_GEOGRAPHIC = "EPSG:4326"  # latitude, longitude in degrees; always_xy: (lon, lat)
 
 
-def _pyproj():
-    try:
-        import pyproj
-    except ImportError:  # a core dependency; only a broken install lacks it
-        raise InputError("the runway frame needs pyproj, which is not installed (pip install pyproj)") from None
-    return pyproj
-
-
 @functools.lru_cache(maxsize=64)
 def _transformer(src: str, dst: str):
-    pyproj = _pyproj()
     return pyproj.Transformer.from_crs(pyproj.CRS.from_user_input(src), pyproj.CRS.from_user_input(dst),
                                        always_xy=True)
 
@@ -49,7 +40,6 @@ def _transformer(src: str, dst: str):
 def crs_string(crs: Any, setting: str) -> str:
     """A coordinate system as PROJ understands it ('EPSG:32631', a WKT, a PROJ string, a pyproj
     or rasterio CRS) -> its WKT, or InputError naming ``setting``."""
-    pyproj = _pyproj()
     if hasattr(crs, "to_wkt") and not isinstance(crs, pyproj.CRS):
         crs = crs.to_wkt()  # rasterio's CRS
     try:
@@ -132,50 +122,18 @@ class RunwayFrame:
 
     def bearing_distance(self, bearing_true_deg: float, distance_m: float) -> tuple[float, float]:
         """The point at a true bearing and geodesic distance from the threshold, runway frame (m)."""
-        geod = _pyproj().Geod(ellps="WGS84")
+        geod = pyproj.Geod(ellps="WGS84")
         lon, lat, _ = geod.fwd(self.longitude_deg, self.latitude_deg, bearing_true_deg, distance_m)
         x, y = self.from_lonlat(lon, lat)
         return float(x), float(y)
 
 
-def runway_frame_from_config(runway: Any, *, setting: str = "scenario.runway") -> RunwayFrame:
-    """The :class:`RunwayFrame` of a ``scenario.runway`` config.
+def __getattr__(name: str):
+    # runway_frame_from_config moved to jaxarrival.geo.runway (it reads runways.csv, and the
+    # frame must not import the runway reader that imports it); the old path stays importable
+    # until its last caller (jaxarrival.config) imports it from jaxarrival.geo
+    if name == "runway_frame_from_config":
+        from jaxarrival.geo import runway  # late: breaks the frame <-> runway cycle
 
-    Either the threshold itself (``latitude_deg``, ``longitude_deg``, ``elevation_ft``,
-    ``heading_true_deg``) or a runway end from an OurAirports-format file (``runways_csv``,
-    ``airport``, ``ident``), never both.
-
-    Raises:
-        InputError: a missing, extra or bad setting, or any error of :func:`read_runway`.
-    """
-    from jaxarrival.geo.runway import read_runway
-
-    get = (runway.get if isinstance(runway, dict) else lambda k: getattr(runway, k, None))
-    direct = ("latitude_deg", "longitude_deg", "elevation_ft", "heading_true_deg")
-    by_file = ("runways_csv", "airport", "ident")
-    given_direct = [k for k in direct if get(k) is not None]
-    given_file = [k for k in by_file if get(k) is not None]
-    if given_direct and given_file:
-        raise InputError(f"{setting}.{given_direct[0]}: set either the threshold ({', '.join(direct)}) "
-                         f"or a runway from a file ({', '.join(by_file)}), not both")
-    if given_file:
-        for k in by_file:
-            if get(k) is None:
-                raise InputError(f"{setting}.{k}: required with {setting}.{given_file[0]}")
-        return read_runway(str(get("runways_csv")), str(get("airport")), str(get("ident")))
-    if not given_direct:
-        raise InputError(f"{setting}: give a runway from a file ({setting}.runways_csv, airport, ident) "
-                         f"or the threshold ({', '.join(direct)})")
-    for k in direct:
-        if get(k) is None:
-            raise InputError(f"{setting}.{k}: required (or give runways_csv, airport and ident)")
-    values = {}
-    for k in direct:
-        v = get(k)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise InputError(f"{setting}.{k}: must be a finite number, got {v!r}")
-        values[k] = float(v)
-    return RunwayFrame(latitude_deg=values["latitude_deg"], longitude_deg=values["longitude_deg"],
-                       elevation_m=values["elevation_ft"] * FT_TO_M,
-                       course_true_deg=values["heading_true_deg"],
-                       name=str(get("name") or "runway"))
+        return runway.runway_frame_from_config
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -10,9 +10,12 @@ from __future__ import annotations
 import csv
 import math
 import os
+from typing import Any
+
+import pyproj
 
 from jaxarrival.errors import InputError
-from jaxarrival.geo.frame import RunwayFrame, _pyproj
+from jaxarrival.geo.frame import RunwayFrame
 from jaxarrival.units import FT_TO_M
 
 _END_COLUMNS = ("ident", "latitude_deg", "longitude_deg", "elevation_ft", "heading_degT",
@@ -79,7 +82,7 @@ def read_runway(path: str | os.PathLike, airport: str, ident: str) -> RunwayFram
             if elevation_ft is None:
                 raise InputError(f"scenario.runway.ident: runway {airport} {ident} in {shown} has no "
                                  f"{end}_elevation_ft; give the threshold explicitly instead")
-            geod = _pyproj().Geod(ellps="WGS84")
+            geod = pyproj.Geod(ellps="WGS84")
             course = _float(row[f"{end}_heading_degT"])
             if course is None:
                 lat2, lon2 = _float(row[f"{other}_latitude_deg"]), _float(row[f"{other}_longitude_deg"])
@@ -96,3 +99,44 @@ def read_runway(path: str | os.PathLike, airport: str, ident: str) -> RunwayFram
     ends = sorted({(r.get(f"{e}_ident") or "").strip() for r in rows for e in ("le", "he")} - {""})
     raise InputError(f"scenario.runway.ident: airport {airport} has no runway end {ident!r} in {shown} "
                      f"(it has: {', '.join(ends)})")
+
+
+def runway_frame_from_config(runway: Any, *, setting: str = "scenario.runway") -> RunwayFrame:
+    """The :class:`RunwayFrame` of a ``scenario.runway`` config.
+
+    Either the threshold itself (``latitude_deg``, ``longitude_deg``, ``elevation_ft``,
+    ``heading_true_deg``) or a runway end from an OurAirports-format file (``runways_csv``,
+    ``airport``, ``ident``), never both.
+
+    Raises:
+        InputError: a missing, extra or bad setting, or any error of :func:`read_runway`.
+    """
+    get = (runway.get if isinstance(runway, dict) else lambda k: getattr(runway, k, None))
+    direct = ("latitude_deg", "longitude_deg", "elevation_ft", "heading_true_deg")
+    by_file = ("runways_csv", "airport", "ident")
+    given_direct = [k for k in direct if get(k) is not None]
+    given_file = [k for k in by_file if get(k) is not None]
+    if given_direct and given_file:
+        raise InputError(f"{setting}.{given_direct[0]}: set either the threshold ({', '.join(direct)}) "
+                         f"or a runway from a file ({', '.join(by_file)}), not both")
+    if given_file:
+        for k in by_file:
+            if get(k) is None:
+                raise InputError(f"{setting}.{k}: required with {setting}.{given_file[0]}")
+        return read_runway(str(get("runways_csv")), str(get("airport")), str(get("ident")))
+    if not given_direct:
+        raise InputError(f"{setting}: give a runway from a file ({setting}.runways_csv, airport, ident) "
+                         f"or the threshold ({', '.join(direct)})")
+    for k in direct:
+        if get(k) is None:
+            raise InputError(f"{setting}.{k}: required (or give runways_csv, airport and ident)")
+    values = {}
+    for k in direct:
+        v = get(k)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise InputError(f"{setting}.{k}: must be a finite number, got {v!r}")
+        values[k] = float(v)
+    return RunwayFrame(latitude_deg=values["latitude_deg"], longitude_deg=values["longitude_deg"],
+                       elevation_m=values["elevation_ft"] * FT_TO_M,
+                       course_true_deg=values["heading_true_deg"],
+                       name=str(get("name") or "runway"))
