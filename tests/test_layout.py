@@ -48,6 +48,51 @@ def test_no_room_reaches_back_up_the_chain():
     assert not wrong, wrong
 
 
+def _module_imports(path: Path, name: str, modules: set[str]) -> set[str]:
+    """The jaxarrival modules ``name`` imports anywhere in its file, except in a module-level
+    ``__getattr__`` (an old name's lazy path) and except its own parent packages (a submodule
+    importing a sibling through its package, ``from jaxarrival.model import fuel``)."""
+    skip = set()
+    tree = ast.parse(path.read_text())
+    for node in tree.body:
+        if isinstance(node, ast.FunctionDef) and node.name == "__getattr__":
+            skip.update(id(n) for n in ast.walk(node))
+    parents = {name.rsplit(".", k)[0] for k in range(1, name.count(".") + 1)}
+    out = set()
+    for node in ast.walk(tree):
+        if id(node) in skip:
+            continue
+        if isinstance(node, ast.Import):
+            found = {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            found = {node.module} | {f"{node.module}.{a.name}" for a in node.names}
+        else:
+            continue
+        out.update(m for m in found if m in modules and m != name and m not in parents)
+    return out
+
+
+def test_no_import_cycles():
+    paths = {".".join(p.relative_to(PACKAGE.parent).with_suffix("").parts).removesuffix(".__init__"): p
+             for p in PACKAGE.rglob("*.py")}
+    graph = {m: _module_imports(p, m, set(paths)) for m, p in paths.items()}
+    cycles = []
+
+    def visit(module: str, chain: list[str], done: set[str]) -> None:
+        for dep in sorted(graph[module]):
+            if dep in chain:
+                cycles.append(" -> ".join(chain[chain.index(dep):] + [dep]))
+            elif dep not in done:
+                visit(dep, chain + [dep], done)
+        done.add(module)
+
+    done: set[str] = set()
+    for module in sorted(graph):
+        if module not in done:
+            visit(module, [module], done)
+    assert not cycles, cycles
+
+
 def test_every_module_is_in_a_room():
     top = {p.stem for p in PACKAGE.glob("*.py")} - {"__init__"}
     assert top <= set(ORDER) | LEAVES | {"optimize"}, top  # optimize: python -m jaxarrival.optimize
