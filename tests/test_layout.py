@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import ast
+import json
 import os
 import subprocess
 import sys
@@ -124,3 +125,36 @@ def test_importing_jax_first(code, warns):
     assert int(res.stdout.split()[-1]) == (1 if warns else 2)
     said = [line for line in res.stderr.splitlines() if "xla_force_host_platform_device_count=2" in line]
     assert len(said) == (1 if warns else 0), res.stderr
+
+
+@pytest.mark.parametrize("before", [None, "", "--xla_cpu_enable_fast_math=false",
+                                    "  --xla_force_host_platform_device_count=3  "])
+def test_restore_xla_flags(before):
+    """``import jaxarrival`` records what it changed in XLA_FLAGS, and the undo restores it exactly."""
+    code = ("import json, os, jaxarrival\n"
+            "after = os.environ.get('XLA_FLAGS')\n"
+            "jaxarrival.restore_xla_flags()\n"
+            "print(json.dumps([jaxarrival.XLA_FLAGS_BEFORE, list(jaxarrival.XLA_FLAGS_ADDED), after,"
+            " os.environ.get('XLA_FLAGS')]))")
+    env = {"JAXARRIVAL_CPU_DEVICES": "2", "JAXARRIVAL_CPU_VECTOR_WIDTH": "256"}
+    if before is not None:
+        env["XLA_FLAGS"] = before
+    res = _python(code, **env)
+    assert res.returncode == 0, res.stderr
+    recorded, added, after, restored = json.loads(res.stdout)
+    assert recorded == before
+    assert restored == before  # unset stays unset, spaces and all
+    want = [f for f in ("--xla_force_host_platform_device_count=2", "--xla_cpu_prefer_vector_width=256")
+            if f.split("=")[0] not in (before or "")]
+    assert added == want
+    assert after == " ".join([before or ""] + want).strip()
+
+
+def test_restore_xla_flags_before_jax_starts():
+    """Undone before the first computation, JAX starts on the one CPU device XLA shows by default."""
+    res = _python("import jaxarrival, jax; jaxarrival.restore_xla_flags(); print(len(jax.devices()))",
+                  JAXARRIVAL_CPU_DEVICES="2")
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.split()[-1] == "1"
+    res = _python("import jaxarrival, jax; print(len(jax.devices()))", JAXARRIVAL_CPU_DEVICES="2")
+    assert res.stdout.split()[-1] == "2", res.stderr

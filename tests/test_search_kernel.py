@@ -206,9 +206,9 @@ def test_vector_width_request(monkeypatch, env, cpu512, want, warns):
     import jaxarrival
 
     monkeypatch.setenv("JAXARRIVAL_CPU_VECTOR_WIDTH", env)
-    monkeypatch.setattr(jaxarrival, "_cpu_has_avx512", lambda: cpu512)
+    monkeypatch.setattr(jaxarrival, "cpu_has_avx512", lambda: cpu512)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        assert jaxarrival._vector_width_flag() == want
+        assert jaxarrival.vector_width_flag() == want
     assert any("JAXARRIVAL_CPU_VECTOR_WIDTH must be 128, 256 or 512" in str(w.message)
                for w in caught) == warns
