@@ -8,7 +8,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxarrival.model.cost import CostOptions, DoseResponse, awakenings, percent_awakened
+from jaxarrival.model.cost import (
+    CostOptions, DoseResponse, DoseResponseKind, awakenings, percent_awakened,
+)
 
 
 def test_fican1997_by_hand():
@@ -54,3 +56,11 @@ def test_configured_dose_response_reaches_the_model(model_for):
 def test_unknown_dose_response_raises():
     with pytest.raises(ValueError, match="dose_response.kind"):
         percent_awakened(jnp.asarray([50.0]), DoseResponse(), "schultz")
+
+
+def test_cost_options_resolve_the_kind_once():
+    opts = CostOptions("ansi2008", 20.5)
+    assert opts.dose_response is DoseResponseKind.ANSI2008 and opts.dose_response == "ansi2008"
+    assert opts == CostOptions(DoseResponseKind.ANSI2008, 20.5)
+    with pytest.raises(ValueError, match="dose_response.kind: unknown dose-response 'schultz'"):
+        CostOptions("schultz")

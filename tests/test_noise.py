@@ -15,7 +15,8 @@ import pytest
 
 from jaxarrival.model.dynamics import NodeStates
 from jaxarrival.model.noise import (
-    NoiseOptions, Segments, lamax_db, make_segments, npd_level, segment_sel_levels, sel_db,
+    NoiseModel, NoiseOptions, NPDThrust, ScaledDistance, Segments, lamax_db, make_segments,
+    npd_level, npd_thrust_kind, segment_sel_levels, sel_db,
 )
 
 FT = 0.3048
@@ -407,3 +408,19 @@ def test_make_segments_node_averages():
                                [[0.6, 0.0, 0.0], [0.8, 0.0, 0.0], [0.0, 0.0, -1.0]], atol=1e-15)
     # a vertical segment has no ground track; a zero-length one no direction
     np.testing.assert_allclose(np.stack([seg.uhx, seg.uhy]), [[0.6, 0.0, 0.0], [0.8, 0.0, 0.0]])
+
+
+def test_options_resolve_config_strings_once():
+    """A config string becomes its enum when the options are built; a wrong one fails there."""
+    opts = NoiseOptions(model="simple", scaled_distance="doc29")
+    assert opts.model is NoiseModel.SIMPLE and opts.scaled_distance is ScaledDistance.DOC29
+    assert opts == NoiseOptions(NoiseModel.SIMPLE, ScaledDistance.DOC29)
+    assert hash(opts) == hash(NoiseOptions(NoiseModel.SIMPLE, ScaledDistance.DOC29))
+    assert opts.model == "simple" and f"{opts.scaled_distance}" == "doc29"  # as the YAML spells it
+    assert npd_thrust_kind("corrected") is NPDThrust.CORRECTED
+    with pytest.raises(ValueError, match=r"noise.model: unknown value 'doc30' \(known: doc29, simple\)"):
+        NoiseOptions(model="doc30")
+    with pytest.raises(ValueError, match="noise.scaled_distance: unknown value 'ds'"):
+        NoiseOptions(scaled_distance="ds")
+    with pytest.raises(ValueError, match="aircraft.npd_thrust: unknown value 'net'"):
+        npd_thrust_kind("net")

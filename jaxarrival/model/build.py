@@ -23,7 +23,7 @@ from jaxarrival.model.atmosphere import Atmosphere
 from jaxarrival.model.cost import CostOptions, DoseResponse
 from jaxarrival.model.dynamics import Constraints, Scenario
 from jaxarrival.model.fuel import FuelParams, openap_fuel_params
-from jaxarrival.model.noise import NoiseOptions, NoiseParams, NPDTable
+from jaxarrival.model.noise import NoiseOptions, NoiseParams, NPDTable, NPDThrust, npd_thrust_kind
 from jaxarrival.units import FT_TO_M, KT_TO_MS, LBF_TO_N
 
 
@@ -56,11 +56,15 @@ class Model:
     v_final_kt: float
     feasibility_tolerance: float = 1e-9
     frame: Any = None  # jaxarrival.geo.RunwayFrame of a runway scenario; None: runway-frame only
-    npd_thrust: str = "plain"          # NPD entered with F_n ("plain") or F_n/delta ("corrected")
+    npd_thrust: NPDThrust = NPDThrust.PLAIN  # NPD entered with F_n (plain) or F_n/delta (corrected)
     has_alpha: bool = True             # False: an ANP type (no lift curve; the alpha kind is C_L/C_L,max)
     fuel: FuelParams | None = None     # openap's fuel model; None: fuel not available
     fuel_note: str | None = None       # why fuel is not available
     aircraft_info: tuple = ()          # (key, value) pairs: what the aircraft came from (result.json)
+
+    def __post_init__(self):
+        # the config's string becomes its enum once, here; the kernel branches on the member
+        object.__setattr__(self, "npd_thrust", npd_thrust_kind(self.npd_thrust))
 
     def cast(self, dtype) -> "Model":
         """The same model with every numeric leaf as a ``dtype`` array (for float32 or float64 kernels)."""

@@ -38,6 +38,7 @@ search kernel" below); :func:`sel_db` stays the reference and the polish's diffe
 
 from __future__ import annotations
 
+import enum
 import math
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -86,12 +87,55 @@ class NoiseParams(NamedTuple):
     inst_b: float
 
 
+class NoiseModel(enum.StrEnum):
+    """``noise.model``: the full Doc 29 segment level, or without lateral terms (``simple``)."""
+
+    DOC29 = "doc29"    # minus lateral attenuation, plus engine installation (eqs. 4-15 to 4-19)
+    SIMPLE = "simple"  # NPD level, duration and noise fraction only
+
+
+class ScaledDistance(enum.StrEnum):
+    """``noise.scaled_distance``: the d_lambda of the noise fraction (eq. 4-20)."""
+
+    DP = "dp"          # d_lambda = d_p (the paper's table holds SEL only)
+    DOC29 = "doc29"    # d_lambda = d0 10^((L_E - L_max)/10)
+
+
+class NPDThrust(enum.StrEnum):
+    """``aircraft.npd_thrust``: the thrust the NPD tables are entered with."""
+
+    PLAIN = "plain"          # F_n
+    CORRECTED = "corrected"  # F_n / delta (Doc 29; docs/ANP_MODEL.md section 5)
+
+
+def _choice(kind: type[enum.StrEnum], value, setting: str):
+    try:
+        return kind(value)
+    except ValueError:
+        known = ", ".join(k.value for k in kind)
+        raise ValueError(f"{setting}: unknown value {value!r} (known: {known})") from None
+
+
+def npd_thrust_kind(value: str | NPDThrust) -> NPDThrust:
+    """The :class:`NPDThrust` of a config value, or ValueError naming the setting."""
+    return _choice(NPDThrust, value, "aircraft.npd_thrust")
+
+
 @dataclass(frozen=True)
 class NoiseOptions:
-    """Structural choices of the noise model (static: they change the compiled function)."""
+    """Structural choices of the noise model (static: they change the compiled function).
 
-    model: str = "doc29"           # "doc29" | "simple"
-    scaled_distance: str = "dp"    # "dp" | "doc29"
+    Config strings are turned into their enums here, once, when the model is built; the kernels
+    branch on the members (string enums: a member equals and prints as its config value).
+    """
+
+    model: NoiseModel = NoiseModel.DOC29
+    scaled_distance: ScaledDistance = ScaledDistance.DP
+
+    def __post_init__(self):
+        object.__setattr__(self, "model", _choice(NoiseModel, self.model, "noise.model"))
+        object.__setattr__(self, "scaled_distance",
+                           _choice(ScaledDistance, self.scaled_distance, "noise.scaled_distance"))
 
 
 class Segments(NamedTuple):
@@ -335,7 +379,7 @@ def segment_sel_energy(seg: Segments, ox: jax.Array, oy: jax.Array, params: Nois
     # the duration correction is per segment: fold it into the hinge's constant term
     sel_coef = (sel_coef[0] + duration,) + sel_coef[1:]
     level = hinge_level(params.sel, tuple(c[:, None] for c in sel_coef), log_dp)
-    if options.scaled_distance == "doc29":
+    if options.scaled_distance is ScaledDistance.DOC29:
         lmax_coef = hinge_coefficients(params.lamax,
                                        npd_rows(params.lamax, seg.thrust_per_engine_lbf))
         lmax = hinge_level(params.lamax, tuple(c[:, None] for c in lmax_coef), log_dp)
@@ -344,7 +388,7 @@ def segment_sel_energy(seg: Segments, ox: jax.Array, oy: jax.Array, params: Nois
     else:
         d_lambda = dp
     frac = _noise_fraction(q, cols.length_m, d_lambda, params.f_floor, fast)
-    if options.model == "doc29":
+    if options.model is NoiseModel.DOC29:
         log_num, den, atten = _lateral_terms(cols, lat, q, params, fast)
         exponent = _LN10_OVER_10 * (level - atten) + params.inst_exponent * log_num
         return frac / den * jnp.exp(exponent)
@@ -400,7 +444,7 @@ def lamax_db(seg: Segments, ox: jax.Array, oy: jax.Array, params: NoiseParams,
     ds = jnp.maximum(jnp.sqrt(sx * sx + sy * sy + sz * sz), params.d_min_m)
     coef = hinge_coefficients(params.lamax, npd_rows(params.lamax, seg.thrust_per_engine_lbf))
     level = hinge_level(params.lamax, tuple(c[:, None] for c in coef), jnp.log10(ds))
-    if options.model == "doc29":
+    if options.model is NoiseModel.DOC29:
         log_num, den, atten = _lateral_terms(cols, lat, q, params, fast)
         level = level + installation_db(log_num, den, params) - atten
     return jnp.max(level, axis=0)
@@ -538,7 +582,7 @@ def search_columns(seg: Segments, params: NoiseParams, options: NoiseOptions) ->
     hy = jnp.where(flat, 0.0, seg.uhy)
     duration = _TEN_OVER_LN10 * jnp.log(params.v_ref_ms / seg.speed_ms)
     c0, c1, hinge = _hinge_log2(params.sel, seg.thrust_per_engine_lbf, duration)
-    if options.scaled_distance == "doc29":
+    if options.scaled_distance is ScaledDistance.DOC29:
         lm0, lm1, lm_hinge = _hinge_log2(params.lamax, seg.thrust_per_engine_lbf)
         # 1/d_lambda = 2^(L_max - L_E) / d0: fold -log2(d0) and the duration (not part of L_E)
         d0 = (2.0 / math.pi) * params.v_ref_ms * 1.0
@@ -592,7 +636,7 @@ def search_pair_energy(col: SearchColumns, ox: jax.Array, oy: jax.Array, params:
     level = col.c0 + col.c1 * x
     for k, xk in enumerate(breaks):
         level = level + col.hinge[..., k] * _max(x - xk, 0.0)
-    if options.scaled_distance == "doc29":
+    if options.scaled_distance is ScaledDistance.DOC29:
         lm = col.lm0 + col.lm1 * x
         for k, xk in enumerate(lm_breaks):
             lm = lm + col.lm_hinge[..., k] * _max(x - xk, 0.0)
@@ -609,7 +653,7 @@ def search_pair_energy(col: SearchColumns, ox: jax.Array, oy: jax.Array, params:
     big = _max(y, ax)
     small = _min(y, ax)
     exponent = level
-    if options.model == "doc29":
+    if options.model is NoiseModel.DOC29:
         ell = jnp.abs(lat)
         z_c = col.z1 + q * col.s
         zc2 = z_c * z_c
