@@ -296,7 +296,7 @@ def test_load_population_csv_and_map_yaml(tmp_path, monkeypatch):
 def test_load_population_plain_dict_and_errors(tmp_path):
     assert load_population({"kind": "builtin", "name": "case2"}).name == "case2"
     cases = [
-        ({"kind": "shapefile"}, "population.kind: unknown kind 'shapefile' (known: builtin, csv, map, raster, points)"),
+        ({"kind": "shapefile"}, "population.kind: unknown kind 'shapefile' (known: builtin, csv, map, points, raster)"),
         ({"kind": "builtin", "name": "foo"}, "unknown population 'foo'"),
         ({"kind": "builtin", "name": None}, "population.name: required"),
         ({"kind": "builtin", "name": "baseline", "path": "x.csv"}, "population.path: 'x.csv' is set"),
@@ -308,6 +308,34 @@ def test_load_population_plain_dict_and_errors(tmp_path):
         with pytest.raises(InputError) as info:
             load_population(cfg)
         assert part in str(info.value), (cfg, str(info.value))
+
+
+def test_a_new_kind_is_one_registered_reader():
+    """A toy kind registered from here alone: the loader finds it, passes it the settings it
+    reads, refuses the threshold settings it does not read, and lists it among the kinds."""
+    from jaxarrival.populations import registry
+
+    def read_toy(req: registry.PopulationRequest) -> Population:
+        registry.reject_runway(req)
+        n = int(req.settings["toy_count"])
+        return Population(x_m=np.arange(n, dtype=float), y_m=np.zeros(n), residents=np.ones(n),
+                          extent_m=(0.0, float(n), 0.0, 0.0), name="toy", grid_shape=None)
+
+    registry.register_reader("toy", read_toy, ("toy_count",))
+    try:
+        with pytest.raises(ValueError, match="registered already"):
+            registry.register_reader("toy", read_toy, ())
+        pop = load_population({"kind": "toy", "toy_count": 3})
+        np.testing.assert_array_equal(pop.x_m, [0.0, 1.0, 2.0])
+        with pytest.raises(InputError, match="population.threshold_x_m: 1.0 is set but population.kind is "
+                                             "'toy'; only kind 'raster' uses it"):
+            load_population({"kind": "toy", "toy_count": 3, "threshold_x_m": 1.0})
+        with pytest.raises(InputError, match=r"known: builtin, csv, map, points, raster, toy\)"):
+            load_population({"kind": "nope"})
+    finally:
+        del registry.READERS["toy"]
+    with pytest.raises(InputError, match="population.toy_count: unknown setting"):
+        load_population({"kind": "builtin", "name": "case2", "toy_count": 3})
 
 
 # --------------------------------------------------------------------------------------------

@@ -9,6 +9,13 @@ import numpy as np
 
 from jaxarrival.errors import InputError
 from jaxarrival.populations.base import Population, check_total, finite_fields, read_text
+from jaxarrival.populations.registry import (
+    PopulationRequest,
+    register_reader,
+    reject_crs,
+    reject_runway,
+    require_path,
+)
 
 LONLAT_COLUMNS: dict[str, tuple[str, ...]] = {
     "lat": ("lat", "latitude"),
@@ -84,3 +91,17 @@ def read_lonlat_csv(path: str | os.PathLike, frame, *, name: str | None = None) 
     return Population(x_m=x_m, y_m=y_m, residents=residents,
                       extent_m=(float(x_m.min()), float(x_m.max()), float(y_m.min()), float(y_m.max())),
                       name=shown, grid_shape=None)
+
+
+def _read_config(req: PopulationRequest) -> Population:
+    """``kind: points``: the latitude/longitude CSV at ``path``, placed in the runway scenario's frame."""
+    reject_runway(req)
+    path = require_path(req)
+    reject_crs(req)
+    if req.frame is None:
+        raise InputError("population.kind: 'points' (latitude/longitude) needs a runway scenario "
+                         "(scenario=runway or scenario=ourairports) to place them")
+    return read_lonlat_csv(path, req.frame)
+
+
+register_reader("points", _read_config, ("path",))

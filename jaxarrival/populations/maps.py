@@ -18,6 +18,15 @@ from jaxarrival.populations.base import (
     positive,
     read_text,
 )
+from jaxarrival.populations.registry import (
+    GEOMETRY_KEYS,
+    PopulationRequest,
+    register_reader,
+    reject_crs,
+    reject_runway,
+    require_path,
+    unset,
+)
 
 BUILTIN_MAPS: tuple[str, ...] = ("baseline", "case1", "case2")
 """Names of the maps shipped in ``jaxarrival/data/<name>.txt`` (paper figures 3-5, rebuilt)."""
@@ -207,3 +216,38 @@ def builtin_map(
         symbols=PAPER_MAP_GEOMETRY["symbols"] if symbols is None else symbols,
         name=name,
     )
+
+
+# --------------------------------------------------------------------------------------------
+# The kinds of population config this module reads
+
+
+def _read_builtin(req: PopulationRequest) -> Population:
+    """``kind: builtin``: a map shipped with the package, by ``name`` (geometry: the paper's)."""
+    reject_runway(req)
+    if req.path is not None:
+        raise InputError(
+            f"population.path: {req.path!r} is set but population.kind is 'builtin'; "
+            "use population=file (a CSV) or population=map (a map text file)"
+        )
+    name = req.settings.get("name")
+    if unset(name):
+        raise InputError(
+            f"population.name: required for kind 'builtin' (known: {', '.join(BUILTIN_MAPS)})"
+        )
+    return builtin_map(str(name), **req.geometry)
+
+
+def _read_map(req: PopulationRequest) -> Population:
+    """``kind: map``: a map text file at ``path`` with its geometry settings."""
+    reject_runway(req)
+    path = require_path(req)
+    reject_crs(req)
+    missing = [key for key in GEOMETRY_KEYS if key not in req.geometry]
+    if missing:
+        raise InputError(f"population.{missing[0]}: required for kind 'map'")
+    return read_map_file(path, **req.geometry)
+
+
+register_reader("builtin", _read_builtin, ("name", *GEOMETRY_KEYS))
+register_reader("map", _read_map, ("path", *GEOMETRY_KEYS))

@@ -9,6 +9,13 @@ import numpy as np
 
 from jaxarrival.errors import InputError
 from jaxarrival.populations.base import Population, check_total, finite_fields, read_text
+from jaxarrival.populations.registry import (
+    PopulationRequest,
+    register_reader,
+    reject_crs,
+    reject_runway,
+    require_path,
+)
 
 CSV_COLUMNS: tuple[str, ...] = ("x_m", "y_m", "residents")
 """The header a CSV of observers must have (any order, no other columns)."""
@@ -89,3 +96,14 @@ def read_csv(path: str | os.PathLike) -> Population:
         name=shown,
         grid_shape=None,
     )
+
+
+def _read_config(req: PopulationRequest) -> Population:
+    """``kind: csv``: the runway-frame observer CSV at ``path``."""
+    reject_runway(req)
+    path = require_path(req)
+    reject_crs(req)
+    return read_csv(path)
+
+
+register_reader("csv", _read_config, ("path",))

@@ -15,15 +15,19 @@ from jaxarrival.geo.frame import crs_string
 from jaxarrival.parsing import parses_as_float
 from jaxarrival.populations.base import (
     ASC_KEYS,
+    RUNWAY_HELP,
     TIFF_MAGIC,
     Population,
     finite_number,
     read_head,
     read_text,
 )
-
-RUNWAY_KEYS: tuple[str, ...] = ("threshold_x_m", "threshold_y_m", "runway_heading_deg")
-
+from jaxarrival.populations.registry import (
+    RUNWAY_KEYS,
+    PopulationRequest,
+    register_reader,
+    require_path,
+)
 
 _NOT_KEYS = frozenset({"nan", "inf", "infinity"})  # words a row of cells may start with
 
@@ -545,3 +549,25 @@ def read_raster_in_frame(
                          "no .prj beside it); set population.crs, e.g. EPSG:4326 for longitude/latitude")
     return _raster_population(values, nodata, affine, None, shown,
                               to_frame=lambda e, n: frame.from_crs(src, e, n, setting="population.crs"))
+
+
+def _read_config(req: PopulationRequest) -> Population:
+    """``kind: raster``: the raster at ``path``, placed by the threshold settings or, in a runway
+    scenario without them, reprojected with its coordinate system."""
+    path = require_path(req)
+    if not req.runway and req.frame is not None:
+        return read_raster_in_frame(path, req.frame, crs=req.crs)
+    if req.crs is not None:
+        raise InputError(f"population.crs: {req.crs!r} is set with the threshold settings; the runway "
+                         "frame from a threshold in map coordinates needs no coordinate system "
+                         "(for a reprojection use a runway scenario and leave threshold_* unset)")
+    missing = [key for key in RUNWAY_KEYS if key not in req.runway]
+    if missing:
+        raise InputError(
+            f"population.{missing[0]}: required for kind 'raster' ({RUNWAY_HELP[missing[0]]}), "
+            "unless the scenario is a runway scenario (then the raster is reprojected)"
+        )
+    return read_raster(path, **req.runway)
+
+
+register_reader("raster", _read_config, ("path", "crs", *RUNWAY_KEYS))
