@@ -1,4 +1,4 @@
-"""The fused float32 search kernel (model/noise.py search_sel_db): its arithmetic pieces and its
+"""The fused float32 search kernel (model/noise/search.py search_sel_db): its arithmetic pieces and its
 accuracy contract against the exact float64 path (issue 12).
 
 Contract: the float32 search evaluator's awakenings within 1e-4 (relative) of float64 on random
