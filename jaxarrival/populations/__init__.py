@@ -14,9 +14,11 @@ Three sources of observers (MODEL.md section 10), one module each:
   by :func:`read_ascii_grid`; GeoTIFF by :func:`read_geotiff` through rasterio, an optional
   extra (``pip install 'jaxarrival[raster]'``): the wheel is about 36 MB and brings packages
   nothing else here uses, while a TIFF reader of our own would have to handle compression,
-  tiling and GeoKeys, exactly GDAL's job. Its absence is a one-line error.
+  tiling and GeoKeys, exactly GDAL's job. Its absence is a one-line error. The formats are
+  ``ascii_grid`` and ``geotiff``, the cells -> observers step ``placement``.
 
-``load`` dispatches a ``conf/population/*.yaml`` config over the readers; ``coverage`` checks that
+``load`` looks a ``conf/population/*.yaml`` config's kind up in ``registry``, where each reader
+module registers the kinds it reads (a new reader is one module); ``coverage`` checks that
 the map covers the optimiser's search box with a margin to spare, or the optimiser's best answer
 is to fly round the edge of the map where nobody lives (MODEL.md section 10). A raster's extent
 is the runway-frame bounding box of its outer corners; for a heading that is not a multiple of
