@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import ast
+import json
 import os
 import subprocess
 import sys
@@ -48,6 +49,51 @@ def test_no_room_reaches_back_up_the_chain():
     assert not wrong, wrong
 
 
+def _module_imports(path: Path, name: str, modules: set[str]) -> set[str]:
+    """The jaxarrival modules ``name`` imports anywhere in its file, except in a module-level
+    ``__getattr__`` (an old name's lazy path) and except its own parent packages (a submodule
+    importing a sibling through its package, ``from jaxarrival.model import fuel``)."""
+    skip = set()
+    tree = ast.parse(path.read_text())
+    for node in tree.body:
+        if isinstance(node, ast.FunctionDef) and node.name == "__getattr__":
+            skip.update(id(n) for n in ast.walk(node))
+    parents = {name.rsplit(".", k)[0] for k in range(1, name.count(".") + 1)}
+    out = set()
+    for node in ast.walk(tree):
+        if id(node) in skip:
+            continue
+        if isinstance(node, ast.Import):
+            found = {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            found = {node.module} | {f"{node.module}.{a.name}" for a in node.names}
+        else:
+            continue
+        out.update(m for m in found if m in modules and m != name and m not in parents)
+    return out
+
+
+def test_no_import_cycles():
+    paths = {".".join(p.relative_to(PACKAGE.parent).with_suffix("").parts).removesuffix(".__init__"): p
+             for p in PACKAGE.rglob("*.py")}
+    graph = {m: _module_imports(p, m, set(paths)) for m, p in paths.items()}
+    cycles = []
+
+    def visit(module: str, chain: list[str], done: set[str]) -> None:
+        for dep in sorted(graph[module]):
+            if dep in chain:
+                cycles.append(" -> ".join(chain[chain.index(dep):] + [dep]))
+            elif dep not in done:
+                visit(dep, chain + [dep], done)
+        done.add(module)
+
+    done: set[str] = set()
+    for module in sorted(graph):
+        if module not in done:
+            visit(module, [module], done)
+    assert not cycles, cycles
+
+
 def test_every_module_is_in_a_room():
     top = {p.stem for p in PACKAGE.glob("*.py")} - {"__init__"}
     assert top <= set(ORDER) | LEAVES | {"optimize"}, top  # optimize: python -m jaxarrival.optimize
@@ -79,3 +125,36 @@ def test_importing_jax_first(code, warns):
     assert int(res.stdout.split()[-1]) == (1 if warns else 2)
     said = [line for line in res.stderr.splitlines() if "xla_force_host_platform_device_count=2" in line]
     assert len(said) == (1 if warns else 0), res.stderr
+
+
+@pytest.mark.parametrize("before", [None, "", "--xla_cpu_enable_fast_math=false",
+                                    "  --xla_force_host_platform_device_count=3  "])
+def test_restore_xla_flags(before):
+    """``import jaxarrival`` records what it changed in XLA_FLAGS, and the undo restores it exactly."""
+    code = ("import json, os, jaxarrival\n"
+            "after = os.environ.get('XLA_FLAGS')\n"
+            "jaxarrival.restore_xla_flags()\n"
+            "print(json.dumps([jaxarrival.XLA_FLAGS_BEFORE, list(jaxarrival.XLA_FLAGS_ADDED), after,"
+            " os.environ.get('XLA_FLAGS')]))")
+    env = {"JAXARRIVAL_CPU_DEVICES": "2", "JAXARRIVAL_CPU_VECTOR_WIDTH": "256"}
+    if before is not None:
+        env["XLA_FLAGS"] = before
+    res = _python(code, **env)
+    assert res.returncode == 0, res.stderr
+    recorded, added, after, restored = json.loads(res.stdout)
+    assert recorded == before
+    assert restored == before  # unset stays unset, spaces and all
+    want = [f for f in ("--xla_force_host_platform_device_count=2", "--xla_cpu_prefer_vector_width=256")
+            if f.split("=")[0] not in (before or "")]
+    assert added == want
+    assert after == " ".join([before or ""] + want).strip()
+
+
+def test_restore_xla_flags_before_jax_starts():
+    """Undone before the first computation, JAX starts on the one CPU device XLA shows by default."""
+    res = _python("import jaxarrival, jax; jaxarrival.restore_xla_flags(); print(len(jax.devices()))",
+                  JAXARRIVAL_CPU_DEVICES="2")
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.split()[-1] == "1"
+    res = _python("import jaxarrival, jax; print(len(jax.devices()))", JAXARRIVAL_CPU_DEVICES="2")
+    assert res.stdout.split()[-1] == "2", res.stderr

@@ -48,6 +48,7 @@ class AircraftBaseCfg:
     openap_type: Optional[str] = None  # openap type of the fuel model (null: no fuel model / the ANP map)
     openap_engine: Optional[str] = None
     brings_approach_speed: ClassVar[bool] = False  # scenario.final.v_kt may be null: the kind's own
+    has_lift_curve: ClassVar[bool] = True  # False: the model's alpha is C_L (no lift curve, ANP)
 
 
 @dataclass

@@ -27,7 +27,7 @@ from jaxarrival.model.dynamics import (
 )
 from jaxarrival.model.aircraft import corrected_thrust_per_engine_lbf
 from jaxarrival.model.fuel import fuel_burnt_kg, fuel_flow_kg_s
-from jaxarrival.model.noise import make_segments
+from jaxarrival.model.noise import NPDThrust, make_segments
 from jaxarrival.units import KT_TO_MS, LBF_TO_N
 
 
@@ -76,7 +76,7 @@ def npd_segments_corrected(seg, st, model):
         st.thrust_n, st.h_m, model.aircraft.engines, model.atmosphere, LBF_TO_N))
 
 
-NPD_THRUST = {"plain": npd_segments_plain, "corrected": npd_segments_corrected}
+NPD_THRUST = {NPDThrust.PLAIN: npd_segments_plain, NPDThrust.CORRECTED: npd_segments_corrected}
 """``aircraft.npd_thrust``: the thrust the NPD table is entered with, chosen when a kernel is built."""
 
 

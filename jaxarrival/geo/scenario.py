@@ -12,7 +12,7 @@ from typing import Any, NamedTuple, Optional
 
 from jaxarrival.errors import InputError, require
 from jaxarrival.geo.approach import glide_slope_intercept_x_m
-from jaxarrival.geo.frame import runway_frame_from_config
+from jaxarrival.geo.runway import runway_frame_from_config
 from jaxarrival.parsing import is_finite_number
 from jaxarrival.units import FT_TO_M, NM_TO_M
 

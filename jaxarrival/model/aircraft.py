@@ -3,17 +3,19 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from fractions import Fraction
 from typing import List, NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from omegaconf import MISSING
 
+from jaxarrival.config.schemas import AircraftBaseCfg, FlapConfigurationCfg
 from jaxarrival.errors import require
 from jaxarrival.parsing import is_finite_number
-from jaxarrival.config.schemas import AircraftBaseCfg, FlapConfigurationCfg
 from jaxarrival.registry import register_kind
-from jaxarrival.units import FT_TO_M
+from jaxarrival.units import FT_TO_M, KT_TO_MS, LBF_TO_N
 
 
 class Aircraft(NamedTuple):
@@ -108,10 +110,6 @@ def node_configuration(nodes: int, v_initial_kt: float, v_final_kt: float, v_min
     Returns:
         (K,) int32 NumPy array.
     """
-    from fractions import Fraction
-
-    import numpy as np
-
     vi, vf = Fraction(v_initial_kt), Fraction(v_final_kt)
     bounds = [Fraction(v) for v in v_min_kt]
     out = np.empty(nodes, dtype=np.int32)
@@ -188,4 +186,33 @@ def check_table_aircraft(ac, cfg) -> None:
             confs[-1].v_min_kt, f"must cover scenario.final.v_kt = {sc.final.v_kt}")
 
 
-register_kind("aircraft", "table", AircraftCfg, check=check_table_aircraft)
+def build_table_aircraft(ac, ini, fin, at, nz):
+    """The aircraft of conf/aircraft/<table>.yaml (the paper's): its configurations as given.
+
+    Returns:
+        (Aircraft, NPD table dict, final speed kt, each configuration's lower speed kt, the
+        configurations' names, the (key, value) pairs result.json reports of the aircraft).
+    """
+    confs = list(ac.configurations)
+    aircraft = Aircraft(
+        mass_kg=float(ac.mass_kg),
+        wing_area_m2=float(ac.wing_area_m2),
+        engines=float(ac.engines),
+        thrust_per_engine_min_n=float(ac.thrust_per_engine_min_lbf) * LBF_TO_N,
+        thrust_per_engine_max_n=float(ac.thrust_per_engine_max_lbf) * LBF_TO_N,
+        v_min_ms=np.array([c.v_min_kt for c in confs], dtype=np.float64) * KT_TO_MS,
+        cl_slope_per_deg=np.array([c.cl_slope_per_deg for c in confs], dtype=np.float64),
+        cl_offset=np.array([c.cl_offset for c in confs], dtype=np.float64),
+        alpha_min_deg=np.array([c.alpha_min_deg for c in confs], dtype=np.float64),
+        alpha_max_deg=np.array([c.alpha_max_deg for c in confs], dtype=np.float64),
+        cd=np.array([list(c.cd) for c in confs], dtype=np.float64),
+    )
+    npd = {k: getattr(nz.npd, k) for k in ("thrusts_lbf", "distances_ft", "sel_db", "lamax_db")}
+    info = [("name", ac.name), ("kind", "table"), ("npd_thrust", getattr(ac, "npd_thrust", "plain")),
+            ("openap_type", getattr(ac, "openap_type", None)),
+            ("openap_engine", getattr(ac, "openap_engine", None))]
+    return (aircraft, npd, float(fin.v_kt), [float(c.v_min_kt) for c in confs],
+            [c.name for c in confs], info)
+
+
+register_kind("aircraft", "table", AircraftCfg, check=check_table_aircraft, build=build_table_aircraft)

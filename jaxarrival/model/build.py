@@ -22,8 +22,9 @@ from jaxarrival.model.atmosphere import Atmosphere
 from jaxarrival.model.cost import CostOptions, DoseResponse
 from jaxarrival.model.dynamics import Constraints, Scenario
 from jaxarrival.model.fuel import FuelParams, openap_fuel_params
-from jaxarrival.model.noise import NoiseOptions, NoiseParams, NPDTable
-from jaxarrival.units import FT_TO_M, KT_TO_MS, LBF_TO_N
+from jaxarrival.model.noise import NoiseOptions, NoiseParams, NPDTable, NPDThrust, npd_thrust_kind
+from jaxarrival.registry import lookup
+from jaxarrival.units import FT_TO_M, KT_TO_MS
 
 
 log = logging.getLogger("jaxarrival.model")
@@ -55,11 +56,15 @@ class Model:
     v_final_kt: float
     feasibility_tolerance: float = 1e-9
     frame: Any = None  # jaxarrival.geo.RunwayFrame of a runway scenario; None: runway-frame only
-    npd_thrust: str = "plain"          # NPD entered with F_n ("plain") or F_n/delta ("corrected")
+    npd_thrust: NPDThrust = NPDThrust.PLAIN  # NPD entered with F_n (plain) or F_n/delta (corrected)
     has_alpha: bool = True             # False: an ANP type (no lift curve; the alpha kind is C_L/C_L,max)
     fuel: FuelParams | None = None     # openap's fuel model; None: fuel not available
     fuel_note: str | None = None       # why fuel is not available
     aircraft_info: tuple = ()          # (key, value) pairs: what the aircraft came from (result.json)
+
+    def __post_init__(self):
+        # the config's string becomes its enum once, here; the kernel branches on the member
+        object.__setattr__(self, "npd_thrust", npd_thrust_kind(self.npd_thrust))
 
     def cast(self, dtype) -> "Model":
         """The same model with every numeric leaf as a ``dtype`` array (for float32 or float64 kernels)."""
@@ -105,10 +110,8 @@ def build_model(cfg) -> Model:
     ac, sc, at, co = cfg.aircraft, cfg.scenario, cfg.atmosphere, cfg.constraints
     nz, dr, box = cfg.noise, cfg.dose_response, cfg.parameterization.box
     ini, fin, frame = scenario_end_points(sc)
-    if getattr(ac, "kind", "table") == "anp":
-        built = _anp_aircraft(ac, ini, fin, at)
-    else:
-        built = _table_aircraft(ac, fin, nz)
+    kind = lookup("aircraft", getattr(ac, "kind", "table"))
+    built = kind.build(ac, ini, fin, at, nz)
     aircraft, npd, v_final_kt, v_min_kt, names, info = built
     fuel, fuel_note = _fuel_model(ac, dict(info).get("openap_type"), dict(info).get("openap_engine"),
                                   dict(info).get("anp_id"))
@@ -175,77 +178,11 @@ def build_model(cfg) -> Model:
         v_final_kt=float(v_final_kt),
         feasibility_tolerance=float(co.feasibility_tolerance),
         npd_thrust=str(getattr(ac, "npd_thrust", "plain")),
-        has_alpha=getattr(ac, "kind", "table") != "anp",
+        has_alpha=kind.schema.has_lift_curve,
         fuel=fuel, fuel_note=fuel_note,
         aircraft_info=tuple(info),
         frame=frame,
     )
-
-
-def _table_aircraft(ac, fin, nz):
-    """The aircraft of conf/aircraft/<table>.yaml (the paper's): its configurations as given."""
-    confs = list(ac.configurations)
-    aircraft = Aircraft(
-        mass_kg=float(ac.mass_kg),
-        wing_area_m2=float(ac.wing_area_m2),
-        engines=float(ac.engines),
-        thrust_per_engine_min_n=float(ac.thrust_per_engine_min_lbf) * LBF_TO_N,
-        thrust_per_engine_max_n=float(ac.thrust_per_engine_max_lbf) * LBF_TO_N,
-        v_min_ms=np.array([c.v_min_kt for c in confs], dtype=np.float64) * KT_TO_MS,
-        cl_slope_per_deg=np.array([c.cl_slope_per_deg for c in confs], dtype=np.float64),
-        cl_offset=np.array([c.cl_offset for c in confs], dtype=np.float64),
-        alpha_min_deg=np.array([c.alpha_min_deg for c in confs], dtype=np.float64),
-        alpha_max_deg=np.array([c.alpha_max_deg for c in confs], dtype=np.float64),
-        cd=np.array([list(c.cd) for c in confs], dtype=np.float64),
-    )
-    npd = {k: getattr(nz.npd, k) for k in ("thrusts_lbf", "distances_ft", "sel_db", "lamax_db")}
-    info = [("name", ac.name), ("kind", "table"), ("npd_thrust", getattr(ac, "npd_thrust", "plain")),
-            ("openap_type", getattr(ac, "openap_type", None)),
-            ("openap_engine", getattr(ac, "openap_engine", None))]
-    return (aircraft, npd, float(fin.v_kt), [float(c.v_min_kt) for c in confs],
-            [c.name for c in confs], info)
-
-
-def _anp_aircraft(ac, ini, fin, at):
-    """An ANP jet (``aircraft=anp``): :func:`jaxarrival.model.anp.resolve` in the model's SI form.
-
-    The ANP has no lift curve: C_L = 1 (alpha + 2) - 2, i.e. the model's "alpha" is C_L itself,
-    bounded by [0, C_L,max] of each configuration, so the alpha constraint is the lift limit
-    (docs/ANP_MODEL.md section 3); the reports leave alpha_deg empty.
-    """
-    from jaxarrival.model import anp
-
-    r = anp.resolve(ac, float(ini.v_kt), float(fin.h_ft),
-                    None if fin.v_kt is None else float(fin.v_kt),
-                    float(at.rho0_kg_m3), float(at.g_m_s2), KT_TO_MS,
-                    temperature_sl_c=float(at.temperature_sl_c),
-                    temperature_lapse_c_per_ft=float(at.temperature_lapse_c_per_ft))
-    confs = list(r.configurations)
-    # keep the configurations down to the one the final speed flies in
-    last = next((i for i, c in enumerate(confs) if c.v_min_kt < r.final_v_kt), len(confs) - 1)
-    confs = confs[:last + 1]
-    confs[-1] = dataclasses.replace(confs[-1], v_min_kt=min(confs[-1].v_min_kt, r.final_v_kt))
-    n = len(confs)
-    aircraft = Aircraft(
-        mass_kg=float(r.mass_kg), wing_area_m2=float(r.wing_area_m2), engines=float(r.anp.engines),
-        thrust_per_engine_min_n=r.idle_thrust_per_engine_lbf * LBF_TO_N,
-        thrust_per_engine_max_n=float(r.thrust_max_coeffs[0]) * LBF_TO_N,  # static E; the rating rules
-        v_min_ms=np.array([c.v_min_kt for c in confs], dtype=np.float64) * KT_TO_MS,
-        cl_slope_per_deg=np.ones(n), cl_offset=np.full(n, -2.0),
-        alpha_min_deg=np.zeros(n), alpha_max_deg=np.array([c.cl_max for c in confs]),
-        cd=np.array([list(c.cd) for c in confs], dtype=np.float64),
-        thrust_max_coeffs=np.array(r.thrust_max_coeffs, dtype=np.float64),
-        thrust_idle_coeffs=(None if r.thrust_idle_coeffs is None
-                            else np.array(r.thrust_idle_coeffs, dtype=np.float64)),
-    )
-    info = [("name", r.name), ("kind", "anp"), ("npd_thrust", ac.npd_thrust),
-            ("mass_kg", r.mass_kg), ("wing_area_m2", r.wing_area_m2),
-            ("configurations", [dict(name=c.name, v_max_kt=c.v_max_kt, v_min_kt=c.v_min_kt,
-                                     cd=list(c.cd), cl_max=c.cl_max, drag=c.drag_source,
-                                     lift_limit=c.lift_limit_source) for c in confs])]
-    info += sorted(r.sources.items())
-    return (aircraft, r.npd, r.final_v_kt, [c.v_min_kt for c in confs], [c.name for c in confs],
-            info)
 
 
 def _fuel_model(ac, openap_type, openap_engine, anp_id):

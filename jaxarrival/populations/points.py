@@ -8,7 +8,14 @@ import os
 import numpy as np
 
 from jaxarrival.errors import InputError
-from jaxarrival.populations.base import Population, _check_total, _finite_fields, _read_text
+from jaxarrival.populations.base import Population, check_total, finite_fields, read_text
+from jaxarrival.populations.registry import (
+    PopulationRequest,
+    register_reader,
+    reject_crs,
+    reject_runway,
+    require_path,
+)
 
 CSV_COLUMNS: tuple[str, ...] = ("x_m", "y_m", "residents")
 """The header a CSV of observers must have (any order, no other columns)."""
@@ -39,7 +46,7 @@ def read_csv(path: str | os.PathLike) -> Population:
             file, and the line and column where there is one.
     """
     shown = os.fspath(path)
-    text = _read_text(path, "population CSV")
+    text = read_text(path, "population CSV")
     if text.strip() == "":
         raise InputError(f"{shown}: empty file (expected a header {','.join(CSV_COLUMNS)})")
     reader = csv.reader(text.splitlines())
@@ -72,7 +79,7 @@ def read_csv(path: str | os.PathLike) -> Population:
             raise InputError(
                 f"{shown} line {line}: expected {len(header)} fields ({','.join(header)}), got {len(fields)}"
             )
-        values = _finite_fields(fields, columns, CSV_COLUMNS, shown, line)
+        values = finite_fields(fields, columns, CSV_COLUMNS, shown, line)
         if values[2] < 0.0:
             raise InputError(f"{shown} line {line}, column residents: {values[2]!r} is negative")
         rows.append((values[0], values[1], values[2]))
@@ -80,7 +87,7 @@ def read_csv(path: str | os.PathLike) -> Population:
         raise InputError(f"{shown}: no observers (only a header)")
     data = np.asarray(rows, dtype=np.float64)  # (N, 3): x_m, y_m, residents
     x_m, y_m, residents = data[:, 0].copy(), data[:, 1].copy(), data[:, 2].copy()
-    _check_total(residents, shown)
+    check_total(residents, shown)
     return Population(
         x_m=x_m,
         y_m=y_m,
@@ -89,3 +96,14 @@ def read_csv(path: str | os.PathLike) -> Population:
         name=shown,
         grid_shape=None,
     )
+
+
+def _read_config(req: PopulationRequest) -> Population:
+    """``kind: csv``: the runway-frame observer CSV at ``path``."""
+    reject_runway(req)
+    path = require_path(req)
+    reject_crs(req)
+    return read_csv(path)
+
+
+register_reader("csv", _read_config, ("path",))
