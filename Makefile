@@ -1,5 +1,6 @@
 # make test:  create .venv if needed, install the project, run the whole test suite (CI).
 # make check: the fast tier (no end-to-end runs, notebooks or wheel build): under 90 s.
+# make docs: build the documentation site into build/site (strict, offline).
 # make run:  create .venv if needed, install, run the default optimisation (baseline population;
 #            results and figures under outputs/).
 PYTHON ?= python3
@@ -7,7 +8,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: test check run bench install clean
+.PHONY: test check run bench docs install clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -24,6 +25,11 @@ install: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -q -n 2 -m "not isolated"
 	$(PY) -m pytest -q -s -m isolated
+	$(MAKE) docs
+
+# The documentation site (mkdocs.yml), built offline and strictly: any warning fails.
+docs: $(STAMP)
+	$(PY) -m mkdocs build --strict --site-dir build/site
 
 check: $(STAMP)
 	$(PY) -m pytest -q -n 2 -m "not slow"

@@ -140,7 +140,7 @@ def npd_tables(npd_id: str, op_mode: str = "A") -> dict:
     """The SEL and LAmax NPD tables of one NPD_ID and operation (A approach, D departure).
 
     Returns:
-        {"thrusts_lbf": [R], "distances_ft": [10], "sel_db": [R][10], "lamax_db": [R][10]} with
+        {"thrusts_lbf": [R], "distances_ft": [10], "sel_db": [R x 10], "lamax_db": [R x 10]} with
         the power settings increasing (ANP power parameter, lb).
 
     Raises:
