@@ -88,6 +88,7 @@ nav:
       - Pareto fronts: howto/pareto.md
       - Sweeps and clusters: howto/sweeps.md
       - Resume, interrupts and errors: howto/resume.md
+      - Adding a strategy, aircraft kind or objective: howto/extend.md
   - Reference:
       - Configuration: reference/config.md
       - API:

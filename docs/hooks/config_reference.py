@@ -31,36 +31,17 @@ ROOT_GROUP = ""  # the primary configs conf/config.yaml and conf/evaluate.yaml
 
 
 # ---------------------------------------------------------------------------------------------
-# Where the schemas come from (switch to jaxarrival.config.schemas() here, and only here)
+# Where the schemas come from
 
 
 def schema_table() -> list[tuple[str, str, type]]:
-    """Every (group, option_or_kind, schema dataclass) the configuration knows.
-
-    ``jaxarrival.config.schemas()`` provides these triples once the configuration package has
-    it; until then they are read from today's module (:func:`_schemas_from_module`). ``group`` is
-    a folder of ``jaxarrival/conf`` ("aircraft", "hydra/launcher", "" for the primary configs);
-    ``option_or_kind`` is the name of a YAML file of that folder, the value of the option's
-    ``kind`` or ``strategy`` key, or "*" for a schema that serves every option of the group.
-    """
+    """Every (group, option_or_kind, schema dataclass) the configuration knows:
+    :func:`jaxarrival.config.schemas` (the primary configs under group "", then every registered
+    kind of each kind group). A group without kinds takes the schema its field of the primary
+    config has."""
     import jaxarrival.config as config
 
-    if hasattr(config, "schemas"):
-        return [(str(g), str(o), s) for g, o, s in config.schemas()]
-    return _schemas_from_module(config)
-
-
-def _schemas_from_module(config) -> list[tuple[str, str, type]]:
-    """The triples of :func:`schema_table` from the dataclasses of the single-module config."""
-    out = [(ROOT_GROUP, "config", config.OptimizeConfig), (ROOT_GROUP, "evaluate", config.EvaluateConfig)]
-    kinds = {"aircraft": getattr(config, "AIRCRAFT_SCHEMAS", {}),
-             "optimizer": getattr(config, "STRATEGY_SCHEMAS", {})}
-    for f in dataclasses.fields(config.OptimizeConfig):
-        if f.name in kinds and kinds[f.name]:
-            out += [(f.name, kind, schema) for kind, schema in kinds[f.name].items()]
-        elif f.default_factory is not dataclasses.MISSING and dataclasses.is_dataclass(f.default_factory):
-            out.append((f.name, "*", f.default_factory))
-    return out
+    return [(str(g), str(o), s) for g, o, s in config.schemas()]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -264,9 +245,9 @@ def _schema_for(group: str, option: str, data: dict, table) -> type | None:
     if len(here) == 1:
         return here[0][1]
     root = dict((o, s) for g, o, s in table if g == ROOT_GROUP).get("config")
-    for f in dataclasses.fields(root) if root is not None and kind is None else ():
+    for f in dataclasses.fields(root) if root is not None else ():
         if f.name == group and f.default_factory is not dataclasses.MISSING:
-            made = f.default_factory()   # no kind given: the kind the primary schema defaults to
+            made = f.default_factory()   # a group without registered kinds: its schema in the primary config
             return type(made) if dataclasses.is_dataclass(made) else None
     return None
 
