@@ -1,6 +1,6 @@
 """Unit conversions used at the edges (configuration, NPD tables, reports); SI inside.
 
-MODEL.md: 1 kt = 0.514444 m/s, 1 ft = 0.3048 m, 1 lbf = 4.448222 N.
+docs/model.md: 1 kt = 0.514444 m/s, 1 ft = 0.3048 m, 1 lbf = 4.448222 N.
 """
 
 KT_TO_MS = 0.514444

@@ -4,7 +4,7 @@ One trajectory at a time, written the way a researcher would write it: plain Num
 over nodes, segments and observers (one (observers x segments) array per trajectory), exact
 ``np.arctan``/``np.arctan2``/``np.sin``... everywhere. It imports nothing from ``jaxarrival``: it
 is the speed baseline of the benchmark and the independent cross-check of the JAX package in the
-tests. The specification is ``shared/MODEL.md`` sections 1-9; the numbers come from ``conf/``.
+tests. The specification is ``docs/model.md`` sections 1-9; the numbers come from ``conf/``.
 
 API::
 
@@ -16,7 +16,7 @@ API::
 Run as a script it times one evaluation (K = 201, 1 728 observers on the uniform 36 x 48 grid of
 3 000 residents) and prints the straight-line order-6 trajectory's summary.
 
-Choices where MODEL.md leaves room (and why)
+Choices where docs/model.md leaves room (and why)
 ---------------------------------------------
 1. Flap configuration. It is chosen from the indicated airspeed in knots computed directly as
    ``V_kt = V_i_kt - (V_i_kt - V_f_kt) tau`` (identical to ``V_I / 0.514444`` mathematically), so
@@ -32,11 +32,11 @@ Choices where MODEL.md leaves room (and why)
    side s = sign(cross(u_h, O - P1)) (z-component, with O and P1 taken horizontally; +1 left,
    -1 right, 0 exactly on the track line). A vertical segment has no ground track: u_h is 0/0,
    the levels become NaN and the trajectory is reported infeasible with max_violation = +inf
-   (MODEL.md's "not finite" rule); the same holds for a node with x' = y' = 0 (heading undefined).
+   (docs/model.md's "not finite" rule); the same holds for a node with x' = y' = 0 (heading undefined).
 5. Depression angle. phi = max(phi_C - s mu_seg, 0) is not clipped above: for an observer on the
    outside of a bank it may exceed 90 deg, and Delta_I is evaluated at that angle as written.
    phi_C uses the elevation z_C of the foot point C on the extended line (may be negative);
-   beta uses max(z_S, 0) of the nearest point S of the segment, as MODEL.md says.
+   beta uses max(z_S, 0) of the nearest point S of the segment, as docs/model.md says.
 6. Boundaries: Gamma(ell) uses the exponential form for ell <= 914 m (inclusive) and 1 beyond;
    Lambda(beta) uses the formula for beta <= 50 deg (inclusive) and 0 beyond; atan2(0, 0) = 0.
 7. NPD interpolation. Bilinear: linear in thrust (lbf) and linear in log10(distance in ft)
@@ -154,7 +154,7 @@ def _bernstein(n: int, tau: np.ndarray) -> np.ndarray:
 
 
 def bernstein_curve(control_points: np.ndarray, tau: np.ndarray):
-    """Value, first and second tau-derivative of the Bernstein curve (MODEL.md section 2).
+    """Value, first and second tau-derivative of the Bernstein curve (docs/model.md section 2).
 
     Args:
         control_points: (3, n+1) metres.
@@ -173,7 +173,7 @@ def bernstein_curve(control_points: np.ndarray, tau: np.ndarray):
 
 # ----------------------------------------------------------------------------- inverse dynamics
 def inverse_dynamics(control_points_m: np.ndarray, cfg: dict, nodes: int = 201) -> dict:
-    """Node histories from the control points (MODEL.md sections 3-6)."""
+    """Node histories from the control points (docs/model.md sections 3-6)."""
     ac, atm, sc, con = cfg["aircraft"], cfg["atmosphere"], cfg["scenario"], cfg["constraints"]
     m, S, g, rho0 = ac["mass_kg"], ac["wing_area_m2"], atm["g_m_s2"], atm["rho0_kg_m3"]
 
@@ -285,7 +285,7 @@ def npd_level(table_db, thrusts_lbf, distances_ft, thrust_lbf, distance_m) -> np
 
 
 def noise_levels(hist: dict, observers: np.ndarray, cfg: dict):
-    """Outdoor SEL and L_max at each observer (MODEL.md sections 7-8, Doc 29 segment method).
+    """Outdoor SEL and L_max at each observer (docs/model.md sections 7-8, Doc 29 segment method).
 
     Args:
         hist: node histories from ``inverse_dynamics``.
@@ -371,7 +371,7 @@ def noise_levels(hist: dict, observers: np.ndarray, cfg: dict):
 
 # ----------------------------------------------------------------------------- cost
 def percent_awakened(sel_db: np.ndarray, cfg: dict) -> np.ndarray:
-    """Percent awakened from the outdoor SEL (MODEL.md section 9; paper eqs. 7-8)."""
+    """Percent awakened from the outdoor SEL (docs/model.md section 9; paper eqs. 7-8)."""
     dr = cfg["dose_response"]
     sel_in = np.asarray(sel_db) - cfg["noise"]["indoor_reduction_db"]
     if dr["kind"] == "fican1997":

@@ -23,7 +23,7 @@ from jaxarrival.io.atomic import atomic_write_bytes, atomic_write_text
 from jaxarrival.errors import InputError
 from jaxarrival.io.rundir import read_result
 
-# The paper's results (its section V; MODEL.md section 12), on its own lost grids.
+# The paper's results (its section V; docs/model.md section 12), on its own lost grids.
 PAPER = {
     "baseline": {"awakenings": 6347.0, "flight_time_s": 398.4},
     "case1": {"awakenings": 4799.0, "flight_time_s": 487.8},

@@ -1,6 +1,6 @@
 """Geography: the runway frame as a local projection, runways from OurAirports, exports.
 
-* ``frame``: :class:`RunwayFrame`, the runway frame of MODEL.md section 1 (origin at the
+* ``frame``: :class:`RunwayFrame`, the runway frame of docs/model.md section 1 (origin at the
   threshold, x in the landing direction, y to the left) as an azimuthal equidistant projection
   centred at the threshold (pyproj), turned so that +x is the runway's true course; any
   coordinate system <-> the frame.

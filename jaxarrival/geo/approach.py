@@ -4,7 +4,7 @@ The final point is where the glide path, a straight line at the glide-path angle
 threshold crossing height over the threshold (ICAO Annex 10 Vol. I 3.1.5: the ILS reference
 datum, 15 m / 50 ft), reaches the intercept height: on the extended centreline at
 x = -(H_intercept - TCH) / tan(glide path), y = 0, h = H_intercept above the threshold. With
-3 deg, 50 ft and 2 000 ft that is 11 341 m, the paper's final point (MODEL.md section 1).
+3 deg, 50 ft and 2 000 ft that is 11 341 m, the paper's final point (docs/model.md section 1).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The runway frame as a local map projection (pyproj): any coordinate system <-> x, y metres.
 
-MODEL.md section 1: origin at the runway threshold, x along the runway in the landing
+docs/model.md section 1: origin at the runway threshold, x along the runway in the landing
 direction (an arrival flies from x < 0 toward x = 0), y to the left, h up. Here that frame is
 PROJ's azimuthal equidistant projection centred at the threshold on the WGS 84 ellipsoid
 (``+proj=aeqd +lat_0 +lon_0``), whose easting E and northing N are turned by the runway's true

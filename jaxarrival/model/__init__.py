@@ -1,4 +1,4 @@
-"""The model of the paper (MODEL.md): Bernstein paths, ISA atmosphere, the aircraft and its flap
+"""The model of the paper (docs/model.md): Bernstein paths, ISA atmosphere, the aircraft and its flap
 configurations, inverse dynamics, Doc 29 noise, FICAN/ANSI awakenings, feasibility.
 
 ``build`` turns the typed configuration into the :class:`Model` bundle the kernels take.

@@ -1,4 +1,4 @@
-"""ISA speed conversion and density, no wind (paper eqs. 3-4, MODEL.md section 3)."""
+"""ISA speed conversion and density, no wind (paper eqs. 3-4, docs/model.md section 3)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Bernstein basis matrices for the state parameterization (paper eqs. 13-17, MODEL.md section 2).
+"""Bernstein basis matrices for the state parameterization (paper eqs. 13-17, docs/model.md section 2).
 
 A coordinate of order n is r(tau) = sum_i P_i b_{i,n}(tau), b_{i,n}(tau) = C(n, i) tau^i (1-tau)^(n-i).
 The derivatives come from the differences of the control points:

@@ -1,4 +1,4 @@
-"""Sleep disturbance: dose-response curves and the number of awakenings (MODEL.md section 9)."""
+"""Sleep disturbance: dose-response curves and the number of awakenings (docs/model.md section 9)."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """Inverse dynamics: from the Bernstein path to every state and control at the nodes.
 
-MODEL.md section 4 (paper eqs. 3-4, 16, 24). Nothing is integrated in time: each quantity is an
+docs/model.md section 4 (paper eqs. 3-4, 16, 24). Nothing is integrated in time: each quantity is an
 explicit function of the control points. Pure functions of arrays; ``jit``/``vmap`` friendly.
 """
 
@@ -38,7 +38,7 @@ class Constraints(NamedTuple):
     gamma_min_rad: float
     gamma_max_rad: float
     flight_time_max_s: float  # +inf when off
-    # established on the final approach course at the end point (MODEL.md section 6; off: inf)
+    # established on the final approach course at the end point (docs/model.md section 6; off: inf)
     established_heading_max_rad: float = float("inf")  # |chi_K| bound (the course is chi = 0)
     established_gamma_min_rad: float = float("-inf")   # flight-path angle bounds at the end point
     established_gamma_max_rad: float = float("inf")
@@ -84,7 +84,7 @@ class NodeStates(NamedTuple):
 
 
 class Violations(NamedTuple):
-    """Signed, normalised constraint violations at the nodes (MODEL.md section 6).
+    """Signed, normalised constraint violations at the nodes (docs/model.md section 6).
 
     Each is the distance beyond the nearer bound divided by the width of the range (bank: by its
     limit): positive when violated, negative inside (then it is the margin left), 0 on a bound.
@@ -148,7 +148,7 @@ def node_states(
     aircraft: Aircraft,
     atm: Atmosphere,
 ) -> NodeStates:
-    """Every state and control at the nodes of one trajectory (MODEL.md section 4).
+    """Every state and control at the nodes of one trajectory (docs/model.md section 4).
 
     Args:
         control_points_m: (3, n+1) control points of x, y, h in metres, end points included.
@@ -232,7 +232,7 @@ def violations(
     states: NodeStates, grid: NodeGrid, aircraft: Aircraft, constraints: Constraints,
     atm: Atmosphere | None = None,
 ) -> Violations:
-    """Signed, normalised violation of each constraint at each node (MODEL.md section 6).
+    """Signed, normalised violation of each constraint at each node (docs/model.md section 6).
 
     ``atm`` is needed only by an aircraft with Doc 29 thrust ratings (an ANP type).
     """

@@ -1,4 +1,4 @@
-"""Feasibility: one tolerance, one ranking, one worst violation per kind (MODEL.md section 6).
+"""Feasibility: one tolerance, one ranking, one worst violation per kind (docs/model.md section 6).
 
 Constraint handling by feasibility rules (Deb 2000): a feasible individual (max_violation <= tol)
 beats an infeasible one; two infeasible ones compare by max_violation; two feasible ones by the
@@ -15,7 +15,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-FEASIBILITY_TOLERANCE = 1e-9  # MODEL.md section 6; conf/constraints/default.yaml
+FEASIBILITY_TOLERANCE = 1e-9  # docs/model.md section 6; conf/constraints/default.yaml
 
 
 def clean(a: jax.Array) -> jax.Array:

@@ -1,6 +1,6 @@
 """Populations: maps, observer lists and rasters -> observers (x, y, residents), runway frame.
 
-Three sources of observers (MODEL.md section 10), one module each:
+Three sources of observers (docs/model.md section 10), one module each:
 
 * ``maps``: a text grid, one character per cell, first row northernmost, each symbol standing for
   a number of residents per cell; observers stand at the cell centres. The paper's three maps
@@ -20,7 +20,7 @@ Three sources of observers (MODEL.md section 10), one module each:
 ``load`` looks a ``conf/population/*.yaml`` config's kind up in ``registry``, where each reader
 module registers the kinds it reads (a new reader is one module); ``coverage`` checks that
 the map covers the optimiser's search box with a margin to spare, or the optimiser's best answer
-is to fly round the edge of the map where nobody lives (MODEL.md section 10). A raster's extent
+is to fly round the edge of the map where nobody lives (docs/model.md section 10). A raster's extent
 is the runway-frame bounding box of its outer corners; for a heading that is not a multiple of
 90 deg the raster is a turned rectangle inside that box, so the check cannot see a box corner
 that falls outside the raster: choose a raster that reaches well beyond the search box.

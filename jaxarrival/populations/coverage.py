@@ -1,4 +1,4 @@
-"""Whether the population covers the search box with the configured margin (MODEL.md section 10)."""
+"""Whether the population covers the search box with the configured margin (docs/model.md section 10)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ _SHORTFALL_TOL_M = 1e-6  # below this a shortfall is round-off, not a gap in the
 
 
 class CoverageWarning(UserWarning):
-    """The population does not cover the search box with the configured margin (MODEL.md §10)."""
+    """The population does not cover the search box with the configured margin (docs/model.md §10)."""
 
 
 # --------------------------------------------------------------------------------------------
@@ -24,7 +24,7 @@ class CoverageWarning(UserWarning):
 def coverage_shortfall(pop: Population, box: Mapping[str, float], margin_m: float) -> dict[str, float]:
     """How far the search box reaches beyond the population's extent shrunk by a margin.
 
-    MODEL.md section 10: on a map that does not cover the box with room to spare, the
+    docs/model.md section 10: on a map that does not cover the box with room to spare, the
     optimiser flies round the edge of the map, where nobody lives.
 
     Args:
@@ -83,7 +83,7 @@ def warn_if_box_uncovered(pop: Population, box: Mapping[str, float], margin_m: f
             f"population {pop.name!r} does not cover the search box "
             f"with the {km(float(margin_m))} margin: "
             f"the box reaches {km(distance_m)} beyond it on the {side} side; "
-            "the optimiser may route round the edge of the map (MODEL.md section 10)",
+            "the optimiser may route round the edge of the map (docs/model.md section 10)",
             CoverageWarning,
             stacklevel=2,
         )

@@ -1,4 +1,4 @@
-"""Character maps: one symbol per cell, first row northernmost (MODEL.md section 10); the paper's
+"""Character maps: one symbol per cell, first row northernmost (docs/model.md section 10); the paper's
 three maps ship in ``jaxarrival/data/``."""
 
 from __future__ import annotations
@@ -72,7 +72,7 @@ def read_map_text(
     symbols: Mapping[str, float],
     name: str = "map",
 ) -> Population:
-    """Observers at the cell centres of a text map (MODEL.md section 10).
+    """Observers at the cell centres of a text map (docs/model.md section 10).
 
     One character per cell; the first row is the northernmost (largest y), the first column the
     westernmost (smallest x). Trailing blank lines are ignored; every other row must have the
@@ -186,7 +186,7 @@ def builtin_map(
     cell_dy_m: float = PAPER_MAP_GEOMETRY["cell_dy_m"],
     symbols: Mapping[str, float] | None = None,
 ) -> Population:
-    """One of the paper's population maps, rebuilt (MODEL.md section 10, paper figures 3-5).
+    """One of the paper's population maps, rebuilt (docs/model.md section 10, paper figures 3-5).
 
     Each holds 5 136 000 residents on 36 x 48 cells; ``baseline`` is uniform (3 000 a cell) apart
     from 16 empty cells round the runway, ``case1`` and ``case2`` cut an empty route through it.

@@ -35,7 +35,7 @@ def runway_frame(
     threshold_y_m: float,
     runway_heading_deg: float,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Map coordinates (easting, northing) -> the runway frame of MODEL.md section 1.
+    """Map coordinates (easting, northing) -> the runway frame of docs/model.md section 1.
 
     The runway frame has its origin at the threshold, x along the runway in the landing
     direction (an arriving aircraft flies from x < 0 toward x = 0) and y to the left of it.

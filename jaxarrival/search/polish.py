@@ -6,8 +6,8 @@ is
 
     f(p) = J(p) / J(p0) + penalty * sum_{kinds, nodes} relu(v(p) + margin)^2
 
-with J the awakenings (MODEL.md section 9) and v the signed, normalised violations of every node
-(MODEL.md section 6). The smooth sum of squares replaces the max of the GA (whose gradient only
+with J the awakenings (docs/model.md section 9) and v the signed, normalised violations of every node
+(docs/model.md section 6). The smooth sum of squares replaces the max of the GA (whose gradient only
 sees one node); the margin keeps the iterates slightly inside the constraints, so that the last
 ones are feasible rather than a hair outside. After each Adam step p is clipped back into [0, 1]
 (projected gradient).
@@ -129,7 +129,7 @@ def make_polisher(order: int, nodes: int, observers, model, *, steps: int = 200,
         penalty: weight of the smooth violation against the awakenings relative to J(p0).
         dtype: precision of the differentiated kernel.
         margin: the penalty acts on v + margin (normalised), to stay a little inside.
-        tol: feasibility tolerance for the final check (MODEL.md: 1e-9).
+        tol: feasibility tolerance for the final check (docs/model.md: 1e-9).
         evaluator: a BatchEvaluator to re-check with (default: one built here with ``dtype``).
         devices: devices to shard the R points over (default: every device, as the evaluator).
         observer_tile: observers per tile of the objective and of the evaluator built here.

@@ -19,7 +19,7 @@ def npd_curves(distances_ft, thrusts_lbf, sel_db, lamax_db=None) -> Figure:
     Args:
         distances_ft: (D,) tabulated distances, ft.
         thrusts_lbf: (T,) tabulated thrusts per engine, lbf.
-        sel_db: (T, D) SEL, dB(A) (MODEL.md §8 table).
+        sel_db: (T, D) SEL, dB(A) (docs/model.md §8 table).
         lamax_db: (T, D) L_Amax, dB(A), optional (a second panel).
 
     Returns:

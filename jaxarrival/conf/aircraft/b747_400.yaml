@@ -1,4 +1,4 @@
-# Boeing 747-400 with four PW4056 engines (paper section IV.A, tables 1 and 2; MODEL.md section 5).
+# Boeing 747-400 with four PW4056 engines (paper section IV.A, tables 1 and 2; docs/model.md section 5).
 name: Boeing 747-400 (PW4056)
 mass_kg: 260000.0          # constant over the arrival (paper IV.A)
 wing_area_m2: 511.0        # reference area of the classic 747 simulation model; 541.2 is the published gross area

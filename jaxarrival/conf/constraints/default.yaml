@@ -1,4 +1,4 @@
-# Path and control constraints checked at every node (MODEL.md section 6). Angle-of-attack ranges
+# Path and control constraints checked at every node (docs/model.md section 6). Angle-of-attack ranges
 # belong to the flap configurations and thrust limits to the aircraft (conf/aircraft).
 bank_max_deg: 25.0
 gamma_min_deg: -6.0

@@ -1,4 +1,4 @@
-# ECAC Doc 29 (4th ed., vol. 2) / ICAO Doc 9911 segment method (MODEL.md section 8).
+# ECAC Doc 29 (4th ed., vol. 2) / ICAO Doc 9911 segment method (docs/model.md section 8).
 model: doc29               # doc29: with lateral attenuation and engine installation; simple: without
 scaled_distance: dp        # dp: d_lambda = d_p (the paper's table holds SEL only); doc29: from L_E - L_max
 reference_speed_kt: 160.0  # V_ref of the duration correction (eq. 4-14)

@@ -1,4 +1,4 @@
-# Real-coded genetic algorithm (MODEL.md section 11): tournament selection, variation, polynomial
+# Real-coded genetic algorithm (docs/model.md section 11): tournament selection, variation, polynomial
 # mutation, elitist survival by the feasibility rules; R restarts side by side.
 strategy: ga              # jaxarrival/search/ga.py
 population_size: 48       # individuals per restart

@@ -3,7 +3,7 @@
 # pip install 'jaxarrival[raster]'), told apart by the file's content. Each cell's value is its
 # residents (a count, not a density); every cell with residents becomes one observer at the cell
 # centre, NODATA and zero cells are dropped. The runway threshold and heading turn the cells into
-# the runway frame (MODEL.md section 1: origin at the threshold, x in the landing direction, y to
+# the runway frame (docs/model.md section 1: origin at the threshold, x in the landing direction, y to
 # the left): x = e sin(psi) + n cos(psi), y = -e cos(psi) + n sin(psi), with e, n the cell
 # centre's easting and northing less the threshold's and psi the heading below.
 # A relative path is taken from the working directory.

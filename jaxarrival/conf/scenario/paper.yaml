@@ -1,4 +1,4 @@
-# The paper's arrival (eqs. 22-23; MODEL.md section 1). Runway frame: origin at the threshold,
+# The paper's arrival (eqs. 22-23; docs/model.md section 1). Runway frame: origin at the threshold,
 # x along the runway in the landing direction, y to the left, h up.
 initial:
   x_m: -57869.0

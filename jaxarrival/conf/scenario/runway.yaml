@@ -1,4 +1,4 @@
-# An arrival to a real runway (MODEL.md section 1's frame on the Earth: jaxarrival.geo). The
+# An arrival to a real runway (docs/model.md section 1's frame on the Earth: jaxarrival.geo). The
 # runway frame is an azimuthal equidistant projection centred at the threshold, x along the true
 # course. Give the threshold (latitude_deg, longitude_deg, elevation_ft, heading_true_deg) or a
 # runway end from an OurAirports-format runways.csv (runways_csv, airport, ident); e.g.

@@ -1,6 +1,6 @@
 """ECAC Doc 29 segment method: segment levels, SEL and L_max at every observer.
 
-MODEL.md section 8; equation numbers are Doc 29 4th edition, volume 2. The flight path is cut into
+docs/model.md section 8; equation numbers are Doc 29 4th edition, volume 2. The flight path is cut into
 the K-1 straight segments between consecutive nodes; observers stand on the ground (z = 0).
 
 For segment P1 -> P2 (length lambda, unit vector u, horizontal unit direction u_h) and observer O:
@@ -21,7 +21,7 @@ For segment P1 -> P2 (length lambda, unit vector u, horizontal unit direction u_
 SEL = 10 log10 sum_j 10^(L_seg,j / 10). L_max = max_j L_max(P, d_s) (+ dI - Gamma Lambda), with
 d_s = max(|O - S|, d_min), no duration or fraction correction (eq. 4-9a).
 
-Documented simplifications (as MODEL.md): segment thrust, speed and bank are the node averages;
+Documented simplifications (as docs/model.md): segment thrust, speed and bank are the node averages;
 no impedance adjustment; no atmospheric-absorption adjustment.
 
 Speed: the (observer x segment) pairs dominate the cost of an evaluation. In float32 the kernels

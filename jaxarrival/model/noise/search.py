@@ -168,7 +168,7 @@ def search_pair_energy(col: SearchColumns, ox: jax.Array, oy: jax.Array, params:
                        options: NoiseOptions, breaks: tuple, lm_breaks: tuple) -> jax.Array:
     """Energy 10^(L_seg/10) of every (segment, observer) pair, float32, fused arithmetic only.
 
-    The same model as :func:`segment_sel_energy` (MODEL.md section 8), rearranged:
+    The same model as :func:`segment_sel_energy` (docs/model.md section 8), rearranged:
 
     - geometry in the segment's frame (h along track, n across, z up; u = c h + s z):
       a = h.(O - P1), lat = n.(O - P1), q = a c - z1 s, d_p^2 = lat^2 + (a s + z1 c)^2;

@@ -25,7 +25,7 @@ _ATAN_COEFFS = (
 
 
 class Segments(NamedTuple):
-    """The K-1 straight segments of one trajectory (MODEL.md section 7), shape (S,) each."""
+    """The K-1 straight segments of one trajectory (docs/model.md section 7), shape (S,) each."""
 
     x1: jax.Array
     y1: jax.Array
