@@ -272,7 +272,7 @@ def lock_run_dir(out_dir: Path):
     Raises:
         InputError: another process holds the lock (one line naming the directory).
     """
-    import fcntl  # POSIX only: imported where a lock is taken, so the readers work anywhere
+    import fcntl  # POSIX only: imported where a lock is taken, so rundir imports anywhere
 
     fd = None
     try:

@@ -1,4 +1,4 @@
-"""The strategy interface every search strategy implements (STYLE.md, Strategies).
+"""The strategy interface every search strategy implements.
 
 A strategy is a :class:`Strategy` of pure functions over a NamedTuple state, with explicit keys:
 

@@ -1,4 +1,7 @@
-"""Full-covariance CMA-ES, R independent restarts side by side (STYLE.md, Strategies).
+"""Full-covariance CMA-ES, R independent restarts side by side (:mod:`jaxarrival.search.base`).
+
+(About 560 lines, over the house's 500: a strategy is one module, its operators, state,
+settings and their checks together, so that adding one is one module and one config file.)
 
 The update is Hansen's tutorial (Hansen 2016, "The CMA Evolution Strategy: A Tutorial",
 arXiv:1604.00772, Table 1 and eqs. 38-47) with its default parameters, negative (active) weights

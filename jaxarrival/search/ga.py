@@ -1,5 +1,8 @@
 """Real-coded genetic algorithm over the normalised free control points (docs/model.md section 11).
 
+(About 520 lines, over the house's 500: a strategy is one module, its operators, state,
+settings and their checks together, so that adding one is one module and one config file.)
+
 The paper's method, behind the strategy interface of :mod:`jaxarrival.search.base`
 (``init``/``ask``/``tell`` over a NamedTuple state, explicit keys). One generation is
 

@@ -5,7 +5,7 @@ importing or calling them changes no global matplotlib state (backend, current f
 and needs no display: ``Figure.savefig`` renders PNGs with Agg. Inputs are plain data: dicts of
 numpy arrays (as :mod:`jaxarrival.io.rundir`'s readers return them), the decoded ``result.json``,
 or paths. This room is the last link of the chain config -> model -> evaluator -> strategy ->
-driver -> run directory -> figures (STYLE.md) and reaches back up none of it.
+driver -> run directory -> figures (tests/test_layout.py) and reaches back up none of it.
 
 By subject: ``maps`` (ground track, noise maps, population), ``profiles`` (3-D view and the
 profiles against the constraints), ``convergence`` (progress and restarts), ``curves`` (NPD and
