@@ -13,6 +13,10 @@ straight-line trajectory of order ``parameterization.order`` is evaluated. Witho
 with ``population.path=`` a map text file, or ``population=raster`` with ``population.path=`` a
 census raster, .asc or GeoTIFF, and ``population.threshold_x_m=``, ``population.threshold_y_m=``,
 ``population.runway_heading_deg=``). Bad input: one line on stderr, exit status 2.
+
+One evaluation writes no run directory and sweeps nothing, so this command composes its
+configuration with Hydra's compose API; the optimiser, whose runs are Hydra jobs with output
+directories, sweeps and launchers, is an ``@hydra.main`` app (:mod:`jaxarrival.cli.optimize`).
 """
 
 from __future__ import annotations
