@@ -9,6 +9,7 @@ test modules themselves; this file only provides cheap builders and data.
 from __future__ import annotations
 
 import functools
+import logging
 import os
 import pathlib
 import sys
@@ -140,6 +141,26 @@ def conf_dir() -> pathlib.Path:
 def compose():
     """compose(*overrides) -> the typed, checked config (not cached: for one-off configs)."""
     return compose_typed
+
+
+@pytest.fixture(autouse=True)
+def _no_leftover_log_handlers():
+    """Fail the test after which the root (or hydra) logger holds a handler that is not pytest's.
+
+    Such a handler outlives the test that made it: one bound to that test's captured stdout
+    (Hydra's job logging does this in an in-process run, see tests/test_run_integrity.py
+    NO_HYDRA_LOGGING) writes into a stream pytest has moved on from, in every later test of the
+    process. Removed and closed here, so that one test fails and not the ones after it.
+    """
+    yield
+    leftover = [(logger, h) for logger in (logging.getLogger(), logging.getLogger("hydra"))
+                for h in logger.handlers if not type(h).__module__.startswith("_pytest")]
+    for logger, h in leftover:
+        logger.removeHandler(h)
+        h.close()
+    if leftover:
+        pytest.fail("the test left logging handlers behind: "
+                    + ", ".join(f"{logger.name}: {h!r}" for logger, h in leftover), pytrace=False)
 
 
 # Hypothesis: one fixed profile (no deadline: the first example compiles; derandomized, so a run

@@ -478,22 +478,44 @@ WALL_TIME_KEYS = ("wall_time_s", "search_time_s", "evals_per_s")
 FAULT_SEED = 20261215
 
 
+# Hydra's default logging set-up (hydra/job_logging=default, hydra/hydra_logging=default) is
+# logging.config.dictConfig in this process: it closes every handler made so far, pytest's own
+# included, and leaves on the root logger a StreamHandler bound to sys.stdout as it is at that
+# moment (this test's capture) and a FileHandler into the run directory, both outliving the
+# test. "none" leaves logging alone ("disabled" would disable every logger that exists by then,
+# jaxarrival's too, for the rest of the process).
+NO_HYDRA_LOGGING = ("hydra/job_logging=none", "hydra/hydra_logging=none")
+
+
 def run_main(argv, cwd: Path) -> tuple[int, str]:
-    """``python -m jaxarrival.optimize *argv`` in this process, from ``cwd``: (status, stderr)."""
+    """``python -m jaxarrival.optimize *argv`` in this process, from ``cwd``: (status, stderr).
+
+    Hydra's logging set-up is left out (``NO_HYDRA_LOGGING``), and what the entry point sets for
+    the whole process (the warnings' format, the jax logger's level) is put back afterwards, so
+    that the tests after this one find the process as it was.
+    """
     import contextlib
+    import logging
+    import warnings
 
     from jaxarrival.cli import optimize as cli
 
     err = io.StringIO()
+    jax_logger = logging.getLogger("jax")
+    jax_level = jax_logger.level
     with pytest.MonkeyPatch.context() as mp:
         mp.chdir(cwd)
-        mp.setattr(sys, "argv", ["jaxarrival-optimize", *argv])
-        with contextlib.redirect_stderr(err):
-            try:
-                cli.main()
-                code = 0
-            except SystemExit as ex:
-                code = ex.code
+        mp.setattr(sys, "argv", ["jaxarrival-optimize", *argv, *NO_HYDRA_LOGGING])
+        mp.setattr(warnings, "formatwarning", warnings.formatwarning)
+        try:
+            with contextlib.redirect_stderr(err):
+                try:
+                    cli.main()
+                    code = 0
+                except SystemExit as ex:
+                    code = ex.code
+        finally:
+            jax_logger.setLevel(jax_level)
     return code, err.getvalue()
 
 
