@@ -17,13 +17,10 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
-# The isolated tests (in-process Hydra sweeps and interrupts, tests/test_run_integrity.py) run in
-# a pytest process of their own, without output capture (-s): Hydra's log handlers keep the
-# stream of the test that made them, and under pytest's capture the next test found it closed,
-# which broke capture for every later test of that process.
+# One pytest process on two workers. The tests that share one finished run (xdist_group
+# "finished_run") go to one worker, so that its optimisation runs once (--dist loadgroup).
 test: $(STAMP)
-	$(PY) -m pytest -q -n 2 -m "not isolated"
-	$(PY) -m pytest -q -s -m isolated
+	$(PY) -m pytest -q -n 2 --dist loadgroup
 
 check: $(STAMP)
 	$(PY) -m pytest -q -n 2 -m "not slow"

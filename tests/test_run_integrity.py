@@ -565,7 +565,7 @@ def _same_run(a: Path, b: Path) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.isolated
+@pytest.mark.xdist_group("finished_run")
 def test_sweep_job_in_a_locked_directory_fails_alone(sweep_with_locked_job):
     work, sweep, code, err = sweep_with_locked_job
     locked = (f"run directory {sweep / '0'}: another run is writing into it (locked); wait for it "
@@ -582,7 +582,7 @@ def test_sweep_job_in_a_locked_directory_fails_alone(sweep_with_locked_job):
 
 
 @pytest.mark.slow
-@pytest.mark.isolated
+@pytest.mark.xdist_group("finished_run")
 def test_sigint_mid_search_then_the_printed_command_resumes_bit_identically(finished, tmp_path):
     """SIGINT while a chunk is being checkpointed: the checkpoint is finished, one line with the
     command, status 130; that command, run as printed, gives the uninterrupted run's files."""
@@ -661,7 +661,7 @@ def _readers(run: Path):
 
 
 @pytest.mark.slow
-@pytest.mark.isolated
+@pytest.mark.xdist_group("finished_run")
 def test_fault_injection_every_file_of_a_finished_run(finished, tmp_path):
     """Each file of a finished run cut short or bit-flipped at seeded random places (4 per file):
     its reader returns or refuses in one line naming it; resume refuses in one line with the
@@ -718,7 +718,7 @@ def test_fault_injection_every_file_of_a_finished_run(finished, tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.isolated
+@pytest.mark.xdist_group("finished_run")
 def test_resume_repairs_damaged_output_files(finished, tmp_path):
     """result.json cut short, a bit of trajectory.csv flipped, observers.csv lost, convergence.csv
     emptied: resume rewrites them all, the same as the finished run's."""
