@@ -3,7 +3,8 @@
 jaxarrival must be imported before jax (it asks XLA for one CPU device per core). x64 is enabled
 once for the whole session: the package's kernels take explicit dtypes, so the float32 evaluators
 still run in float32. Expensive compiled evaluators are built in module-scoped fixtures of the
-test modules themselves; this file only provides cheap builders and data.
+test modules themselves; this file provides cheap builders and data, the one finished run that
+the lock and resume tests share, and a check that no test leaves logging handlers behind.
 """
 
 from __future__ import annotations
@@ -143,13 +144,45 @@ def compose():
     return compose_typed
 
 
+# One finished run, made by a small sweep in-process through the Hydra entry point, shared by the
+# lock and resume tests (test_locks_interrupts.py, test_resume.py): session-scoped so that it
+# runs once; those tests are one xdist_group, so that under make test (--dist loadgroup) it runs
+# on one worker only.
+
+@pytest.fixture(scope="session")
+def sweep_with_locked_job(tmp_path_factory):
+    """-m optimizer.seed=0,1 with job 0's directory locked by another process: job 0 fails, job 1
+    finishes (the finished run below)."""
+    from helpers import SMALL, hold_lock, run_main, write_small_grid
+
+    work = tmp_path_factory.mktemp("work")
+    write_small_grid(work / "grid.csv")
+    sweep = work / "multi"
+    (sweep / "0").mkdir(parents=True)
+    holder = hold_lock(sweep / "0")
+    try:
+        code, err = run_main(["-m", *SMALL, "optimizer.seed=0,1", f"hydra.sweep.dir={sweep}",
+                              "hydra.sweep.subdir=${hydra:job.num}"], work)
+    finally:
+        holder.kill()
+        holder.wait()
+    return work, sweep, code, err
+
+
+@pytest.fixture(scope="session")
+def finished(sweep_with_locked_job):
+    work, sweep, _, _ = sweep_with_locked_job
+    assert (sweep / "1" / "result.json").is_file()
+    return work, sweep / "1"
+
+
 @pytest.fixture(autouse=True)
 def _no_leftover_log_handlers():
     """Fail the test after which the root (or hydra) logger holds a handler that is not pytest's.
 
     Such a handler outlives the test that made it: one bound to that test's captured stdout
-    (Hydra's job logging does this in an in-process run, see tests/test_run_integrity.py
-    NO_HYDRA_LOGGING) writes into a stream pytest has moved on from, in every later test of the
+    (Hydra's job logging does this in an in-process run, see NO_HYDRA_LOGGING in
+    tests/helpers.py) writes into a stream pytest has moved on from, in every later test of the
     process. Removed and closed here, so that one test fails and not the ones after it.
     """
     yield
