@@ -3,12 +3,14 @@
 jaxarrival must be imported before jax (it asks XLA for one CPU device per core). x64 is enabled
 once for the whole session: the package's kernels take explicit dtypes, so the float32 evaluators
 still run in float32. Expensive compiled evaluators are built in module-scoped fixtures of the
-test modules themselves; this file only provides cheap builders and data.
+test modules themselves; this file provides cheap builders and data, the one finished run that
+the lock and resume tests share, and a check that no test leaves logging handlers behind.
 """
 
 from __future__ import annotations
 
 import functools
+import logging
 import os
 import pathlib
 import sys
@@ -46,7 +48,7 @@ SCRIPTS_DIR = REPO / "scripts"
 
 # --------------------------------------------------------------------------------------------
 # Hard-coded trajectories (order 6, the default). Interior control points in metres; the end
-# points are the paper's scenario (MODEL.md section 1).
+# points are the paper's scenario (docs/model.md section 1).
 X0, Y0, H0 = -57869.0, 12000.0, 10000.0 * 0.3048
 XF, YF, HF = -11341.0, 0.0, 2000.0 * 0.3048
 
@@ -140,6 +142,58 @@ def conf_dir() -> pathlib.Path:
 def compose():
     """compose(*overrides) -> the typed, checked config (not cached: for one-off configs)."""
     return compose_typed
+
+
+# One finished run, made by a small sweep in-process through the Hydra entry point, shared by the
+# lock and resume tests (test_locks_interrupts.py, test_resume.py): session-scoped so that it
+# runs once; those tests are one xdist_group, so that under make test (--dist loadgroup) it runs
+# on one worker only.
+
+@pytest.fixture(scope="session")
+def sweep_with_locked_job(tmp_path_factory):
+    """-m optimizer.seed=0,1 with job 0's directory locked by another process: job 0 fails, job 1
+    finishes (the finished run below)."""
+    from helpers import SMALL, hold_lock, run_main, write_small_grid
+
+    work = tmp_path_factory.mktemp("work")
+    write_small_grid(work / "grid.csv")
+    sweep = work / "multi"
+    (sweep / "0").mkdir(parents=True)
+    holder = hold_lock(sweep / "0")
+    try:
+        code, err = run_main(["-m", *SMALL, "optimizer.seed=0,1", f"hydra.sweep.dir={sweep}",
+                              "hydra.sweep.subdir=${hydra:job.num}"], work)
+    finally:
+        holder.kill()
+        holder.wait()
+    return work, sweep, code, err
+
+
+@pytest.fixture(scope="session")
+def finished(sweep_with_locked_job):
+    work, sweep, _, _ = sweep_with_locked_job
+    assert (sweep / "1" / "result.json").is_file()
+    return work, sweep / "1"
+
+
+@pytest.fixture(autouse=True)
+def _no_leftover_log_handlers():
+    """Fail the test after which the root (or hydra) logger holds a handler that is not pytest's.
+
+    Such a handler outlives the test that made it: one bound to that test's captured stdout
+    (Hydra's job logging does this in an in-process run, see NO_HYDRA_LOGGING in
+    tests/helpers.py) writes into a stream pytest has moved on from, in every later test of the
+    process. Removed and closed here, so that one test fails and not the ones after it.
+    """
+    yield
+    leftover = [(logger, h) for logger in (logging.getLogger(), logging.getLogger("hydra"))
+                for h in logger.handlers if not type(h).__module__.startswith("_pytest")]
+    for logger, h in leftover:
+        logger.removeHandler(h)
+        h.close()
+    if leftover:
+        pytest.fail("the test left logging handlers behind: "
+                    + ", ".join(f"{logger.name}: {h!r}" for logger, h in leftover), pytrace=False)
 
 
 # Hypothesis: one fixed profile (no deadline: the first example compiles; derandomized, so a run

@@ -1,4 +1,4 @@
-"""Bernstein basis matrices (MODEL.md section 2): exact identities and derivatives by jax.jacfwd."""
+"""Bernstein basis matrices (docs/model.md section 2): exact identities and derivatives by jax.jacfwd."""
 
 from __future__ import annotations
 

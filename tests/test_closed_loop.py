@@ -1,6 +1,6 @@
 """Close the loop: fly the recovered controls through the time-domain equations of motion.
 
-The package recovers alpha, mu and T from the path without integrating anything (MODEL.md
+The package recovers alpha, mu and T from the path without integrating anything (docs/model.md
 section 4). Here the point-mass equations of the paper (eq. 24) are integrated forward in time,
 in float64 NumPy written out in this file, with those controls; the integrated path must land on
 the parameterised one at every node.
@@ -30,7 +30,7 @@ M, S, G, RHO0 = 260000.0, 511.0, 9.80665, 1.225
 V_I, V_F = 250.0 * KT, 148.0 * KT
 NODES = 201
 SUBSTEPS = 8  # RK4 steps per node interval (about 0.4 s each)
-# MODEL.md section 5: C_L = a (alpha + 2) + b, C_D = c2 C_L^2 + c1 C_L + c0
+# docs/model.md section 5: C_L = a (alpha + 2) + b, C_D = c2 C_L^2 + c1 C_L + c0
 AERO = [
     (0.075, 0.025, (0.10370, -0.0454, 0.0233)),
     (0.100, -0.200, (0.07180, -0.0307, 0.0299)),

@@ -1,4 +1,4 @@
-"""Dose-response curves and awakenings by hand (MODEL.md section 9)."""
+"""Dose-response curves and awakenings by hand (docs/model.md section 9)."""
 
 from __future__ import annotations
 

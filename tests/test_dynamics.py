@@ -1,4 +1,4 @@
-"""Inverse dynamics, flap configuration, trapezoidal time and violations (MODEL.md sections 3-6)."""
+"""Inverse dynamics, flap configuration, trapezoidal time and violations (docs/model.md sections 3-6)."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ KT = 0.514444
 LBF = 4.448222
 M, S, G, RHO0 = 260000.0, 511.0, 9.80665, 1.225
 V_I, V_F = 250.0 * KT, 148.0 * KT
-# MODEL.md section 5: (v_min_kt, cl slope, cl offset, alpha range, cd)
+# docs/model.md section 5: (v_min_kt, cl slope, cl offset, alpha range, cd)
 CONFS = [
     (218.0, 0.075, 0.025, (2.0, 8.5), (0.10370, -0.0454, 0.0233)),
     (198.0, 0.100, -0.200, (5.0, 10.5), (0.07180, -0.0307, 0.0299)),
@@ -31,7 +31,7 @@ CONFS = [
 
 
 def conf_by_hand(v_kt: float) -> int:
-    """up if V > 218, flaps 1 if 198 < V <= 218, ..., flaps 20 if V <= 158 (MODEL.md section 5)."""
+    """up if V > 218, flaps 1 if 198 < V <= 218, ..., flaps 20 if V <= 158 (docs/model.md section 5)."""
     for c, (v_min, *_rest) in enumerate(CONFS[:-1]):
         if v_kt > v_min:
             return c
@@ -48,7 +48,7 @@ def bernstein(n, tau):
 
 
 def path_by_hand(cp, tau):
-    """r, r', r'' of the Bernstein curve from the difference form of MODEL.md section 2."""
+    """r, r', r'' of the Bernstein curve from the difference form of docs/model.md section 2."""
     n = cp.shape[1] - 1
     return (cp @ bernstein(n, tau).T, n * np.diff(cp, axis=1) @ bernstein(n - 1, tau).T,
             n * (n - 1) * np.diff(cp, 2, axis=1) @ bernstein(n - 2, tau).T)

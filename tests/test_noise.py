@@ -1,7 +1,7 @@
-"""Doc 29 noise kernels against hand computations from MODEL.md section 8.
+"""Doc 29 noise kernels against hand computations from docs/model.md section 8.
 
-Every expected value is written out here from the formulas of MODEL.md (NPD tables typed in from
-MODEL.md, Gamma, Lambda, Delta_I, the noise fraction F); the package is only asked for its levels.
+Every expected value is written out here from the formulas of docs/model.md (NPD tables typed in from
+docs/model.md, Gamma, Lambda, Delta_I, the noise fraction F); the package is only asked for its levels.
 """
 
 from __future__ import annotations
@@ -26,13 +26,13 @@ V_REF = 160.0 * KT
 
 THRUSTS = [7000.0, 10000.0, 13000.0, 16000.0]
 DISTANCES_FT = [200.0, 400.0, 630.0, 1000.0, 2000.0, 4000.0, 6300.0, 10000.0, 16000.0, 25000.0]
-SEL_TABLE = [  # MODEL.md section 8 (paper table 3)
+SEL_TABLE = [  # docs/model.md section 8 (paper table 3)
     [102.9, 98.2, 94.9, 91.5, 86.1, 80.1, 75.6, 70.5, 65.2, 60.1],
     [103.3, 98.6, 95.2, 91.7, 86.3, 80.3, 75.8, 70.6, 65.2, 60.1],
     [103.9, 99.1, 95.7, 92.1, 86.6, 80.6, 76.1, 70.9, 65.6, 60.6],
     [104.6, 99.8, 96.3, 92.6, 87.0, 80.9, 76.5, 71.4, 66.3, 61.4],
 ]
-LAMAX_TABLE = [  # MODEL.md section 8 (EASA ANP v2.3, PW4056 approach)
+LAMAX_TABLE = [  # docs/model.md section 8 (EASA ANP v2.3, PW4056 approach)
     [99.8, 92.4, 87.3, 82.0, 74.1, 65.7, 59.6, 52.8, 45.8, 39.1],
     [99.9, 92.4, 87.3, 82.0, 74.2, 65.8, 59.7, 52.8, 45.8, 39.0],
     [100.5, 92.9, 87.7, 82.4, 74.5, 66.1, 60.0, 53.1, 46.1, 39.4],
@@ -44,7 +44,7 @@ SIMPLE = NoiseOptions(model="simple", scaled_distance="dp")
 
 
 # --------------------------------------------------------------------------------------------
-# Hand formulas (MODEL.md section 8)
+# Hand formulas (docs/model.md section 8)
 
 def npd_hand(table, thrust_lbf, d_m):
     """Linear in thrust and log10(d) between, and extrapolated from, the nearest rows/columns."""

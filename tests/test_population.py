@@ -389,7 +389,7 @@ def test_warn_if_box_uncovered(small_csv):
     assert messages[0] == (
         f"population {small_csv.name!r} does not cover the search box with the 5.0 km margin: "
         "the box reaches 30.0 km beyond it on the west side; "
-        "the optimiser may route round the edge of the map (MODEL.md section 10)"
+        "the optimiser may route round the edge of the map (docs/model.md section 10)"
     )
     for side, distance in zip(("east", "south", "north"), ("15.0 km", "10.0 km", "15.0 km")):
         assert any(f"reaches {distance} beyond it on the {side} side" in m for m in messages)

@@ -1,6 +1,6 @@
 """Property tests (hypothesis): never NaN, anywhere in the search box and beyond it.
 
-MODEL.md section 6 / STYLE.md: inside jitted code nothing raises; a trajectory whose numbers are
+docs/model.md section 6: inside jitted code nothing raises; a trajectory whose numbers are
 not finite is infeasible with max_violation = +inf. Any control points (coincident ones, paths
 that reverse, that touch the ground) give finite or +inf values, never NaN.
 """

@@ -1,6 +1,6 @@
 """Tests for population rasters: ESRI ASCII grids and GeoTIFFs -> observers in the runway frame.
 
-Every raster is written here, tiny, into tmp_path. The runway frame (MODEL.md section 1: origin at
+Every raster is written here, tiny, into tmp_path. The runway frame (docs/model.md section 1: origin at
 the threshold, x in the landing direction, y to the left) is checked by hand for a few headings,
 against the same grid given directly as a map, against an independent complex-number rotation,
 and through the evaluator and the CLI against the same observers given as a CSV.
