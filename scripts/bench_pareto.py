@@ -40,7 +40,7 @@ from jaxarrival.search.assemble import make_search_strategy, make_strategy  # no
 from jaxarrival.search.driver import make_runner  # noqa: E402
 from jaxarrival.search.finalise import reevaluate_float64  # noqa: E402
 from jaxarrival.search.front import front, front_evaluator, hypervolume, pareto_filter  # noqa: E402
-from jaxarrival.search.objectives import lookup_objective  # noqa: E402
+from jaxarrival.registry import lookup_objective  # noqa: E402
 from jaxarrival.search.pareto import MOFitness, objective_values  # noqa: E402
 
 _COL = {"awakenings": 0, "flight_time_s": 2, "fuel_kg": 3}

@@ -25,8 +25,8 @@ from jaxarrival.evaluate import (
 )
 from jaxarrival.registry import lookup
 from jaxarrival.search.base import Strategy
-from jaxarrival.search.driver import Monitor, StopRule, single_objective_monitor
-from jaxarrival.search.finalise import Polish, finalise, reevaluate_float64
+from jaxarrival.search.driver import Monitor, StopRule, run_search, single_objective_monitor
+from jaxarrival.search.finalise import Polish, SearchResult, finalise, reevaluate_float64
 from jaxarrival.search.front import finalise_front, front_evaluator, front_monitor, objective_row
 from jaxarrival.search.pareto import make_epsilon_front
 from jaxarrival.search.polish import make_polisher
@@ -137,3 +137,25 @@ def plan_search(cfg, pop, model) -> SearchPlan:
     return SearchPlan(
         evaluate=ev.evaluate, rule=stop_rule(opt), monitor=single_objective_monitor(), **common,
         finalise=lambda run: finalise(run, strategy, reevaluate, polish=polish, fuel=ev.fuel))
+
+
+def search(cfg, pop, model, *, carry=None, convergence=None, on_chunk: Optional[Callable] = None,
+           on_search_end: Optional[Callable] = None) -> SearchResult:
+    """The whole search of a config in one call, writing no file: :func:`plan_search`, then
+    :func:`jaxarrival.search.driver.run_search`, then the plan's finalisation.
+
+    Args:
+        cfg: the typed, checked :class:`jaxarrival.config.OptimizeConfig`.
+        pop, model: the population and the model.
+        carry, convergence: a checkpointed state and its rows to continue from (None: fresh).
+        on_chunk, on_search_end: as for :func:`jaxarrival.search.driver.run_search`.
+
+    Returns:
+        The :class:`jaxarrival.search.finalise.SearchResult` (float64 numbers).
+    """
+    plan = plan_search(cfg, pop, model)
+    run = run_search(plan.strategy, plan.evaluate, plan.rule, plan.key, seeds=plan.seeds,
+                     carry=carry, convergence=convergence, checkpoint_every=plan.checkpoint_every,
+                     dtype=plan.dtype, monitor=plan.monitor, on_chunk=on_chunk,
+                     on_search_end=on_search_end)
+    return plan.finalise(run)
