@@ -56,7 +56,8 @@ def check_output_dir(hydra_cfg, multirun: bool) -> None:
         InputError: naming the setting (hydra.run.dir / hydra.sweep.dir) and the path.
     """
     key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
-    value = str(OmegaConf.select(hydra_cfg, key.split(".", 1)[1]))
+    raw = OmegaConf.to_container(hydra_cfg, resolve=False)  # ${hydra:...} needs a running job
+    value = str(raw["sweep" if multirun else "run"]["dir"])
     path = Path(value.split("${", 1)[0] or ".")
     if not path.is_absolute():
         path = Path.cwd() / path
