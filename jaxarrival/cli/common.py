@@ -9,7 +9,6 @@ import warnings
 from typing import Callable, Iterator
 
 from jaxarrival.cli.interrupt import Interrupted, InterruptGuard
-from jaxarrival.config import CONF_PATH  # noqa: F401  (the Hydra apps' config path)
 from jaxarrival.errors import InputError
 
 

@@ -32,10 +32,10 @@ from hydra.types import RunMode
 from hydra.utils import get_original_cwd, to_absolute_path
 from omegaconf import OmegaConf
 
-from jaxarrival.cli.common import CONF_PATH, one_line_warnings
+from jaxarrival.cli.common import one_line_warnings
 from jaxarrival.cli.interrupt import InterruptGuard, Interrupted
 from jaxarrival.cli.precheck import precheck
-from jaxarrival.config import OptimizeConfig, check_config, typed_config
+from jaxarrival.config import CONF_PATH, OptimizeConfig, check_config, typed_config
 from jaxarrival.errors import InputError
 from jaxarrival.evaluate import evaluate_trajectory
 from jaxarrival.io import rundir

@@ -128,17 +128,17 @@ def make_batch_evaluator(order: int, nodes: int, observers, model: Model, dtype=
 
         return call
 
-    evaluate = compiled(one, 3)
-    fuel_of = with_fuel = None
-    if model.fuel is not None:
-        with_fuel = compiled(one_with_fuel, 4)
+    @jax.jit
+    def fuel_only(p):  # (P, n_free) -> (P,): the fuel of each trajectory (physics only, no noise)
+        def one_fuel(q):
+            st = physics(k, control_points_from_normalised(q, model, order))[0]
+            return fuel(k, st)[1]
+        return jax.vmap(one_fuel)(jnp.asarray(p, dtype))
 
-        @jax.jit
-        def fuel_of(p):  # (P, n_free) -> (P,): the fuel of each trajectory (physics only, no noise)
-            def one_fuel(q):
-                st = physics(k, control_points_from_normalised(q, model, order))[0]
-                return fuel(k, st)[1]
-            return jax.vmap(one_fuel)(jnp.asarray(p, dtype))
+    has_fuel = model.fuel is not None
+    evaluate = compiled(one, 3)
+    fuel_of = fuel_only if has_fuel else None
+    with_fuel = compiled(one_with_fuel, 4) if has_fuel else None
 
     return BatchEvaluator(
         evaluate=evaluate, order=order, nodes=nodes, n_free=n_free, dtype=dtype,
