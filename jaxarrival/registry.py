@@ -53,7 +53,7 @@ GROUPS: dict[str, Group] = {}
 KINDS: dict[tuple[str, str], Kind] = {}
 """What is registered: read them, register through the functions."""
 
-_DISCOVERED: set[str] = set()
+_IMPORTED: set[str] = set()  # packages whose modules have all been imported
 
 
 def register_group(name: str, key: str, default: Optional[str], packages: tuple = ()) -> Group:
@@ -87,15 +87,20 @@ def register_kind(group: str, name: str, schema: type, *, check: Optional[Callab
     return kind
 
 
-def discover(group: str) -> None:
-    """Import every module of the group's packages once (built-in kinds register at import)."""
-    if group in _DISCOVERED:
-        return
-    _DISCOVERED.add(group)
-    for package in GROUPS[group].packages:
+def import_modules(packages) -> None:
+    """Import every module of each package once (what is defined there registers at import)."""
+    for package in packages:
+        if package in _IMPORTED:
+            continue
+        _IMPORTED.add(package)
         pkg = importlib.import_module(package)
         for info in pkgutil.iter_modules(pkg.__path__, prefix=f"{package}."):
             importlib.import_module(info.name)
+
+
+def discover(group: str) -> None:
+    """Import every module of the group's packages once (built-in kinds register at import)."""
+    import_modules(GROUPS[group].packages)
 
 
 def kinds(group: str) -> dict[str, Kind]:
@@ -127,9 +132,6 @@ OBJECTIVES: dict[str, Any] = {}
 OBJECTIVE_PACKAGES = ("jaxarrival.search",)
 """Where the built-in objectives are defined (imported once before the first look-up)."""
 
-_OBJECTIVES_DISCOVERED: list[bool] = []
-
-
 def register_objective(objective):
     """Register (or replace) an objective under its ``name``; returns it."""
     OBJECTIVES[objective.name] = objective
@@ -138,12 +140,7 @@ def register_objective(objective):
 
 def objectives() -> dict[str, Any]:
     """Every registered objective by name (the built-in ones discovered first)."""
-    if not _OBJECTIVES_DISCOVERED:
-        _OBJECTIVES_DISCOVERED.append(True)
-        for package in OBJECTIVE_PACKAGES:
-            pkg = importlib.import_module(package)
-            for info in pkgutil.iter_modules(pkg.__path__, prefix=f"{package}."):
-                importlib.import_module(info.name)
+    import_modules(OBJECTIVE_PACKAGES)
     return dict(OBJECTIVES)
 
 

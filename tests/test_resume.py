@@ -139,11 +139,11 @@ def test_fault_injection_every_file_of_a_finished_run(finished, tmp_path):
     rng = np.random.default_rng(FAULT_SEED)
     outcomes = {}
 
-    def accept(strategy, evaluate, rule, key, *, carry=None, convergence=None, **kwargs):
+    def accept(plan, *, carry=None, convergence=None, **kwargs):
         raise _Accepted(carry, convergence)
 
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(cli, "run_search", accept)
+        mp.setattr(cli, "run_plan", accept)
         for name in RUN_FILES:
             for case in range(4):
                 run = tmp_path / f"{name}-{case}"

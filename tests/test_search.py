@@ -191,9 +191,7 @@ def test_run_search_resumes_bit_identically(problem, name):
     plan = assemble.plan_search(typed, pop, model)
 
     def search(**kw):
-        run = driver.run_search(plan.strategy, plan.evaluate, plan.rule, plan.key, seeds=plan.seeds,
-                                checkpoint_every=plan.checkpoint_every, **kw)
-        return plan.finalise(run)
+        return plan.finalise(assemble.run_plan(plan, **kw))
 
     full = search(on_chunk=keep)
     assert full.stop_reason == "144 evaluations" and full.evaluations == 144

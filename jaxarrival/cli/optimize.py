@@ -43,8 +43,8 @@ from jaxarrival.io.atomic import atomic_write_text
 from jaxarrival.io.report import trajectory_columns
 from jaxarrival.model import build_model
 from jaxarrival.populations import load_population, warn_if_box_uncovered
-from jaxarrival.search.assemble import plan_search
-from jaxarrival.search.driver import Carry, generations_done, run_search
+from jaxarrival.search.assemble import plan_search, run_plan
+from jaxarrival.search.driver import Carry, generations_done
 from jaxarrival.viz import save_front_figures, save_run_figures
 
 log = logging.getLogger("jaxarrival.optimize")
@@ -140,10 +140,8 @@ def run_directory(typed, out_dir, config_dict, resume_dir, guard, saved) -> dict
         # the search: a first signal lets the chunk being computed finish and checkpoint (the
         # initial state's checkpoint on a fresh start), then stops
         guard.deferring = True
-        run = run_search(plan.strategy, plan.evaluate, plan.rule, plan.key, seeds=plan.seeds,
-                         carry=carry, convergence=conv, checkpoint_every=plan.checkpoint_every,
-                         dtype=plan.dtype, monitor=plan.monitor, on_chunk=on_chunk,
-                         on_search_end=on_search_end)
+        run = run_plan(plan, carry=carry, convergence=conv, on_chunk=on_chunk,
+                       on_search_end=on_search_end)
         guard.deferring = False
         guard.check()
         search = plan.finalise(run)

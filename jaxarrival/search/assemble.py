@@ -25,7 +25,7 @@ from jaxarrival.evaluate import (
 )
 from jaxarrival.registry import lookup
 from jaxarrival.search.base import Strategy
-from jaxarrival.search.driver import Monitor, StopRule, run_search, single_objective_monitor
+from jaxarrival.search.driver import Monitor, SearchRun, StopRule, run_search, single_objective_monitor
 from jaxarrival.search.finalise import Polish, SearchResult, finalise, reevaluate_float64
 from jaxarrival.search.front import finalise_front, front_evaluator, front_monitor, objective_row
 from jaxarrival.search.pareto import make_epsilon_front
@@ -139,6 +139,17 @@ def plan_search(cfg, pop, model) -> SearchPlan:
         finalise=lambda run: finalise(run, strategy, reevaluate, polish=polish, fuel=ev.fuel))
 
 
+def run_plan(plan: SearchPlan, *, carry=None, convergence=None,
+             on_chunk: Optional[Callable] = None,
+             on_search_end: Optional[Callable] = None) -> SearchRun:
+    """The plan's search loop: :func:`jaxarrival.search.driver.run_search` with every input the
+    plan holds; ``carry``, ``convergence`` and the callbacks as there."""
+    return run_search(plan.strategy, plan.evaluate, plan.rule, plan.key, seeds=plan.seeds,
+                      carry=carry, convergence=convergence, checkpoint_every=plan.checkpoint_every,
+                      dtype=plan.dtype, monitor=plan.monitor, on_chunk=on_chunk,
+                      on_search_end=on_search_end)
+
+
 def search(cfg, pop, model, *, carry=None, convergence=None, on_chunk: Optional[Callable] = None,
            on_search_end: Optional[Callable] = None) -> SearchResult:
     """The whole search of a config in one call, writing no file: :func:`plan_search`, then
@@ -154,8 +165,6 @@ def search(cfg, pop, model, *, carry=None, convergence=None, on_chunk: Optional[
         The :class:`jaxarrival.search.finalise.SearchResult` (float64 numbers).
     """
     plan = plan_search(cfg, pop, model)
-    run = run_search(plan.strategy, plan.evaluate, plan.rule, plan.key, seeds=plan.seeds,
-                     carry=carry, convergence=convergence, checkpoint_every=plan.checkpoint_every,
-                     dtype=plan.dtype, monitor=plan.monitor, on_chunk=on_chunk,
-                     on_search_end=on_search_end)
+    run = run_plan(plan, carry=carry, convergence=convergence, on_chunk=on_chunk,
+                   on_search_end=on_search_end)
     return plan.finalise(run)
