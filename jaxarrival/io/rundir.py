@@ -477,6 +477,8 @@ def result_dict(record: RunRecord) -> dict:
         "inputs": record.inputs,
         "config": record.config,
     }
+    if getattr(search, "refinement", None) is not None:
+        out["refinement"] = search.refinement
     if getattr(search, "front", None) is not None:
         # a front run: the top-level trajectory is the knee point; the front replaces restarts
         out.pop("restarts")

@@ -69,3 +69,31 @@ def basis_matrices(order: int, nodes: int) -> tuple[np.ndarray, np.ndarray, np.n
 def make_basis(order: int, nodes: int, dtype=np.float32) -> BernsteinBasis:
     """The basis matrices as device arrays of ``dtype`` (see :func:`basis_matrices`)."""
     return BernsteinBasis(*(jnp.asarray(a, dtype=dtype) for a in basis_matrices(order, nodes)))
+
+
+def elevation_matrix(n: int, m: int) -> np.ndarray:
+    """Degree elevation: the (m+1, n+1) matrix E with sum_j (E P)_j b_{j,m} = sum_i P_i b_{i,n}.
+
+    A curve of order n is exactly a curve of order m >= n; one step n -> n+1 gives
+    Q_0 = P_0, Q_i = i/(n+1) P_{i-1} + (1 - i/(n+1)) P_i, Q_{n+1} = P_n (Farin, "Curves and
+    Surfaces for CAGD", 5th ed., section 6.1), and E is the product of the steps. Every row
+    sums to one and is non-negative: elevated control points are convex combinations of the
+    original ones (so they stay in any box that holds those).
+
+    Args:
+        n, m: orders, 0 <= n <= m.
+
+    Returns:
+        E, float64.
+    """
+    if not 0 <= n <= m:
+        raise ValueError(f"elevation_matrix: need 0 <= n <= m, got n={n}, m={m}")
+    E = np.eye(n + 1)
+    for k in range(n, m):
+        step = np.zeros((k + 2, k + 1))
+        i = np.arange(1, k + 1)
+        step[0, 0] = step[k + 1, k] = 1.0
+        step[i, i - 1] = i / (k + 1)
+        step[i, i] = 1.0 - i / (k + 1)
+        E = step @ E
+    return E

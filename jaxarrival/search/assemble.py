@@ -10,6 +10,7 @@ search loop (:func:`jaxarrival.search.driver.run_search`) and the finalisation
 from __future__ import annotations
 
 import dataclasses
+import inspect
 from functools import partial
 from typing import Callable, NamedTuple, Optional
 
@@ -24,12 +25,13 @@ from jaxarrival.evaluate import (
     straight_line_control_points,
 )
 from jaxarrival.registry import lookup
-from jaxarrival.search.base import Strategy
+from jaxarrival.search.base import SearchSpace, Strategy
 from jaxarrival.search.driver import Monitor, SearchRun, StopRule, run_search, single_objective_monitor
 from jaxarrival.search.finalise import Polish, SearchResult, finalise, reevaluate_float64
 from jaxarrival.search.front import finalise_front, front_evaluator, front_monitor, objective_row
 from jaxarrival.search.pareto import make_epsilon_front
 from jaxarrival.search.polish import make_polisher
+from jaxarrival.search.tracks import corridor_seeds
 
 
 class SearchPlan(NamedTuple):
@@ -51,21 +53,50 @@ def is_front_run(cfg) -> bool:
     return len(getattr(cfg, "objectives", ("awakenings",))) > 1
 
 
-def make_strategy(opt, n_free: int, tol: float) -> Strategy:
-    """The registered strategy ``optimizer.strategy`` names, built from the optimizer settings."""
-    return lookup("optimizer", opt.strategy).build(opt, n_free, tol)
+def make_strategy(opt, n_free: int, tol: float, space: Optional[SearchSpace] = None) -> Strategy:
+    """The registered strategy ``optimizer.strategy`` names, built from the optimizer settings.
+
+    A builder that takes a ``space`` keyword (the multilevel :mod:`jaxarrival.search.refine`)
+    is given the :class:`jaxarrival.search.base.SearchSpace`; the others are not.
+    """
+    build = lookup("optimizer", opt.strategy).build
+    if "space" in inspect.signature(build).parameters:
+        return build(opt, n_free, tol, space=space)
+    return build(opt, n_free, tol)
 
 
-def make_search_strategy(cfg, n_free: int, tol: float) -> Strategy:
+def search_order(cfg) -> int:
+    """The order of the routes the search returns and every report uses: ``parameterization.order``,
+    or the finest level of a strategy that refines the order (``optimizer.max_order``)."""
+    opt, order = cfg.optimizer, cfg.parameterization.order
+    return int(opt.search_order(order)) if hasattr(opt, "search_order") else int(order)
+
+
+def search_space(cfg, model, pop=None) -> SearchSpace:
+    """The :class:`jaxarrival.search.base.SearchSpace` of a config and its model; with the
+    population, and ``optimizer.corridor_seeds`` > 0 (refine), the corridor starting routes
+    (:func:`jaxarrival.search.tracks.corridor_seeds`)."""
+    order = int(cfg.parameterization.order)
+    ends, lo, hi = (np.asarray(a) for a in (model.end_points_m, model.box.lo, model.box.hi))
+    count = int(getattr(cfg.optimizer, "corridor_seeds", 0) or 0)
+    starts = None
+    if pop is not None and count > 0:
+        if is_front_run(cfg):
+            count = min(count, int(cfg.pareto.slots))
+        starts = corridor_seeds(pop, ends, lo, hi, order, count)
+    return SearchSpace(order=order, ends_m=ends, lo=lo, hi=hi, starts=starts)
+
+
+def make_search_strategy(cfg, n_free: int, tol: float, space: Optional[SearchSpace] = None) -> Strategy:
     """The configured strategy; in a front run wrapped by
     :func:`jaxarrival.search.pareto.make_epsilon_front` with ``pareto.slots`` restarts of
     ``pareto.population_size`` each."""
     opt = cfg.optimizer
     if not is_front_run(cfg):
-        return make_strategy(opt, n_free, tol)
+        return make_strategy(opt, n_free, tol, space)
     size = cfg.pareto.population_size or opt.population_size
     inner = make_strategy(dataclasses.replace(opt, restarts=cfg.pareto.slots, population_size=size),
-                          n_free, tol)
+                          n_free, tol, space)
     reference = None if cfg.pareto.reference is None else np.asarray(cfg.pareto.reference, np.float64)
     return make_epsilon_front(inner, cfg.objectives, archive_size=cfg.pareto.archive, tol=tol,
                               reference=reference, scalarisation=cfg.pareto.scalarisation,
@@ -88,7 +119,7 @@ def make_polish(cfg, pop, model, ev) -> Optional[Polish]:
     opt, par = cfg.optimizer, cfg.parameterization
     if not (opt.polish.enabled and opt.polish.steps > 0):
         return None
-    run = make_polisher(par.order, par.nodes, as_observers(pop), model, steps=opt.polish.steps,
+    run = make_polisher(search_order(cfg), par.nodes, as_observers(pop), model, steps=opt.polish.steps,
                         learning_rate=opt.polish.learning_rate, penalty=opt.polish.penalty,
                         evaluator=ev, observer_tile=opt.observer_tile,
                         tol=model.feasibility_tolerance)
@@ -97,7 +128,7 @@ def make_polish(cfg, pop, model, ev) -> Optional[Polish]:
 
 def straight_line_objectives(cfg, pop, model) -> list[float]:
     """The straight line's objectives in float64 (the reference route; it is infeasible)."""
-    order, nodes = cfg.parameterization.order, cfg.parameterization.nodes
+    order, nodes = search_order(cfg), cfg.parameterization.nodes
     p = normalised_from_control_points(straight_line_control_points(model, order), model)
     rep = reevaluate_float64(p[None], order, nodes, pop, model)[0]["report"]
     return objective_row(rep, cfg.objectives)
@@ -116,13 +147,14 @@ def plan_search(cfg, pop, model) -> SearchPlan:
     """
     opt, par = cfg.optimizer, cfg.parameterization
     tol = model.feasibility_tolerance
-    ev = make_batch_evaluator(par.order, par.nodes, pop, model, chunk=opt.eval_chunk,
+    order = search_order(cfg)
+    ev = make_batch_evaluator(order, par.nodes, pop, model, chunk=opt.eval_chunk,
                               observer_tile=opt.observer_tile)
-    strategy = make_search_strategy(cfg, ev.n_free, tol)
-    reevaluate = partial(reevaluate_float64, order=par.order, nodes=par.nodes, pop=pop, model=model)
+    strategy = make_search_strategy(cfg, ev.n_free, tol, search_space(cfg, model, pop))
+    reevaluate = partial(reevaluate_float64, order=order, nodes=par.nodes, pop=pop, model=model)
     seeds = None
     if opt.seed_straight_line:
-        line = straight_line_control_points(model, par.order)
+        line = straight_line_control_points(model, order)
         seeds = np.clip(normalised_from_control_points(line, model), 0.0, 1.0)[None, :]
     common = dict(strategy=strategy, key=jax.random.PRNGKey(int(opt.seed)), seeds=seeds,
                   checkpoint_every=opt.checkpoint_every, dtype=ev.dtype)
@@ -134,9 +166,17 @@ def plan_search(cfg, pop, model) -> SearchPlan:
                 run, strategy, cfg.objectives, reevaluate,
                 straight_line_objectives(cfg, pop, model), cfg.pareto.chosen_points))
     polish = make_polish(cfg, pop, model, ev)
+    stage = levels = None
+    if hasattr(opt, "levels"):  # a multilevel search (search.refine): the level in the progress
+        from jaxarrival.search.refine import levels_of, stage_text
+        orders = opt.levels(par.order)
+        stage = lambda carry: stage_text(carry.state, orders)  # noqa: E731
+        levels = partial(levels_of, orders=orders,
+                         per_generation=strategy.restarts * strategy.population_size)
     return SearchPlan(
-        evaluate=ev.evaluate, rule=stop_rule(opt), monitor=single_objective_monitor(), **common,
-        finalise=lambda run: finalise(run, strategy, reevaluate, polish=polish, fuel=ev.fuel))
+        evaluate=ev.evaluate, rule=stop_rule(opt), monitor=single_objective_monitor(stage),
+        **common, finalise=lambda run: finalise(run, strategy, reevaluate, polish=polish,
+                                                fuel=ev.fuel, levels=levels))
 
 
 def run_plan(plan: SearchPlan, *, carry=None, convergence=None,

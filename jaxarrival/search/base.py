@@ -10,6 +10,9 @@ A strategy is a :class:`Strategy` of pure functions over a NamedTuple state, wit
   arrays for those candidates.
 - ``best(state) -> Elite``: each restart's best point so far by the feasibility rules.
 - ``metrics(state) -> Metrics``: per-restart progress figures of the last generation.
+- ``set_budget(state, generations) -> state`` (optional, None for most): a strategy that spends
+  its budget in stages (the multilevel :mod:`jaxarrival.search.refine`) is told the total
+  number of generations by the driver, from the stop rule.
 
 The driver (``jaxarrival.search.driver``) fuses ask -> evaluate -> tell in one ``lax.scan`` per
 chunk; a strategy never sees the evaluator. Structural settings (R, P, D) are static Python
@@ -68,3 +71,17 @@ class Strategy(NamedTuple):
     n_free: int            # D
     state_type: type       # the state's NamedTuple class (to read a checkpoint back)
     fitness_type: type = Fitness  # what tell takes (search.pareto.MOFitness: with fuel)
+    set_budget: Callable | None = None  # (state, generations) -> state: a strategy that plans
+    #                                     its budget (search.refine) is told it by the driver
+
+
+class SearchSpace(NamedTuple):
+    """What a strategy may know of the space it searches (NumPy, float64): the routes' order,
+    their fixed end points and the box the normalised coordinates span
+    (P = lo + (hi - lo) p per coordinate). The multilevel strategy builds its maps from it."""
+
+    order: int            # parameterization.order (for search.refine: the first level's)
+    ends_m: object        # (3, 2) first and last control points, metres
+    lo: object            # (3,) box minimum per coordinate x, y, h, metres
+    hi: object            # (3,)
+    starts: object = None  # (S, 3(order-1)) starting routes, normalised (search.tracks), or None

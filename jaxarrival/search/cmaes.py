@@ -231,7 +231,7 @@ def eigen(C):
 
 
 def update(params: CMAParams, mean, sigma, C, B, d, p_sigma, p_c, run_generation, genotypes,
-           order, mu: Optional[int] = None, valid=None):
+           order, mu: Optional[int] = None, valid=None, n_dim=None):
     """One CMA-ES update of one restart (Hansen 2016 eqs. 41-47, c_m = 1).
 
     Args:
@@ -240,6 +240,9 @@ def update(params: CMAParams, mean, sigma, C, B, d, p_sigma, p_c, run_generation
             ranks beyond a row's own mu have weight <= 0 and count only in the covariance.
         valid: (P,) bool, optional: which rows of ``genotypes`` are samples (the rest have
             weight 0 and are ranked last by ``order``).
+        n_dim: the dimension the distribution lives in (default D, the arrays' width; the
+            multilevel search of :mod:`jaxarrival.search.refine` passes its level's, with the
+            coordinates beyond it held at zero).
         mean, p_sigma, p_c: (D,); sigma: (); C, B: (D, D); d: (D,) (B diag(d)^2 B^T = C).
         run_generation: () int, generations of the run before this one (h_sigma's g).
         genotypes: (P, D) the sampled genotypes; order: (P,) their ranking, best first.
@@ -247,7 +250,8 @@ def update(params: CMAParams, mean, sigma, C, B, d, p_sigma, p_c, run_generation
     Returns:
         (mean, sigma, C, p_sigma, p_c), C not yet symmetrised nor decomposed (:func:`eigen`).
     """
-    n, mu = mean.shape[-1], params.mu if mu is None else mu
+    n = mean.shape[-1] if n_dim is None else n_dim
+    mu = params.mu if mu is None else mu
     cs, cc, c1, cmu = params.c_sigma, params.c_c, params.c_1, params.c_mu
     w = jnp.asarray(params.weights, mean.dtype)
     y = (genotypes[order] - mean) / sigma

@@ -150,6 +150,25 @@ def stop_reason(rule: StopRule, convergence: np.ndarray, per_gen: int, seconds: 
     return None
 
 
+def budget_generations(rule: StopRule, per_gen: int, done: int = 0, here: int = 0,
+                       seconds: float = 0.0) -> Optional[int]:
+    """The generations the stop rule will allow in all, for a strategy that plans its budget.
+
+    The least of ``rule.generations``, the evaluations' ceil(evaluations / per_gen), and for a
+    time budget the ``done`` generations so far plus what the rest of the time allows at the
+    speed this process measured (``here`` generations in ``seconds``); None when no rule bounds
+    it (for a time budget alone: before any speed is known).
+    """
+    caps = []
+    if rule.generations is not None:
+        caps.append(int(rule.generations))
+    if rule.evaluations is not None:
+        caps.append(-(-int(rule.evaluations) // int(per_gen)))
+    if rule.seconds is not None and here > 0 and seconds > 0:
+        caps.append(done + int(max(rule.seconds - seconds, 0.0) * here / seconds))
+    return max(1, min(caps)) if caps else None
+
+
 def overall_best(convergence: np.ndarray) -> np.ndarray:
     """(G,) the best feasible objective over all restarts after each generation 1..G."""
     gens = convergence[:, 0].astype(np.int64)
@@ -174,14 +193,21 @@ class Monitor(NamedTuple):
     chunk: Callable     # (carry, metrics, rows, restarts) -> (rows with the extra columns, text)
 
 
-def single_objective_monitor() -> Monitor:
-    """The progress of a one-objective run: the best feasible value and the restarts' agreement."""
+def single_objective_monitor(stage: Optional[Callable] = None) -> Monitor:
+    """The progress of a one-objective run: the best feasible value and the restarts' agreement.
+
+    Args:
+        stage: carry -> text of the stage the search is in (a multilevel search's order and
+            level), put first; None: no stage.
+    """
 
     def chunk(carry, metrics, rows, restarts):
         last = np.asarray(metrics.best_feasible)[-1]
         best = float(np.min(last))
         text = (f"best feasible awakenings {f'{best:.1f}' if math.isfinite(best) else 'none yet'} | "
                 f"{agreement(last)}/{restarts} restarts within 1 %")
+        if stage is not None:
+            text = f"{stage(carry)} | {text}"
         return rows, text
 
     return Monitor(0, chunk)
@@ -232,6 +258,9 @@ def run_search(strategy: Strategy, evaluate: Callable, rule: StopRule, key: jax.
     per_gen = strategy.restarts * strategy.population_size
     if carry is None:
         carry = runner.init(key, seeds)
+        total = budget_generations(rule, per_gen)
+        if strategy.set_budget is not None and total is not None:
+            carry = runner.place(Carry(strategy.set_budget(carry.state, total), carry.key))
         convergence = np.zeros((0, len(CONVERGENCE_COLUMNS) + monitor.extra_columns))
         on_chunk(carry, convergence)
     else:
@@ -250,6 +279,10 @@ def run_search(strategy: Strategy, evaluate: Callable, rule: StopRule, key: jax.
         carry, metrics = runner.run_chunk(carry, n)
         jax.block_until_ready(carry)
         dt = time.perf_counter() - t0
+        if strategy.set_budget is not None and rule.seconds is not None:
+            # a time budget: re-plan the stages from the speed measured in this process
+            total = budget_generations(rule, per_gen, gen + n, gens_here + n, time.perf_counter() - t_loop)
+            carry = runner.place(Carry(strategy.set_budget(carry.state, total), carry.key))
         rows, text = monitor.chunk(carry, metrics, convergence_rows(gen, metrics), strategy.restarts)
         convergence = np.concatenate([convergence, rows])
         gens_here += n

@@ -46,6 +46,7 @@ class SearchResult(NamedTuple):
     strategy: str              # the strategy's name
     search_fuel_kg: Optional[float] = None  # float32 fuel of the best restart's point (None: no model)
     front: Optional[dict] = None  # a front run's front (jaxarrival.search.front); None: one objective
+    refinement: Optional[dict] = None  # a multilevel search's levels (search.refine); None: one order
 
 
 class Polish(NamedTuple):
@@ -79,7 +80,8 @@ def rank_finalists(finalists: list[dict]) -> list[int]:
 
 
 def finalise(run: SearchRun, strategy: Strategy, reevaluate: Callable, *,
-             polish: Optional[Polish] = None, fuel: Optional[Callable] = None) -> SearchResult:
+             polish: Optional[Polish] = None, fuel: Optional[Callable] = None,
+             levels: Optional[Callable] = None) -> SearchResult:
     """A one-objective run's result: each restart's best, polished, in float64, ranked.
 
     Args:
@@ -90,6 +92,8 @@ def finalise(run: SearchRun, strategy: Strategy, reevaluate: Callable, *,
         polish: the :class:`Polish` (None: off).
         fuel: the float32 batch fuel, points (P, D) -> (P,) kg, for the search's own view of the
             best point's fuel (None: no fuel model).
+        levels: final state -> :class:`jaxarrival.search.refine.Levels` of a multilevel search
+            (None: one order); their best routes are re-evaluated in float64 with the finalists.
     """
     elite = strategy.best(run.carry.state)
     points = np.asarray(elite.x)                                            # (R, D)
@@ -99,8 +103,14 @@ def finalise(run: SearchRun, strategy: Strategy, reevaluate: Callable, *,
         points, objective, _, gain = (np.asarray(a) for a in polish.run(jnp.asarray(points)))
         polish_evals = len(points) * polish.steps
         log.info("polish gained %s awakenings per restart", np.round(gain, 2).tolist())
-    finalists = reevaluate(points)
+    stages = None if levels is None else levels(run.carry.state)
+    if stages is None:
+        finalists = reevaluate(points)
+    else:  # one float64 pass for the finalists and each level's best
+        both = reevaluate(np.concatenate([points, stages.points]))
+        finalists, level_finalists = both[:len(points)], both[len(points):]
     best_r = rank_finalists(finalists)[0]
+    refinement = None if stages is None else stages.summary(level_finalists, best_r)
     fuel32 = None if fuel is None else float(np.asarray(fuel(points[best_r:best_r + 1]))[0])
     return SearchResult(
         finalists=finalists, best_restart=best_r, points=points,
@@ -108,4 +118,5 @@ def finalise(run: SearchRun, strategy: Strategy, reevaluate: Callable, *,
         evaluations=generations_done(run.convergence) * run.per_generation + polish_evals,
         search_seconds=run.search_seconds, generations_here=run.generations_here,
         per_generation=run.per_generation, carry=run.carry, convergence=run.convergence,
-        stop_reason=run.stop_reason, strategy=run.strategy, search_fuel_kg=fuel32)
+        stop_reason=run.stop_reason, strategy=run.strategy, search_fuel_kg=fuel32,
+        refinement=refinement)

@@ -324,6 +324,13 @@ def make_epsilon_front(inner: Strategy, objectives, *, archive_size: int, tol: f
     def metrics(state) -> Metrics:
         return inner.metrics(split(state)[0])
 
+    set_budget = None
+    if inner.set_budget is not None:  # a staged inner strategy (search.refine) plans its budget
+        def set_budget(state, generations):
+            inner_state, arch = split(state)
+            return join(inner.set_budget(inner_state, generations), arch, state.caps,
+                        state.bounds, state.hypervolume_reference)
+
     return Strategy(name=f"{inner.name}+pareto", init=init, ask=ask, tell=tell, best=best,
                     metrics=metrics, restarts=R, population_size=P, n_free=D,
-                    state_type=state_type, fitness_type=MOFitness)
+                    state_type=state_type, fitness_type=MOFitness, set_budget=set_budget)
