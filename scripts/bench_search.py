@@ -37,8 +37,8 @@ import numpy as np  # noqa: E402
 from jaxarrival.evaluate import (  # noqa: E402
     make_batch_evaluator, normalised_from_control_points, straight_line_control_points,
 )
-from jaxarrival.search.assemble import make_strategy  # noqa: E402
-from jaxarrival.search.driver import make_runner  # noqa: E402
+from jaxarrival.search.assemble import make_strategy, search_order, search_space  # noqa: E402
+from jaxarrival.search.driver import Carry, StopRule, budget_generations, make_runner  # noqa: E402
 from jaxarrival.search.finalise import reevaluate_float64  # noqa: E402
 
 LEVELS = (0.05, 0.02, 0.01)
@@ -57,21 +57,29 @@ def run_one(case: str, strategy: str, seed: int, budget: int, sets: dict, overri
     typed, model, pop = load_setup("config", [f"population={case}", f"optimizer={strategy}",
                                               *overrides])
     opt = dataclasses.replace(typed.optimizer, **{**sets.get(strategy, {}), "seed": seed})
-    order, nodes = typed.parameterization.order, typed.parameterization.nodes
+    typed = dataclasses.replace(typed, optimizer=opt)
+    order, nodes = search_order(typed), typed.parameterization.nodes  # refine: the finest order
     ev = make_batch_evaluator(order, nodes, pop, model, chunk=opt.eval_chunk,
                               observer_tile=opt.observer_tile)
-    strat = make_strategy(opt, ev.n_free, model.feasibility_tolerance)
+    strat = make_strategy(opt, ev.n_free, model.feasibility_tolerance, search_space(typed, model, pop))
     runner = make_runner(strat, ev.evaluate, ev.dtype)
+    per_gen = strat.restarts * strat.population_size
+    plan_budget = budget_generations(StopRule(None, budget, None, None, 0.0), per_gen)
+
+    def start(key):  # a strategy that plans its budget (refine) is told it, as the driver does
+        c = runner.init(key, seeds)
+        if strat.set_budget is not None:
+            c = runner.place(Carry(strat.set_budget(c.state, plan_budget), c.key))
+        return c
     seeds = None
     if opt.seed_straight_line:
         line = straight_line_control_points(model, order)
         seeds = np.clip(normalised_from_control_points(line, model), 0.0, 1.0)[None, :]
-    per_gen = strat.restarts * strat.population_size
     chunk = opt.checkpoint_every
     t0 = time.perf_counter()
-    jax.block_until_ready(runner.run_chunk(runner.init(jax.random.PRNGKey(seed + 10**6), seeds), chunk))  # compile
+    jax.block_until_ready(runner.run_chunk(start(jax.random.PRNGKey(seed + 10**6)), chunk))  # compile
     compile_s = time.perf_counter() - t0
-    carry = runner.init(jax.random.PRNGKey(seed), seeds)
+    carry = start(jax.random.PRNGKey(seed))
     trace, evals, best = [], 0, np.inf
     t0 = time.perf_counter()
     while evals < budget:
@@ -82,7 +90,14 @@ def run_one(case: str, strategy: str, seed: int, budget: int, sets: dict, overri
     elite = strat.best(carry.state)
     finals = reevaluate_float64(np.asarray(elite.x), order, nodes, pop, model)
     feas = [f["awakenings"] for f in finals if f["feasible"]]
+    levels = None
+    if hasattr(opt, "levels"):  # refine: the best after each level, float32 as the search saw it
+        orders = opt.levels(typed.parameterization.order)
+        state = jax.device_get(carry.state)
+        levels = {"orders": list(orders), "level_end": np.asarray(state.level_end).tolist(),
+                  "best_by_level": np.asarray(state.level_best_objective, float).tolist()}
     return {"case": case, "strategy": strategy, "seed": seed, "restarts": strat.restarts,
+            "order": order, "levels": levels,
             "population_size": strat.population_size, "evaluations": evals,
             "seconds": trace[-1][1], "compile_s": round(compile_s, 2),
             "final_best": best, "final_best_float64": min(feas) if feas else None,

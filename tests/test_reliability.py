@@ -451,9 +451,15 @@ def _generations_done(ckpt: Path) -> int:
         return -1
 
 
-def test_cmaes_killed_mid_search_resumes_bit_identically(tmp_path, work):
-    """The default strategy: SIGKILL at a random checkpointed generation, resume, same files."""
-    args = ["optimizer=cmaes", "parameterization.order=4", "parameterization.nodes=21",
+@pytest.mark.parametrize("strategy", [
+    ["optimizer=cmaes"],
+    # the multilevel default, orders 4 and 6: the kill lands in either level
+    ["optimizer=refine", "optimizer.max_order=6", "optimizer.order_step=2"],
+], ids=["cmaes", "refine"])
+def test_cmaes_killed_mid_search_resumes_bit_identically(tmp_path, work, strategy):
+    """CMA-ES, fixed order and multilevel: SIGKILL at a random checkpointed generation, resume,
+    same files."""
+    args = [*strategy, "parameterization.order=4", "parameterization.nodes=21",
             "optimizer.restarts=2", "optimizer.population_size=8", "optimizer.max_evaluations=960",
             "optimizer.checkpoint_every=2", "figures=false", "population=file",
             "population.path=grid.csv"]
@@ -470,6 +476,6 @@ def test_cmaes_killed_mid_search_resumes_bit_identically(tmp_path, work):
     assert res.returncode == 0, res.stdout + res.stderr
     a = json.loads((full / "result.json").read_text())
     b = json.loads((out / "result.json").read_text())
-    assert _comparable(a) == _comparable(b) and a["strategy"] == "cmaes"
+    assert _comparable(a) == _comparable(b) and a["strategy"] == strategy[0].split("=")[1]
     for name in ("trajectory.csv", "observers.csv", "convergence.csv"):
         assert (full / name).read_bytes() == (out / name).read_bytes(), name

@@ -1,0 +1,614 @@
+"""Multilevel CMA-ES: the search refines the route's polynomial order as it goes (issue 22).
+
+A Bernstein curve of order n is exactly a curve of order n + 1 (degree elevation,
+:func:`jaxarrival.model.bernstein.elevation_matrix`), so the routes of order n are a linear
+subspace of those of every higher order. The search starts at a coarse order, where CMA-ES finds
+the map's corridors in few dimensions, and refines: at each level the slots' best routes are
+elevated, exactly, into the next order and CMA-ES goes on there from them with a smaller step.
+The answer is the best route of any order up to ``parameterization.order`` (the finest level);
+the result states the value reached at every level and the order at which the best was found.
+
+Shapes. Every level lives in the arrays of the finest one: the distribution of level l is over
+its own D_l = 3 (n_l - 1) normalised control points (the first D_l coordinates; the others are
+held at zero: mean, paths and samples; the covariance is the identity there), and the
+candidates the strategy returns are always in the finest order's normalised space, x = A_l z +
+b_l (:class:`LevelSpace`), so that one compiled evaluator of the finest order serves every
+level, and state, checkpoints and the driver's fused loop have one shape throughout. Each
+level's CMA-ES has its own dimension's parameters (Hansen 2016 Table 1 for D_l, chosen by index
+in the jitted update); the update is :func:`jaxarrival.search.cmaes.update` with the level's
+dimension. Bounds are handled as in :mod:`jaxarrival.search.cmaes` (pycma's BoundTransform on
+each level's normalised box).
+
+Schedule. The driver gives the budget in generations (:func:`set_budget`, from the stop rule's
+evaluations or generations, and for a time budget re-estimated after every chunk from the speed
+measured); level l ends when the search reaches ``shares[0] + ... + shares[l]`` of it, or sooner
+when every slot has converged (stopped by one of Hansen's criteria) at least once in the level;
+what a level leaves unspent goes to the next. The last level runs to the end of the budget.
+
+Restarts. At the first level a converged slot restarts from a random mean (``sigma0``), as in
+:mod:`jaxarrival.search.cmaes`, so that the slots cover the map's corridors. At a later level a
+converged slot restarts around the best route found so far (``sigma_refine``). When a level
+ends, a slot whose best is within ``keep_within`` (relative) of the overall best goes on from its
+own route, the others from the overall best: distinct corridors survive as long as they are
+competitive, and no budget is spent refining a clearly worse one.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import partial
+from typing import Callable, NamedTuple, Optional
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from jaxarrival.config.schemas import OptimizerCfg
+from jaxarrival.errors import InputError, require
+from jaxarrival.model.bernstein import elevation_matrix
+from jaxarrival.model.feasibility import FEASIBILITY_TOLERANCE, clean, compare, ranking
+from jaxarrival.parsing import is_finite_number
+from jaxarrival.registry import register_kind
+from jaxarrival.search.base import Fitness, Strategy
+from jaxarrival.search.cmaes import (
+    MAX_CONDITION,
+    MAX_STD,
+    CMAParams,
+    _fresh,
+    _median_feasible,
+    _where,
+    _wrap,
+    best,
+    cma_params,
+    eigen,
+    improved,
+    inverse_transform,
+    metrics,
+    no_effect,
+    sample,
+    transform,
+    update,
+)
+
+NEVER = 2 ** 30  # a budget no run reaches (before the driver sets one)
+
+
+class LevelSpace(NamedTuple):
+    """The levels' orders and the exact linear maps between their normalised spaces (NumPy).
+
+    Normalised coordinates are coordinate-major, [x_1..x_{n-1}, y_1..y_{n-1}, h_1..h_{n-1}],
+    P = lo + (hi - lo) z per coordinate (``parameterization.box``), the end points fixed.
+    """
+
+    orders: tuple          # (L,) ascending; the last is the finest order N
+    dims: tuple            # (L,) D_l = 3 (n_l - 1)
+    to_top: np.ndarray     # (L, D, D): x = to_top[l] @ z + top_offset[l], zero beyond column D_l
+    top_offset: np.ndarray  # (L, D)
+    up: np.ndarray         # (max(L-1, 1), D, D): z_{l+1} = up[l] @ z_l + up_offset[l]
+    up_offset: np.ndarray  # (max(L-1, 1), D)
+
+
+def normalised_elevation(n: int, m: int, ends_m: np.ndarray, lo: np.ndarray,
+                         hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The exact affine map of degree elevation n -> m between normalised free control points.
+
+    Args:
+        n, m: orders, 2 <= n <= m.
+        ends_m: (3, 2) the fixed first and last control points, metres.
+        lo, hi: (3,) the search box per coordinate, metres.
+
+    Returns:
+        (A (3(m-1), 3(n-1)), b (3(m-1),)) float64: z_m = A z_n + b, block-diagonal over x, y, h.
+        Rows of the elevation matrix sum to one, so b is the end points' share, normalised.
+    """
+    E = elevation_matrix(n, m)[1:-1]  # (m-1, n+1): interior points of order m
+    dn, dm = n - 1, m - 1
+    A = np.zeros((3 * dm, 3 * dn))
+    b = np.zeros(3 * dm)
+    for c in range(3):
+        w = hi[c] - lo[c]
+        A[c * dm:(c + 1) * dm, c * dn:(c + 1) * dn] = E[:, 1:-1]
+        b[c * dm:(c + 1) * dm] = (E[:, 0] * (ends_m[c, 0] - lo[c]) + E[:, -1] * (ends_m[c, 1] - lo[c])) / w
+    return A, b
+
+
+def level_space(orders, ends_m: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> LevelSpace:
+    """The :class:`LevelSpace` of ascending ``orders`` for the scenario's end points and box."""
+    orders = tuple(int(o) for o in orders)
+    if not orders or any(b <= a for a, b in zip(orders, orders[1:])) or orders[0] < 2:
+        raise InputError(f"optimizer: refinement orders must ascend from at least 2, got {list(orders)}")
+    ends_m, lo, hi = (np.asarray(a, np.float64) for a in (ends_m, lo, hi))
+    dims = tuple(3 * (o - 1) for o in orders)
+    D, L = dims[-1], len(orders)
+    to_top, top_off = np.zeros((L, D, D)), np.zeros((L, D))
+    up, up_off = np.zeros((max(L - 1, 1), D, D)), np.zeros((max(L - 1, 1), D))
+    for l, o in enumerate(orders):
+        A, b = normalised_elevation(o, orders[-1], ends_m, lo, hi)
+        to_top[l, :, :dims[l]], top_off[l] = A, b
+        if l + 1 < L:
+            A, b = normalised_elevation(o, orders[l + 1], ends_m, lo, hi)
+            up[l, :dims[l + 1], :dims[l]], up_off[l, :dims[l + 1]] = A, b
+    return LevelSpace(orders, dims, to_top, top_off, up, up_off)
+
+
+def dims_params(dims, lam: int, dtype) -> CMAParams:
+    """:func:`jaxarrival.search.cmaes.cma_params` for each dimension of ``dims`` at one lambda,
+    stacked: every field an (L,) array (``weights`` (L, lambda)); ``mu`` is the same for all."""
+    each = [cma_params(n, lam) for n in dims]
+    fields = {f: np.asarray([getattr(p, f) for p in each], dtype)
+              for f in CMAParams._fields if f not in ("weights", "mu")}
+    return CMAParams(weights=np.stack([p.weights for p in each]).astype(dtype), mu=each[0].mu,
+                     **fields)
+
+
+class RefineState(NamedTuple):
+    """R slots of P candidates; level arrays in the finest order's dimension D."""
+
+    mean: jax.Array                 # (R, D) genotype mean of the level's coordinates (0 beyond)
+    sigma: jax.Array                # (R,)
+    C: jax.Array                    # (R, D, D) identity beyond the level's coordinates
+    B: jax.Array                    # (R, D, D)
+    d: jax.Array                    # (R, D)
+    p_sigma: jax.Array              # (R, D)
+    p_c: jax.Array                  # (R, D)
+    genotypes: jax.Array            # (R, P, D) the last ask's genotypes
+    fresh_mean: jax.Array           # (R, D) a first-level restart's genotype mean (last ask's draw)
+    seeds: jax.Array                # (P, D) seed points of the finest order, in [0, 1]
+    seed_points: jax.Array          # (P, D) the same reduced to the first level (least squares)
+    seed_count: jax.Array           # () int32
+    generation: jax.Array           # () int32 tells so far
+    budget: jax.Array               # () int32 generations the schedule spans (set_budget)
+    level: jax.Array                # () int32 index of the level being searched
+    level_end: jax.Array            # (L,) int32 generation at which each level ended (-1: not yet)
+    level_converged: jax.Array      # (L,) bool: the level ended because every slot converged
+    level_best_x: jax.Array         # (L, D) the best route after each level (finest order)
+    level_best_objective: jax.Array  # (L,)
+    level_best_violation: jax.Array  # (L,)
+    slot_converged: jax.Array       # (R,) bool: the slot converged at least once in this level
+    run_generation: jax.Array       # (R,) int32
+    restart_count: jax.Array        # (R,) int32
+    run_ref_objective: jax.Array    # (R,)
+    run_ref_violation: jax.Array    # (R,)
+    run_age: jax.Array              # (R,) int32
+    best_z: jax.Array               # (R, D) each slot's best in the current level's coordinates
+    best_x: jax.Array               # (R, D) and in the finest order's
+    best_level: jax.Array           # (R,) int32 the level at which it was found
+    best_objective: jax.Array       # (R,)
+    best_violation: jax.Array       # (R,)
+    best_flight_time: jax.Array     # (R,)
+    stall_ref_objective: jax.Array  # (R,)
+    stall_ref_violation: jax.Array  # (R,)
+    stall_age: jax.Array            # (R,) int32
+    stall_generations: jax.Array    # () int32 (the first level's window)
+    last_median_feasible: jax.Array  # (R,)
+    last_feasible_share: jax.Array  # (R,)
+    lowest_violation: jax.Array     # (R,)
+
+
+def set_budget(state: RefineState, generations) -> RefineState:
+    """The state with the schedule spanning ``generations`` tells in all (from the stop rule)."""
+    return state._replace(budget=jnp.asarray(generations, jnp.int32))
+
+
+def stage_text(state, orders) -> str:
+    """The progress line's stage: ``order 8 (level 2/4)``."""
+    lvl = int(np.asarray(state.level))
+    return f"order {orders[lvl]} (level {lvl + 1}/{len(orders)})"
+
+
+class Levels(NamedTuple):
+    """What a finished multilevel search reports per level (see :func:`levels_of`)."""
+
+    points: np.ndarray  # (L', D) the best route after each level reached (finest order's box)
+    summary: Callable   # (float64 finalists of those points, the best finalist's slot) -> dict
+
+
+def levels_of(state, orders, per_generation: int) -> Levels:
+    """The levels a search reached, their best routes, and the summary result.json records.
+
+    Args:
+        state: the final :class:`RefineState` (NumPy or device arrays).
+        orders: the levels' orders.
+        per_generation: evaluations per generation (R P).
+    """
+    lvl = int(np.asarray(state.level))
+    ends = np.asarray(state.level_end)
+    gen = int(np.asarray(state.generation))
+    budget = int(np.asarray(state.budget))
+    points = np.asarray(state.level_best_x, np.float64)[:lvl + 1]
+    obj32 = np.asarray(state.level_best_objective, np.float64)
+    best_level = np.asarray(state.best_level)
+
+    def summary(finalists: list, best_slot: int) -> dict:
+        rows, start = [], 0
+        for l in range(lvl + 1):
+            end = int(ends[l]) if l < lvl else gen
+            f = finalists[l]
+            rows.append({
+                "order": int(orders[l]),
+                "generations": end - start, "evaluations": (end - start) * per_generation,
+                "ended": ("the end of the search" if l == lvl else
+                          "converged" if bool(np.asarray(state.level_converged)[l]) else "its budget share"),
+                "awakenings": f["awakenings"], "feasible": f["feasible"],
+                "max_violation": f["max_violation"], "flight_time_s": f["flight_time_s"],
+                "search_awakenings_float32": float(obj32[l]),
+            })
+            start = end
+        if lvl == len(orders) - 1:
+            why = f"reached the finest order, {orders[-1]} (optimizer.max_order)"
+        elif budget < 2 ** 30 and gen >= budget:
+            why = (f"the budget ended at order {orders[lvl]} (level {lvl + 1} of {len(orders)}): "
+                   f"give more evaluations or time to reach order {orders[-1]}")
+        else:
+            why = f"the search stopped at order {orders[lvl]} (level {lvl + 1} of {len(orders)})"
+        feasible = [r for r in rows if r["feasible"]]
+        return {
+            "orders": [int(o) for o in orders],
+            "winning_order": int(orders[int(best_level[best_slot])]),
+            "levels": rows,
+            "stopped_refining": why,
+            "best_by_level": [r["awakenings"] if r["feasible"] else None for r in rows],
+            "gain_over_first_level": (
+                (feasible[0]["awakenings"] - feasible[-1]["awakenings"]) / feasible[0]["awakenings"]
+                if len(feasible) >= 2 and feasible[0]["awakenings"] > 0 else 0.0),
+        }
+
+    return Levels(points=points, summary=summary)
+
+
+def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
+                shares, sigma0: float = 0.25, sigma_refine: float = 0.05,
+                sigma_ratio: float = 10.0,
+                keep_within: float = 0.02, mean_low: float = 0.2, mean_high: float = 0.8,
+                starts=None, start_sigma: float = 0.1,
+                tol: float = FEASIBILITY_TOLERANCE, tol_fun: Optional[float] = None,
+                tol_x: Optional[float] = None, dtype=jnp.float32) -> Strategy:
+    """Build the multilevel CMA-ES (pure, jit/vmap/scan-safe; see the module docstring).
+
+    Args:
+        space: the :class:`LevelSpace` (orders and maps).
+        restarts, population_size: R slots of P candidates (static, the same at every level).
+        shares: (L,) positive fractions of the budget per level (normalised here).
+        sigma0: the first level's initial step (normalised units).
+        sigma_refine: the largest initial step of a later level and of its restarts: slot r
+            of R starts with sigma_refine / sigma_ratio^(r / (R - 1)), so that the slots search
+            the neighbourhood of the route at several scales side by side, from broad to a
+            polish (in the spirit of BIPOP-CMA-ES's large and small populations side by side,
+            Hansen 2009).
+        sigma_ratio: the ratio of the largest to the smallest of those steps (1: all equal).
+        keep_within: relative distance to the overall best within which a slot refines its own
+            route at the next level (the others take the overall best).
+        mean_low, mean_high: the first level's initial means are uniform in this range.
+        starts: (S, D_0), S <= R, first-level routes (normalised, in [0, 1]) where the first S
+            slots begin (:func:`jaxarrival.search.tracks.corridor_seeds`), or None.
+        start_sigma: those slots' initial step.
+        tol: feasibility tolerance on max_violation.
+        tol_fun, tol_x: as :func:`jaxarrival.search.cmaes.make_cmaes`.
+
+    Returns:
+        :class:`Strategy` with ``set_budget``; candidates (R, P, D) in the finest order's box.
+    """
+    R, P = int(restarts), int(population_size)
+    dims, L = space.dims, len(space.orders)
+    D = dims[-1]
+    if R < 1 or P < 2:
+        raise ValueError(f"optimizer: need restarts >= 1 and population_size >= 2, got {R}, {P}")
+    shares = np.asarray(shares, np.float64)
+    if shares.shape != (L,) or not np.all(shares > 0):
+        raise ValueError(f"optimizer.level_shares: need {L} positive numbers, got {shares.tolist()}")
+    cum = np.cumsum(shares / shares.sum())
+    cum[-1] = 1.0
+    eps = 10 * float(jnp.finfo(dtype).eps)
+    tol_fun = max(1e-12, eps) if tol_fun is None else float(tol_fun)
+    tol_x = max(1e-12, eps) if tol_x is None else float(tol_x)
+    params = dims_params(dims, P, dtype)
+    mu = params.mu
+    active = np.arange(D)[None, :] < np.asarray(dims)[:, None]            # (L, D)
+    windows = np.asarray([10 + math.ceil(30 * n / P) for n in dims], np.int32)
+    to_top = jnp.asarray(space.to_top, dtype)
+    top_off = jnp.asarray(space.top_offset, dtype)
+    up = jnp.asarray(space.up, dtype)
+    up_off = jnp.asarray(space.up_offset, dtype)
+    dims_a = jnp.asarray(dims, dtype)
+    cum_a = jnp.asarray(cum, dtype)
+    eye = jnp.eye(D, dtype=dtype)
+    refine_sigma = jnp.asarray(sigma_refine / float(sigma_ratio) ** (np.arange(R) / max(R - 1, 1)), dtype)
+    # least-squares reduction of finest-order seeds to the first level
+    A0 = space.to_top[0][:, :dims[0]]
+    reduce0 = np.zeros((D, D))
+    reduce0[:dims[0]] = np.linalg.pinv(A0)
+
+    def act(lvl):
+        return jnp.asarray(active)[lvl]                                    # (D,) bool
+
+    def to_finest(z, lvl):  # (..., D) level coordinates -> finest normalised point
+        return z @ to_top[lvl].T + top_off[lvl]
+
+    def fresh(key):  # (R, D) first-level genotype means
+        m = inverse_transform(jax.random.uniform(key, (R, D), dtype, mean_low, mean_high))
+        return jnp.where(act(0)[None], m, 0.0)
+
+    n_start = 0 if starts is None else int(np.asarray(starts).shape[0])
+    if n_start:
+        starts = np.asarray(starts, np.float64)
+        if starts.ndim != 2 or starts.shape[1] != dims[0] or n_start > R:
+            raise ValueError(f"starts: expected shape (S, {dims[0]}) with S <= {R}, got {starts.shape}")
+        start_means = np.zeros((n_start, D))
+        start_means[:, :dims[0]] = np.clip(starts, 0.0, 1.0)
+
+    def init(key, seeds=None) -> RefineState:
+        """Fresh state at the first level; ``seeds`` (S, D), S <= P, in the finest order's box
+        are generation 0's first candidates."""
+        k_mean, k_fresh = jax.random.split(key)
+        mean = fresh(k_mean)
+        first_sigma = jnp.full((R,), sigma0, dtype)
+        if n_start:
+            begun = jnp.where(act(0)[None], inverse_transform(jnp.asarray(start_means, dtype)), 0.0)
+            mean = mean.at[:n_start].set(begun)
+            first_sigma = first_sigma.at[:n_start].set(start_sigma)
+        stored = jnp.zeros((P, D), dtype)
+        reduced = jnp.zeros((P, D), dtype)
+        count = 0
+        if seeds is not None:
+            seeds = jnp.atleast_2d(jnp.asarray(seeds, dtype))
+            if seeds.ndim != 2 or seeds.shape[1] != D or seeds.shape[0] > P:
+                raise ValueError(f"seeds: expected shape (S, {D}) with S <= {P}, got {seeds.shape}")
+            count = seeds.shape[0]
+            s = jnp.clip(seeds, 0.0, 1.0)
+            stored = stored.at[:count].set(s)
+            z = (s - top_off[0]) @ jnp.asarray(reduce0, dtype).T
+            reduced = reduced.at[:count].set(jnp.where(act(0)[None], jnp.clip(z, 0.0, 1.0), 0.0))
+        zero, inf = jnp.zeros((R,), jnp.int32), jnp.full((R,), jnp.inf, dtype)
+        z0 = jnp.where(act(0)[None], transform(mean), 0.0)
+        dist = _fresh(mean, 1.0)
+        dist["sigma"] = first_sigma
+        return RefineState(
+            **dist, genotypes=jnp.broadcast_to(mean[:, None], (R, P, D)),
+            fresh_mean=fresh(k_fresh), seeds=stored, seed_points=reduced,
+            seed_count=jnp.asarray(count, jnp.int32), generation=jnp.zeros((), jnp.int32),
+            budget=jnp.asarray(NEVER, jnp.int32), level=jnp.zeros((), jnp.int32),
+            level_end=jnp.full((L,), -1, jnp.int32), level_converged=jnp.zeros((L,), bool),
+            level_best_x=jnp.zeros((L, D), dtype), level_best_objective=jnp.full((L,), jnp.inf, dtype),
+            level_best_violation=jnp.full((L,), jnp.inf, dtype),
+            slot_converged=jnp.zeros((R,), bool), run_generation=zero, restart_count=zero,
+            run_ref_objective=inf, run_ref_violation=inf, run_age=zero, best_z=z0,
+            best_x=to_finest(z0, 0), best_level=zero, best_objective=inf, best_violation=inf,
+            best_flight_time=inf, stall_ref_objective=inf, stall_ref_violation=inf,
+            stall_age=zero, stall_generations=jnp.asarray(windows[0], jnp.int32),
+            last_median_feasible=inf, last_feasible_share=jnp.zeros((R,), dtype),
+            lowest_violation=inf)
+
+    def ask(key, state: RefineState):
+        """(R, P, D) candidates in the finest order's box; stores the level genotypes."""
+        k_sample, k_fresh = jax.random.split(key)
+        lvl = state.level
+        on = act(lvl)
+        dist = (state.mean, state.sigma, state.B, state.d)
+        geno = jax.vmap(partial(sample, n=P))(jax.random.split(k_sample, R), *dist)
+        geno = jnp.where(on, geno, 0.0)
+        # seeds: generation 0 of the first level only; their genotypes as in cmaes.inject
+        n0 = dims[0]
+        y = (inverse_transform(state.seed_points)[None] - state.mean[:, None]) / state.sigma[:, None, None]
+        y = jnp.where(on, y, 0.0)
+        white = jnp.einsum("rpd,rde->rpe", y, state.B) / state.d[:, None, :]
+        length = jnp.linalg.norm(white, axis=-1)
+        c_y = math.sqrt(n0) + 2 * n0 / (n0 + 2)
+        seeded = state.mean[:, None] + state.sigma[:, None, None] * y * jnp.minimum(
+            1.0, c_y / jnp.maximum(length, 1e-30))[..., None]
+        use = ((state.generation == 0) & (jnp.arange(P) < state.seed_count))[None, :, None]
+        geno = jnp.where(use, seeded, geno)
+        z = jnp.where(on, transform(geno), 0.0)
+        cand = jnp.where(use, state.seeds[None], to_finest(z, lvl))
+        return cand, state._replace(genotypes=geno, fresh_mean=fresh(k_fresh))
+
+    def overall(state_obj, state_viol):  # index of the best slot (feasibility rules)
+        return ranking(state_obj[None], state_viol[None], tol)[0, 0]
+
+    def tell(state: RefineState, candidates, fitness: Fitness) -> RefineState:
+        """Rank, update each slot at its level, track bests, restart, advance the level."""
+        obj, viol, ft = (clean(jnp.asarray(a, dtype)) for a in fitness)
+        lvl = state.level
+        on = act(lvl)
+        on2 = on[:, None] & on[None, :]
+        order = ranking(obj, viol, tol)
+        prm = CMAParams(weights=jnp.asarray(params.weights)[lvl], mu=mu,
+                        **{f: jnp.asarray(getattr(params, f))[lvl]
+                           for f in CMAParams._fields if f not in ("weights", "mu")})
+        dist = (state.mean, state.sigma, state.C, state.B, state.d, state.p_sigma, state.p_c,
+                state.run_generation)
+        mean, sigma, C, p_sigma, p_c = jax.vmap(
+            lambda *a: update(prm, *a, mu=mu, n_dim=dims_a[lvl]))(*dist, state.genotypes, order)
+        C = jnp.where(on2, C, eye)
+        C, B, d, cond = jax.vmap(eigen)(C)
+        new = dict(mean=jnp.where(on, _wrap(mean), 0.0), sigma=sigma, C=C, B=B, d=d,
+                   p_sigma=jnp.where(on, p_sigma, 0.0), p_c=jnp.where(on, p_c, 0.0))
+        finite = (sigma > 0) & jnp.all(jnp.stack(
+            [jnp.all(jnp.isfinite(a).reshape(R, -1), -1) for a in new.values()]), 0)
+        new = {k: _where(finite, a, getattr(state, k)) for k, a in new.items()}  # never NaN
+
+        pick = lambda a: jnp.take_along_axis(a, order[:, :1], axis=-1)[:, 0]
+        g_obj, g_viol, g_ft = pick(obj), pick(viol), pick(ft)
+        g_x = jnp.take_along_axis(jnp.asarray(candidates, dtype), order[:, :1, None], axis=1)[:, 0]
+        g_z = jnp.where(on, transform(jnp.take_along_axis(state.genotypes, order[:, :1, None],
+                                                           axis=1)[:, 0]), 0.0)
+        better = compare(g_obj, g_viol, state.best_objective, state.best_violation, tol)
+        b_obj = jnp.where(better, g_obj, state.best_objective)
+        b_viol = jnp.where(better, g_viol, state.best_violation)
+        b_ft = jnp.where(better, g_ft, state.best_flight_time)
+        b_x = _where(better, g_x, state.best_x)
+        b_z = _where(better, g_z, state.best_z)
+        b_lvl = jnp.where(better, lvl, state.best_level)
+        run_up = improved(g_obj, g_viol, state.run_ref_objective, state.run_ref_violation, tol_fun, tol)
+        stall_up = improved(g_obj, g_viol, state.stall_ref_objective, state.stall_ref_violation,
+                            tol_fun, tol)
+        run_age = jnp.where(run_up, 0, state.run_age + 1)
+        max_std = new["sigma"] * jnp.max(new["d"], axis=-1)
+        stop = ((max_std < tol_x) | (max_std > MAX_STD) | (cond > MAX_CONDITION) | ~finite
+                | (run_age >= jnp.asarray(windows)[lvl])
+                | jax.vmap(no_effect)(*(new[k] for k in ("mean", "sigma", "C", "B", "d"))))
+
+        # the overall best so far, and the level's record of it
+        top = overall(b_obj, b_viol)
+        lb = dict(level_best_x=state.level_best_x.at[lvl].set(b_x[top]),
+                  level_best_objective=state.level_best_objective.at[lvl].set(b_obj[top]),
+                  level_best_violation=state.level_best_violation.at[lvl].set(b_viol[top]))
+
+        # restarts: random at the first level, around the overall best at later ones
+        local = inverse_transform(jnp.broadcast_to(b_z[top], (R, D)))
+        r_mean = jnp.where(lvl == 0, state.fresh_mean, jnp.where(on, local, 0.0))
+        reset = _fresh(r_mean, 1.0)
+        reset["sigma"] = jnp.where(lvl == 0, jnp.asarray(sigma0, dtype), refine_sigma)
+        new = {k: _where(stop, reset[k], a) for k, a in new.items()}
+        slot_converged = state.slot_converged | stop
+
+        # the end of a level: elevate the slots' routes into the next order
+        gen = state.generation + 1
+        last = L - 1
+        due = gen >= jnp.floor(cum_a[lvl] * state.budget.astype(dtype)).astype(jnp.int32)
+        advance = (lvl < last) & (due | jnp.all(slot_converged))
+        nxt = jnp.minimum(lvl + 1, last)
+        keep = (b_viol <= tol) & (b_viol[top] <= tol) & (b_obj <= b_obj[top] * (1.0 + keep_within))
+        keep = keep | (jnp.arange(R) == top)
+        src_z = _where(keep, b_z, jnp.broadcast_to(b_z[top], (R, D)))
+        z_next = jnp.where(act(nxt), jnp.clip(src_z @ up[jnp.minimum(lvl, up.shape[0] - 1)].T
+                                              + up_off[jnp.minimum(lvl, up.shape[0] - 1)], 0.0, 1.0), 0.0)
+        moved = _fresh(jnp.where(act(nxt), inverse_transform(z_next), 0.0), 1.0)
+        moved["sigma"] = refine_sigma
+        adv_r = jnp.broadcast_to(advance, (R,))
+        new = {k: _where(adv_r, moved[k], a) for k, a in new.items()}
+        adopt = advance & ~keep
+        src = lambda a: _where(adopt, jnp.broadcast_to(a[top], a.shape), a)
+        b_obj, b_viol, b_ft, b_x = src(b_obj), src(b_viol), src(b_ft), src(b_x)
+        b_lvl = src(b_lvl)
+        b_z = _where(adv_r, z_next, b_z)
+        restarted = stop | adv_r
+        ok = viol <= tol
+        return state._replace(
+            **new, generation=gen, level=jnp.where(advance, nxt, lvl),
+            level_end=jnp.where(advance, state.level_end.at[lvl].set(gen), state.level_end),
+            level_converged=jnp.where(advance & ~due,
+                                      state.level_converged.at[lvl].set(True), state.level_converged),
+            **lb,
+            slot_converged=jnp.where(advance, jnp.zeros((R,), bool), slot_converged),
+            run_generation=jnp.where(restarted, 0, state.run_generation + 1),
+            restart_count=state.restart_count + stop.astype(jnp.int32),
+            run_ref_objective=jnp.where(restarted, jnp.inf, jnp.where(run_up, g_obj, state.run_ref_objective)),
+            run_ref_violation=jnp.where(restarted, jnp.inf, jnp.where(run_up, g_viol, state.run_ref_violation)),
+            run_age=jnp.where(restarted, 0, run_age),
+            best_z=b_z, best_x=b_x, best_level=b_lvl, best_objective=b_obj, best_violation=b_viol,
+            best_flight_time=b_ft,
+            stall_ref_objective=jnp.where(stall_up, g_obj, state.stall_ref_objective),
+            stall_ref_violation=jnp.where(stall_up, g_viol, state.stall_ref_violation),
+            stall_age=jnp.where(stall_up | adv_r, 0, state.stall_age + 1),
+            stall_generations=jnp.asarray(windows)[jnp.where(advance, nxt, lvl)],
+            last_median_feasible=_median_feasible(obj, ok),
+            last_feasible_share=jnp.mean(ok.astype(dtype), axis=-1),
+            lowest_violation=jnp.minimum(state.lowest_violation, jnp.min(viol, axis=-1)))
+
+    # best and metrics read the same fields as CMA-ES's (best_x in the finest order's space)
+    return Strategy(name="refine", init=init, ask=ask, tell=tell, best=best,
+                    metrics=partial(metrics, tol=tol), restarts=R, population_size=P, n_free=D,
+                    state_type=RefineState, set_budget=set_budget)
+
+
+def level_orders(start: int, step: int, finest: int) -> tuple:
+    """The levels' orders: start, start + step, ..., and always the finest order last."""
+    orders = list(range(int(start), int(finest), max(int(step), 1))) + [int(finest)]
+    return tuple(sorted(set(orders)))
+
+
+def from_config(opt, n_free: int, tol: float, space=None) -> Strategy:
+    """The multilevel CMA-ES of an ``optimizer=refine`` config (:class:`RefineOptimizerCfg`).
+
+    Args:
+        space: the :class:`jaxarrival.search.base.SearchSpace` (orders, end points and box).
+    """
+    if space is None:
+        raise ValueError("optimizer=refine: needs the search space (end points and box)")
+    orders = level_orders(space.order, opt.order_step, opt.max_order)
+    levels = level_space(orders, space.ends_m, space.lo, space.hi)
+    if levels.dims[-1] != n_free:
+        raise ValueError(f"optimizer=refine: the evaluator has {n_free} free parameters, the finest "
+                         f"level {levels.dims[-1]}")
+    shares = [opt.first_share] + [(1.0 - opt.first_share) / max(len(orders) - 1, 1)] * (len(orders) - 1)
+    if len(orders) == 1:
+        shares = [1.0]
+    starts = getattr(space, "starts", None)
+    return make_refine(space=levels, restarts=opt.restarts, population_size=opt.population_size,
+                       shares=shares, sigma0=opt.sigma0, sigma_refine=opt.sigma_refine,
+                       sigma_ratio=opt.sigma_ratio,
+                       keep_within=opt.keep_within, mean_low=opt.mean_low, mean_high=opt.mean_high,
+                       starts=starts, start_sigma=opt.corridor_sigma,
+                       tol=tol, tol_fun=opt.tol_fun, tol_x=opt.tol_x)
+
+
+# --------------------------------------------------------------------------------------------
+# Settings: conf/optimizer/refine.yaml
+
+
+@dataclass
+class RefineOptimizerCfg(OptimizerCfg):
+    """conf/optimizer/refine.yaml: multilevel CMA-ES over orders (:mod:`jaxarrival.search.refine`)."""
+
+    strategy: str = "refine"
+    max_order: int = 12        # the finest level; the first is parameterization.order
+    order_step: int = 3        # orders parameterization.order, + step, ..., max_order
+    first_share: float = 0.4   # share of the budget of the first level; the others split the rest
+    sigma0: float = 0.25
+    sigma_refine: float = 0.05
+    sigma_ratio: float = 10.0
+    keep_within: float = 0.02
+    corridor_seeds: int = 0    # first-level slots that begin on the emptiest corridors (0: none)
+    corridor_sigma: float = 0.1
+    mean_low: float = 0.2
+    mean_high: float = 0.8
+    tol_fun: Optional[float] = None
+    tol_x: Optional[float] = None
+
+    def search_order(self, order: int) -> int:
+        """The order the evaluator and the reports use: the finest level's."""
+        return int(self.max_order)
+
+    def levels(self, order: int) -> tuple:
+        """The levels' orders, from ``parameterization.order`` (the first) to ``max_order``."""
+        return level_orders(order, self.order_step, self.max_order)
+
+
+def check_refine(opt: RefineOptimizerCfg, cfg=None) -> None:
+    """Value checks of ``optimizer=refine`` (one-line InputError naming the setting)."""
+    order = cfg.parameterization.order if cfg is not None else 2
+    require(isinstance(opt.max_order, int) and order <= opt.max_order <= 20, "optimizer.max_order",
+            opt.max_order, f"must be an integer from parameterization.order ({order}) to 20")
+    require(isinstance(opt.order_step, int) and opt.order_step >= 1, "optimizer.order_step",
+            opt.order_step, "must be an integer of at least 1")
+    if cfg is not None:
+        require(cfg.parameterization.nodes >= opt.max_order + 2, "parameterization.nodes",
+                cfg.parameterization.nodes, f"must be at least optimizer.max_order + 2 = {opt.max_order + 2}")
+    require(is_finite_number(opt.first_share) and 0.0 < opt.first_share <= 1.0,
+            "optimizer.first_share", opt.first_share, "must be in (0, 1]")
+    for key in ("sigma0", "sigma_refine"):
+        v = getattr(opt, key)
+        require(is_finite_number(v) and 0.0 < v <= 1.0, f"optimizer.{key}", v,
+                "must be in (0, 1] (the normalised box)")
+    require(is_finite_number(opt.sigma_ratio) and opt.sigma_ratio >= 1.0, "optimizer.sigma_ratio",
+            opt.sigma_ratio, "must be at least 1 (1: every slot starts with sigma_refine)")
+    require(is_finite_number(opt.keep_within) and opt.keep_within >= 0.0, "optimizer.keep_within",
+            opt.keep_within, "must be >= 0 (relative)")
+    require(isinstance(opt.corridor_seeds, int) and 0 <= opt.corridor_seeds <= opt.restarts,
+            "optimizer.corridor_seeds", opt.corridor_seeds,
+            f"must be an integer from 0 to optimizer.restarts ({opt.restarts})")
+    require(is_finite_number(opt.corridor_sigma) and 0.0 < opt.corridor_sigma <= 1.0,
+            "optimizer.corridor_sigma", opt.corridor_sigma, "must be in (0, 1] (the normalised box)")
+    require(is_finite_number(opt.mean_low) and is_finite_number(opt.mean_high)
+            and 0.0 <= opt.mean_low < opt.mean_high <= 1.0, "optimizer.mean_high", opt.mean_high,
+            f"must satisfy 0 <= mean_low ({opt.mean_low}) < mean_high <= 1")
+    for key in ("tol_fun", "tol_x"):
+        v = getattr(opt, key)
+        require(v is None or (is_finite_number(v) and v >= 0.0), f"optimizer.{key}", v,
+                "must be >= 0 (or null: the default)")
+
+
+STATE_TYPE = RefineState
+
+register_kind("optimizer", "refine", RefineOptimizerCfg, check=check_refine, build=from_config)

@@ -1,0 +1,247 @@
+"""The multilevel search (issue 22): degree elevation is exact, the levels' maps are the elevation
+in normalised coordinates, and the multilevel CMA-ES advances through its levels on schedule,
+keeps the coordinates beyond its level at zero, never loses its best, and runs end to end into
+result.json's ``refinement`` (and resumes bit-identically)."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from helpers import run_main, write_small_grid
+
+from jaxarrival.model.bernstein import basis_matrices, elevation_matrix
+from jaxarrival.search.base import Fitness
+from jaxarrival.search.driver import StopRule, run_search
+from jaxarrival.search.refine import (
+    level_orders,
+    level_space,
+    levels_of,
+    make_refine,
+    normalised_elevation,
+)
+
+ENDS = np.array([[-57869.0, -11341.0], [12000.0, 0.0], [3048.0, 609.6]])
+LO = np.array([-75000.0, -25000.0, 0.0])
+HI = np.array([0.0, 25000.0, 3500.0])
+
+
+@pytest.mark.parametrize("n,m", [(2, 3), (4, 6), (6, 12), (5, 5)])
+def test_elevation_gives_the_same_curve(n, m):
+    """A curve of order n and its elevation to m agree at every tau (and so do the derivatives)."""
+    rng = np.random.default_rng(n * 31 + m)
+    P = rng.normal(size=(n + 1, 3))
+    E = elevation_matrix(n, m)
+    assert E.shape == (m + 1, n + 1)
+    np.testing.assert_allclose(E.sum(axis=1), 1.0, atol=1e-15)
+    assert np.all(E >= 0)
+    for a, b in zip(basis_matrices(n, 57)[1:], basis_matrices(m, 57)[1:]):
+        np.testing.assert_allclose(b @ (E @ P), a @ P, atol=1e-12)
+
+
+def test_elevation_refuses_a_lower_order():
+    with pytest.raises(ValueError, match="elevation_matrix"):
+        elevation_matrix(6, 5)
+
+
+def test_normalised_map_is_the_elevation_of_the_control_points():
+    """z_m = A z_n + b in normalised coordinates is exactly the elevation of the control points."""
+    rng = np.random.default_rng(7)
+    n, m = 6, 10
+    z = rng.uniform(size=3 * (n - 1))
+    A, b = normalised_elevation(n, m, ENDS, LO, HI)
+
+    def points(zz, order):
+        inner = LO[:, None] + (HI - LO)[:, None] * zz.reshape(3, order - 1)
+        return np.concatenate([ENDS[:, :1], inner, ENDS[:, 1:]], axis=1)
+
+    np.testing.assert_allclose(points(A @ z + b, m), points(z, n) @ elevation_matrix(n, m).T,
+                               rtol=0, atol=1e-9)
+
+
+def test_level_space_chains_the_levels():
+    """Going up level by level equals going to the finest order directly; columns beyond a
+    level's dimension are zero."""
+    space = level_space((4, 6, 8), ENDS, LO, HI)
+    assert space.dims == (9, 15, 21)
+    rng = np.random.default_rng(3)
+    z = np.zeros(21)
+    z[:9] = rng.uniform(size=9)
+    direct = space.to_top[0] @ z + space.top_offset[0]
+    z1 = space.up[0] @ z + space.up_offset[0]
+    z2 = space.up[1] @ z1 + space.up_offset[1]
+    np.testing.assert_allclose(z2, direct, atol=1e-12)
+    np.testing.assert_allclose(space.to_top[1] @ z1 + space.top_offset[1], direct, atol=1e-12)
+    assert np.all(space.to_top[0][:, 9:] == 0)
+    assert level_orders(6, 2, 12) == (6, 8, 10, 12)
+    assert level_orders(6, 4, 12) == (6, 10, 12)
+    assert level_orders(12, 2, 12) == (12,)
+
+
+def _quadratic(target):
+    """A toy objective over the finest order's box: distance to a point, feasible when x_0 < 0.9."""
+    t = jnp.asarray(target, jnp.float32)
+
+    def evaluate(x):
+        obj = 1000.0 * jnp.sum((x - t) ** 2, axis=-1)
+        viol = x[:, 0] - 0.9
+        return obj, viol, jnp.ones_like(obj)
+
+    return evaluate
+
+
+@pytest.fixture(scope="module")
+def toy_run():
+    """A 3-level search of a toy objective to its end (96 generations of 2 slots x 8)."""
+    space = level_space((3, 4, 5), ENDS, LO, HI)
+    strategy = make_refine(space=space, restarts=2, population_size=8, shares=(0.5, 0.25, 0.25))
+    target = np.full(space.dims[-1], 0.5)
+    evaluate = _quadratic(target)
+    seen = []
+    run = run_search(strategy, evaluate, StopRule(96, None, None, None, 1e-4), jax.random.PRNGKey(0),
+                     checkpoint_every=8, on_chunk=lambda c, rows: seen.append(jax.device_get(c.state)))
+    return space, strategy, run, seen
+
+
+def test_levels_advance_on_the_schedule(toy_run):
+    space, strategy, run, seen = toy_run
+    state = jax.device_get(run.carry.state)
+    assert int(state.budget) == 96
+    assert int(state.level) == 2
+    ends = np.asarray(state.level_end)
+    # each level ends at its share of the budget at the latest (sooner where every slot converged)
+    assert 0 < ends[0] <= 48 and ends[0] < ends[1] <= 72 and ends[2] == -1
+    levels = [int(s.level) for s in seen]
+    assert levels == sorted(levels)  # never back
+
+
+def test_coordinates_beyond_the_level_stay_zero(toy_run):
+    space, strategy, run, seen = toy_run
+    for s in seen:
+        lvl = int(s.level)
+        d = space.dims[lvl]
+        assert np.all(np.asarray(s.mean)[:, d:] == 0.0)
+        assert np.all(np.asarray(s.p_sigma)[:, d:] == 0.0)
+        C = np.asarray(s.C)
+        np.testing.assert_array_equal(C[:, d:, d:], np.broadcast_to(np.eye(C.shape[1] - d), C[:, d:, d:].shape))
+        np.testing.assert_array_equal(C[:, :d, d:], 0.0)
+        assert np.all(np.isfinite(np.asarray(s.best_objective)[np.isfinite(np.asarray(s.best_objective))]))
+
+
+def test_best_never_gets_worse_and_levels_record_it(toy_run):
+    space, strategy, run, seen = toy_run
+    best = [float(np.min(np.where(np.asarray(s.best_violation) <= 0, np.asarray(s.best_objective), np.inf)))
+            for s in seen]
+    assert all(b2 <= b1 for b1, b2 in zip(best, best[1:]))
+    state = jax.device_get(run.carry.state)
+    lb = np.asarray(state.level_best_objective)
+    assert lb[1] <= lb[0] and lb[2] <= lb[1]
+    assert math.isclose(lb[2], best[-1], rel_tol=0, abs_tol=0)
+    # the finer orders can get closer to the target than the coarsest one
+    assert lb[2] < lb[0]
+
+
+def test_levels_summary(toy_run):
+    space, strategy, run, seen = toy_run
+    levels = levels_of(jax.device_get(run.carry.state), space.orders, 16)
+    assert levels.points.shape == (3, space.dims[-1])
+    fake = [dict(awakenings=float(v), feasible=True, max_violation=-0.1, flight_time_s=1.0)
+            for v in (30.0, 20.0, 10.0)]
+    summary = levels.summary(fake, 0)
+    assert summary["orders"] == [3, 4, 5]
+    assert [r["order"] for r in summary["levels"]] == [3, 4, 5]
+    assert sum(r["generations"] for r in summary["levels"]) == 96
+    assert summary["stopped_refining"].startswith("reached the finest order")
+    assert summary["winning_order"] in (3, 4, 5)
+    assert summary["gain_over_first_level"] == pytest.approx(2 / 3)
+
+
+def test_seeds_are_the_first_candidates():
+    space = level_space((3, 5), ENDS, LO, HI)
+    strategy = make_refine(space=space, restarts=2, population_size=4, shares=(0.5, 0.5))
+    seed = np.full((1, space.dims[-1]), 0.3, np.float32)
+    state = strategy.init(jax.random.PRNGKey(1), seed)
+    x, state = strategy.ask(jax.random.PRNGKey(2), state)
+    np.testing.assert_allclose(np.asarray(x[:, 0]), np.broadcast_to(seed, (2, space.dims[-1])))
+    fit = Fitness(*(jnp.ones((2, 4)) for _ in range(3)))
+    state = strategy.tell(state, x, fit)
+    assert np.all(np.isfinite(np.asarray(state.mean)))
+
+
+@pytest.mark.slow
+def test_refine_end_to_end_into_result_json(tmp_path):
+    """optimizer=refine through the command line: result.json's refinement names every level,
+    the winning order and why it stopped; the route is of the finest order."""
+    write_small_grid(tmp_path / "grid.csv")
+    args = ["optimizer=refine", "optimizer.restarts=2", "optimizer.population_size=6",
+            "optimizer.max_evaluations=240", "optimizer.checkpoint_every=5", "parameterization.order=4",
+            "optimizer.max_order=6", "parameterization.nodes=21", "figures=false",
+            "population=file", "population.path=grid.csv", f"hydra.run.dir={tmp_path / 'run'}"]
+    code, err = run_main(args, tmp_path)
+    assert code == 0, err
+    result = json.loads((tmp_path / "run" / "result.json").read_text())
+    ref = result["refinement"]
+    assert ref["orders"] == [4, 6]
+    assert [r["order"] for r in ref["levels"]][0] == 4
+    assert ref["winning_order"] in (4, 6)
+    assert sum(r["evaluations"] for r in ref["levels"]) == result["evaluations"] == 240
+    assert len(result["control_points_m"]["x_m"]) == 7  # order 6: every reported route
+    assert ref["stopped_refining"]
+    assert result["strategy"] == "refine"
+
+
+def test_budget_generations_of_each_rule():
+    from jaxarrival.search.driver import budget_generations
+
+    rule = lambda g=None, e=None, s=None: StopRule(g, e, s, None, 1e-4)  # noqa: E731
+    assert budget_generations(rule(), 16) is None
+    assert budget_generations(rule(g=50), 16) == 50
+    assert budget_generations(rule(e=1000), 16) == 63  # whole generations, rounded up
+    assert budget_generations(rule(g=50, e=1000), 16) == 50
+    assert budget_generations(rule(s=10.0), 16) is None  # no speed known yet
+    # 20 generations in 4 s here, 10 done before (a resumed run): 6 s left at 5 per second
+    assert budget_generations(rule(s=10.0), 16, done=30, here=20, seconds=4.0) == 60
+
+
+def test_corridor_seeds_follow_the_empty_corridor():
+    """On a map with one empty corridor, the first track runs inside it; every route is in the
+    box, holds the right shape and has heights between the ends'."""
+    from types import SimpleNamespace
+
+    from jaxarrival.search.tracks import corridor_seeds, fit_track
+
+    xs, ys = np.meshgrid(np.arange(-80e3, 10e3, 2500.0), np.arange(-30e3, 30e3, 1250.0))
+    # populated everywhere but a corridor y in [8, 14] km west of x = -20 km and a diagonal
+    # band down to the final point
+    corridor = ((ys > 8e3) & (ys < 14e3) & (xs < -20e3)) | (np.abs(ys - (xs + 11e3) * (-12.0 / 9.0)) < 3e3)
+    pop = SimpleNamespace(x_m=xs.ravel(), y_m=ys.ravel(),
+                          residents=np.where(corridor, 0.0, 3000.0).ravel())
+    z = corridor_seeds(pop, ENDS, LO, HI, 6, 2)
+    assert z.shape == (2, 15) and np.all((z >= 0) & (z <= 1))
+    inner = LO[:, None] + (HI - LO)[:, None] * z[0].reshape(3, 5)
+    west = inner[0] < -25e3
+    assert np.all((inner[1][west] > 7e3) & (inner[1][west] < 15e3))  # along the corridor
+    assert np.all((inner[2] <= ENDS[2, 0]) & (inner[2] >= ENDS[2, 1]))
+    # the fit holds the ends and stays near a straight polyline
+    line = np.stack([np.linspace(-50e3, -10e3, 9), np.linspace(10e3, 0.0, 9)], axis=1)
+    cp = fit_track(line, 6)
+    np.testing.assert_allclose(cp[:, 0], line[0])
+    np.testing.assert_allclose(cp[:, -1], line[-1])
+    np.testing.assert_allclose(cp[1], np.interp(cp[0], line[:, 0], line[:, 1]), atol=1.0)
+
+
+def test_refine_starts_slots_on_the_given_routes():
+    space = level_space((3, 5), ENDS, LO, HI)
+    starts = np.full((1, space.dims[0]), 0.4)
+    strategy = make_refine(space=space, restarts=3, population_size=4, shares=(0.5, 0.5),
+                           starts=starts, start_sigma=0.05)
+    state = strategy.init(jax.random.PRNGKey(0))
+    np.testing.assert_allclose(np.asarray(state.best_z)[0, :space.dims[0]], 0.4, atol=1e-6)
+    np.testing.assert_allclose(np.asarray(state.sigma), [0.05, 0.25, 0.25])
+    with pytest.raises(ValueError, match="starts"):
+        make_refine(space=space, restarts=3, population_size=4, shares=(0.5, 0.5),
+                    starts=np.zeros((4, space.dims[0])))
