@@ -100,10 +100,17 @@ def toy_run():
     space = level_space((3, 4, 5), ENDS, LO, HI)
     strategy = make_refine(space=space, restarts=2, population_size=8, shares=(0.5, 0.25, 0.25))
     target = np.full(space.dims[-1], 0.5)
-    evaluate = _quadratic(target)
+    quadratic = _quadratic(target)
+    traces = {"n": 0}
+
+    def evaluate(x):  # counts its traces: one compilation serves every level
+        traces["n"] += 1
+        return quadratic(x)
+
     seen = []
     run = run_search(strategy, evaluate, StopRule(96, None, None, None, 1e-4), jax.random.PRNGKey(0),
                      checkpoint_every=8, on_chunk=lambda c, rows: seen.append(jax.device_get(c.state)))
+    assert traces["n"] == 1  # the levels change the state's values, never its shapes
     return space, strategy, run, seen
 
 

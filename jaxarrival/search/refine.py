@@ -259,7 +259,7 @@ def levels_of(state, orders, per_generation: int) -> Levels:
 
 def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
                 shares, sigma0: float = 0.25, sigma_refine: float = 0.05,
-                sigma_ratio: float = 10.0,
+                sigma_ratio: float = 1.0,
                 keep_within: float = 0.02, mean_low: float = 0.2, mean_high: float = 0.8,
                 starts=None, start_sigma: float = 0.1,
                 tol: float = FEASIBILITY_TOLERANCE, tol_fun: Optional[float] = None,
@@ -557,7 +557,7 @@ class RefineOptimizerCfg(OptimizerCfg):
     first_share: float = 0.4   # share of the budget of the first level; the others split the rest
     sigma0: float = 0.25
     sigma_refine: float = 0.05
-    sigma_ratio: float = 10.0
+    sigma_ratio: float = 1.0
     keep_within: float = 0.02
     corridor_seeds: int = 0    # first-level slots that begin on the emptiest corridors (0: none)
     corridor_sigma: float = 0.1
