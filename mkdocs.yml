@@ -82,6 +82,7 @@ nav:
       - The model: model.md
       - Any ANP jet: ANP_MODEL.md
   - How-to guides:
+      - "The search: any order, one budget": howto/search.md
       - A real airport: howto/real-airport.md
       - Populations: howto/populations.md
       - The fleet and fuel: howto/fleet.md

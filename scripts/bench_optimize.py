@@ -47,7 +47,8 @@ def main() -> None:
     ap.add_argument("overrides", nargs="*")
     args = ap.parse_args()
 
-    typed, model, pop = load_setup("config", args.overrides)
+    # the evaluator's throughput, through the fixed-order CMA-ES loop (overrides may change it)
+    typed, model, pop = load_setup("config", ["optimizer=cmaes", *args.overrides])
     opt = typed.optimizer
     order, nodes = typed.parameterization.order, typed.parameterization.nodes
     ev = make_batch_evaluator(order, nodes, pop, model, chunk=opt.eval_chunk,

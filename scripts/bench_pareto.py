@@ -166,7 +166,8 @@ def main(argv=None) -> None:
                     help="instead: that objective alone with the single-objective strategy "
                          "(optimizer.restarts restarts, --budget evaluations) per seed")
     args = ap.parse_args(argv)
-    typed, model, pop = load_setup("config", [f"population={args.population}",
+    # the fixed-order CMA-ES (optimizer=cmaes) the front's numbers were measured with (docs/results.md)
+    typed, model, pop = load_setup("config", ["optimizer=cmaes", f"population={args.population}",
                                               f"objectives=[{','.join(args.objectives)}]",
                                               "optimizer.max_evaluations=null",
                                               "optimizer.generations=1", *args.set])

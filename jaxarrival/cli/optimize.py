@@ -3,7 +3,7 @@
 Parse and check the overrides, validate the config, run :func:`jaxarrival.search.driver.run_search`
 and write the run directory (:mod:`jaxarrival.io.rundir`). Sweeps are Hydra multiruns::
 
-    python -m jaxarrival.optimize -m population=baseline,case1,case2 parameterization.order=4,6,8
+    python -m jaxarrival.optimize -m population=baseline,case1,case2 optimizer=cmaes parameterization.order=4,6,8
 
 Each run writes into its Hydra output directory, every file atomically: ``config.json``,
 ``checkpoint.npz`` and ``convergence.csv`` after every chunk of ``optimizer.checkpoint_every``

@@ -8,7 +8,8 @@ defaults:
   - noise: doc29
   - dose_response: fican1997
   - population: baseline
-  - optimizer: cmaes        # CMA-ES with restarts (measured fastest to the best optimum); optimizer=ga: the paper's GA
+  - optimizer: refine       # multilevel CMA-ES: orders 6, 9, 12, the best route of any (docs/howto/search.md);
+                            # optimizer=cmaes: CMA-ES at parameterization.order alone; optimizer=ga: the paper's GA
   - _self_
 
 objectives: [awakenings]  # two or three of awakenings, fuel_kg, flight_time_s: a Pareto front (README, "Trade-offs")

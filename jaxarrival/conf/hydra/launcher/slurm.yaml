@@ -1,5 +1,5 @@
 # SLURM cluster through submitit (pip install hydra-submitit-launcher):
-#   python -m jaxarrival.optimize -m hydra/launcher=slurm population=baseline,case1,case2 parameterization.order=4,6,8
+#   python -m jaxarrival.optimize -m hydra/launcher=slurm population=baseline,case1,case2 optimizer=cmaes parameterization.order=4,6,8
 # One job per allocation; each writes only inside its own output directory.
 defaults:
   - submitit_slurm
