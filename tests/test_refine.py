@@ -252,3 +252,65 @@ def test_refine_starts_slots_on_the_given_routes():
     with pytest.raises(ValueError, match="starts"):
         make_refine(space=space, restarts=3, population_size=4, shares=(0.5, 0.5),
                     starts=np.zeros((4, space.dims[0])))
+
+
+def test_slots_that_do_not_share_keep_their_own_routes():
+    """share=False (a front's slots): a level's end elevates each slot's own route; no slot
+    takes up another's."""
+    space = level_space((3, 4), ENDS, LO, HI)
+    strategy = make_refine(space=space, restarts=3, population_size=6, shares=(0.5, 0.5), share=False)
+    targets = jnp.asarray(np.linspace(0.3, 0.7, 3)[:, None] * np.ones((1, space.dims[-1])), jnp.float32)
+
+    def evaluate(x):  # slot r's candidates are scored against target r: three different problems
+        t = jnp.repeat(targets, 6, axis=0)
+        obj = 1000.0 * jnp.sum((x - t) ** 2, axis=-1)
+        return obj, jnp.full_like(obj, -1.0), jnp.ones_like(obj)
+
+    run = run_search(strategy, evaluate, StopRule(40, None, None, None, 1e-4), jax.random.PRNGKey(3),
+                     checkpoint_every=10)
+    state = jax.device_get(run.carry.state)
+    assert int(state.level) == 1
+    x = np.asarray(state.best_x)
+    # each slot's route is nearest its own target
+    d = np.linalg.norm(x[:, None, :] - np.asarray(targets)[None], axis=-1)
+    assert list(np.argmin(d, axis=1)) == [0, 1, 2]
+
+
+@pytest.mark.slow
+def test_refine_in_a_front_run(tmp_path):
+    """A front run with the multilevel default: its slots do not share routes (share_routes is
+    null), and asking them to is refused in one line."""
+    write_small_grid(tmp_path / "grid.csv")
+    args = ["optimizer=refine", "optimizer.population_size=6", "optimizer.max_order=6",
+            "parameterization.order=4", "parameterization.nodes=21", "figures=false",
+            "population=file", "population.path=grid.csv", "objectives=[awakenings,fuel_kg]",
+            "pareto.slots=4", "pareto.anchor_slots.awakenings=2", "pareto.anchor_slots.fuel_kg=1",
+            "pareto.evaluations_per_slot=360", "optimizer.checkpoint_every=5",
+            "pareto.chosen_points=2", f"hydra.run.dir={tmp_path / 'run'}"]
+    code, err = run_main(args, tmp_path)
+    assert code == 0, err
+    result = json.loads((tmp_path / "run" / "result.json").read_text())
+    assert result["strategy"] == "refine+pareto" and result["pareto"]["points"]
+    code, err = run_main([*args, "optimizer.share_routes=true"], tmp_path)
+    assert code == 2 and "optimizer.share_routes" in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("overrides,setting", [
+    (["optimizer.max_order=4"], "optimizer.max_order"),
+    (["optimizer.max_order=21"], "optimizer.max_order"),
+    (["optimizer.order_step=0"], "optimizer.order_step"),
+    (["parameterization.nodes=12"], "parameterization.nodes"),
+    (["optimizer.first_share=0"], "optimizer.first_share"),
+    (["optimizer.sigma_refine=2"], "optimizer.sigma_refine"),
+    (["optimizer.sigma_ratio=0.5"], "optimizer.sigma_ratio"),
+    (["optimizer.keep_within=-1"], "optimizer.keep_within"),
+    (["optimizer.corridor_seeds=9"], "optimizer.corridor_seeds"),
+    (["objectives=[awakenings,fuel_kg]", "optimizer.share_routes=true"], "optimizer.share_routes"),
+])
+def test_refine_settings_are_checked(overrides, setting):
+    from jaxarrival.config import check_config, load_config
+    from jaxarrival.errors import InputError
+
+    with pytest.raises(InputError, match=setting.replace(".", r"\.")):
+        typed, _ = load_config("config", ["optimizer=refine", *overrides])
+        check_config(typed)

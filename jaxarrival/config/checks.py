@@ -155,7 +155,7 @@ def check_geo_outputs(geo: GeoOutputsCfg) -> None:
                 levels, "must be finite levels in increasing order (may be empty)")
 
 
-def check_optimizer_config(opt: OptimizerCfg) -> None:
+def check_optimizer_config(opt: OptimizerCfg, cfg=None) -> None:
     """Check the optimiser settings (one-line InputError naming the setting and the value)."""
     require(opt.population_size >= 4, "optimizer.population_size", opt.population_size,
             "must be at least 4")
@@ -178,7 +178,7 @@ def check_optimizer_config(opt: OptimizerCfg) -> None:
     require(opt.observer_tile >= 1, "optimizer.observer_tile", opt.observer_tile, "must be at least 1")
     kind = lookup("optimizer", opt.strategy)
     if kind.check is not None:
-        kind.check(opt, None)
+        kind.check(opt, cfg)  # the whole config where the caller has it (None: the section alone)
     pol = opt.polish
     require(pol.steps >= 0, "optimizer.polish.steps", pol.steps, "must be >= 0")
     require(is_finite_number(pol.learning_rate) and pol.learning_rate > 0, "optimizer.polish.learning_rate",

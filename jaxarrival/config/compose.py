@@ -160,6 +160,6 @@ def check_config(typed) -> None:
     """
     check_model_config(typed)
     if isinstance(typed, OptimizeConfig):
-        check_optimizer_config(typed.optimizer)
+        check_optimizer_config(typed.optimizer, typed)
         check_geo_outputs(typed.geo_outputs)
         check_objectives_config(typed)

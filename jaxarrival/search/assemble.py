@@ -95,8 +95,10 @@ def make_search_strategy(cfg, n_free: int, tol: float, space: Optional[SearchSpa
     if not is_front_run(cfg):
         return make_strategy(opt, n_free, tol, space)
     size = cfg.pareto.population_size or opt.population_size
-    inner = make_strategy(dataclasses.replace(opt, restarts=cfg.pareto.slots, population_size=size),
-                          n_free, tol, space)
+    sizes = dict(restarts=cfg.pareto.slots, population_size=size)
+    if hasattr(opt, "share_routes") and opt.share_routes is None:
+        sizes["share_routes"] = False  # a front's slots solve different problems (search.refine)
+    inner = make_strategy(dataclasses.replace(opt, **sizes), n_free, tol, space)
     reference = None if cfg.pareto.reference is None else np.asarray(cfg.pareto.reference, np.float64)
     return make_epsilon_front(inner, cfg.objectives, archive_size=cfg.pareto.archive, tol=tol,
                               reference=reference, scalarisation=cfg.pareto.scalarisation,

@@ -260,7 +260,8 @@ def levels_of(state, orders, per_generation: int) -> Levels:
 def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
                 shares, sigma0: float = 0.25, sigma_refine: float = 0.05,
                 sigma_ratio: float = 1.0,
-                keep_within: float = 0.02, mean_low: float = 0.2, mean_high: float = 0.8,
+                keep_within: float = 0.02, share: bool = True,
+                mean_low: float = 0.2, mean_high: float = 0.8,
                 starts=None, start_sigma: float = 0.1,
                 tol: float = FEASIBILITY_TOLERANCE, tol_fun: Optional[float] = None,
                 tol_x: Optional[float] = None, dtype=jnp.float32) -> Strategy:
@@ -279,6 +280,9 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
         sigma_ratio: the ratio of the largest to the smallest of those steps (1: all equal).
         keep_within: relative distance to the overall best within which a slot refines its own
             route at the next level (the others take the overall best).
+        share: whether slots share routes (a later level's restarts around the overall best, a
+            level's end handing the best to the slots far from it). False where the slots
+            solve different problems (a front's slots): each then refines its own route.
         mean_low, mean_high: the first level's initial means are uniform in this range.
         starts: (S, D_0), S <= R, first-level routes (normalised, in [0, 1]) where the first S
             slots begin (:func:`jaxarrival.search.tracks.corridor_seeds`), or None.
@@ -455,7 +459,7 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
                   level_best_violation=state.level_best_violation.at[lvl].set(b_viol[top]))
 
         # restarts: random at the first level, around the overall best at later ones
-        local = inverse_transform(jnp.broadcast_to(b_z[top], (R, D)))
+        local = inverse_transform(jnp.broadcast_to(b_z[top], (R, D)) if share else b_z)
         r_mean = jnp.where(lvl == 0, state.fresh_mean, jnp.where(on, local, 0.0))
         reset = _fresh(r_mean, 1.0)
         reset["sigma"] = jnp.where(lvl == 0, jnp.asarray(sigma0, dtype), refine_sigma)
@@ -469,7 +473,7 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
         advance = (lvl < last) & (due | jnp.all(slot_converged))
         nxt = jnp.minimum(lvl + 1, last)
         keep = (b_viol <= tol) & (b_viol[top] <= tol) & (b_obj <= b_obj[top] * (1.0 + keep_within))
-        keep = keep | (jnp.arange(R) == top)
+        keep = keep | (jnp.arange(R) == top) | (not share)
         src_z = _where(keep, b_z, jnp.broadcast_to(b_z[top], (R, D)))
         z_next = jnp.where(act(nxt), jnp.clip(src_z @ up[jnp.minimum(lvl, up.shape[0] - 1)].T
                                               + up_off[jnp.minimum(lvl, up.shape[0] - 1)], 0.0, 1.0), 0.0)
@@ -538,7 +542,8 @@ def from_config(opt, n_free: int, tol: float, space=None) -> Strategy:
     return make_refine(space=levels, restarts=opt.restarts, population_size=opt.population_size,
                        shares=shares, sigma0=opt.sigma0, sigma_refine=opt.sigma_refine,
                        sigma_ratio=opt.sigma_ratio,
-                       keep_within=opt.keep_within, mean_low=opt.mean_low, mean_high=opt.mean_high,
+                       keep_within=opt.keep_within, share=opt.share_routes is not False,
+                       mean_low=opt.mean_low, mean_high=opt.mean_high,
                        starts=starts, start_sigma=opt.corridor_sigma,
                        tol=tol, tol_fun=opt.tol_fun, tol_x=opt.tol_x)
 
@@ -559,6 +564,7 @@ class RefineOptimizerCfg(OptimizerCfg):
     sigma_refine: float = 0.05
     sigma_ratio: float = 1.0
     keep_within: float = 0.02
+    share_routes: Optional[bool] = None  # None: yes for one objective, no for a front's slots
     corridor_seeds: int = 0    # first-level slots that begin on the emptiest corridors (0: none)
     corridor_sigma: float = 0.1
     mean_low: float = 0.2
@@ -595,6 +601,10 @@ def check_refine(opt: RefineOptimizerCfg, cfg=None) -> None:
             opt.sigma_ratio, "must be at least 1 (1: every slot starts with sigma_refine)")
     require(is_finite_number(opt.keep_within) and opt.keep_within >= 0.0, "optimizer.keep_within",
             opt.keep_within, "must be >= 0 (relative)")
+    front = cfg is not None and len(getattr(cfg, "objectives", ("awakenings",))) > 1
+    require(not (front and opt.share_routes is True), "optimizer.share_routes", True,
+            "must be null or false in a front run (objectives lists two or three): its slots "
+            "solve different problems")
     require(isinstance(opt.corridor_seeds, int) and 0 <= opt.corridor_seeds <= opt.restarts,
             "optimizer.corridor_seeds", opt.corridor_seeds,
             f"must be an integer from 0 to optimizer.restarts ({opt.restarts})")

@@ -20,6 +20,7 @@ sigma0: 0.25              # the first level's initial step, normalised units
 sigma_refine: 0.05        # a later level's largest initial step (and its restarts', around the best) ...
 sigma_ratio: 1.0          # ... down to sigma_refine / sigma_ratio: slot r of R starts with
                           # sigma_refine / sigma_ratio^(r / (R - 1)) (1: all the same; 10 measured worse)
+share_routes: null        # null: slots share routes in a one-objective run, not in a front's slots
 keep_within: 0.02         # at a level's end, slots within 2 % of the best refine their own route
 corridor_seeds: 0         # first-level slots that begin on the emptiest corridor (search/tracks.py; measured not to pay)
 corridor_sigma: 0.1       # their initial step
