@@ -475,8 +475,8 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
         keep = (b_viol <= tol) & (b_viol[top] <= tol) & (b_obj <= b_obj[top] * (1.0 + keep_within))
         keep = keep | (jnp.arange(R) == top) | (not share)
         src_z = _where(keep, b_z, jnp.broadcast_to(b_z[top], (R, D)))
-        z_next = jnp.where(act(nxt), jnp.clip(src_z @ up[jnp.minimum(lvl, up.shape[0] - 1)].T
-                                              + up_off[jnp.minimum(lvl, up.shape[0] - 1)], 0.0, 1.0), 0.0)
+        step = jnp.minimum(lvl, up.shape[0] - 1)  # the map into the next level (any, at the last)
+        z_next = jnp.where(act(nxt), jnp.clip(src_z @ up[step].T + up_off[step], 0.0, 1.0), 0.0)
         moved = _fresh(jnp.where(act(nxt), inverse_transform(z_next), 0.0), 1.0)
         moved["sigma"] = refine_sigma
         adv_r = jnp.broadcast_to(advance, (R,))
