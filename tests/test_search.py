@@ -44,6 +44,8 @@ def small_opt(name: str, **kw):
                                       "optimizer.population_size=8", "optimizer.checkpoint_every=3",
                                       f"parameterization.order={ORDER}",
                                       f"parameterization.nodes={NODES}"])
+    if hasattr(typed.optimizer, "max_order"):  # a multilevel strategy: one level, at ORDER
+        kw.setdefault("max_order", ORDER)
     return dataclasses.replace(typed, optimizer=dataclasses.replace(typed.optimizer, **kw))
 
 
@@ -52,7 +54,8 @@ def run(request, problem):
     """(name, strategy, runner, carry after 1 generation, after 7, the metrics of 6)."""
     model, ev, _ = problem
     typed = small_opt(request.param)
-    strategy = assemble.make_strategy(typed.optimizer, ev.n_free, model.feasibility_tolerance)
+    strategy = assemble.make_strategy(typed.optimizer, ev.n_free, model.feasibility_tolerance,
+                                      assemble.search_space(typed, model))
     calls = {"n": 0}
 
     def counting(p):  # runs at trace time only
