@@ -210,8 +210,10 @@ def test_budget_generations_of_each_rule():
     assert budget_generations(rule(e=1000), 16) == 63  # whole generations, rounded up
     assert budget_generations(rule(g=50, e=1000), 16) == 50
     assert budget_generations(rule(s=10.0), 16) is None  # no speed known yet
-    # 20 generations in 4 s here, 10 done before (a resumed run): 6 s left at 5 per second
-    assert budget_generations(rule(s=10.0), 16, done=30, here=20, seconds=4.0) == 60
+    # 30 generations done, 4 s of the 10 spent: 6 s left at 5 per second
+    assert budget_generations(rule(s=10.0), 16, done=30, rate=5.0, elapsed=4.0) == 60
+    assert budget_generations(rule(s=10.0, e=800), 16, done=30, rate=5.0, elapsed=4.0) == 50
+    assert budget_generations(rule(s=10.0), 16, done=30, rate=5.0, elapsed=12.0) == 30
 
 
 def test_corridor_seeds_follow_the_empty_corridor():

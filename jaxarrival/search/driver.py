@@ -150,22 +150,22 @@ def stop_reason(rule: StopRule, convergence: np.ndarray, per_gen: int, seconds: 
     return None
 
 
-def budget_generations(rule: StopRule, per_gen: int, done: int = 0, here: int = 0,
-                       seconds: float = 0.0) -> Optional[int]:
+def budget_generations(rule: StopRule, per_gen: int, done: int = 0, rate: Optional[float] = None,
+                       elapsed: float = 0.0) -> Optional[int]:
     """The generations the stop rule will allow in all, for a strategy that plans its budget.
 
     The least of ``rule.generations``, the evaluations' ceil(evaluations / per_gen), and for a
-    time budget the ``done`` generations so far plus what the rest of the time allows at the
-    speed this process measured (``here`` generations in ``seconds``); None when no rule bounds
-    it (for a time budget alone: before any speed is known).
+    time budget the ``done`` generations so far plus what the rest of the time (``elapsed``
+    seconds of it spent) allows at ``rate`` generations per second; None when no rule bounds
+    it (for a time budget alone: before a rate is known).
     """
     caps = []
     if rule.generations is not None:
         caps.append(int(rule.generations))
     if rule.evaluations is not None:
         caps.append(-(-int(rule.evaluations) // int(per_gen)))
-    if rule.seconds is not None and here > 0 and seconds > 0:
-        caps.append(done + int(max(rule.seconds - seconds, 0.0) * here / seconds))
+    if rule.seconds is not None and rate is not None and rate > 0:
+        caps.append(done + int(max(rule.seconds - elapsed, 0.0) * rate))
     return max(1, min(caps)) if caps else None
 
 
@@ -279,9 +279,10 @@ def run_search(strategy: Strategy, evaluate: Callable, rule: StopRule, key: jax.
         carry, metrics = runner.run_chunk(carry, n)
         jax.block_until_ready(carry)
         dt = time.perf_counter() - t0
-        if strategy.set_budget is not None and rule.seconds is not None:
-            # a time budget: re-plan the stages from the speed measured in this process
-            total = budget_generations(rule, per_gen, gen + n, gens_here + n, time.perf_counter() - t_loop)
+        if strategy.set_budget is not None and rule.seconds is not None and gens_here > 0:
+            # a time budget: re-plan the stages from the speed of the last chunk (not from a
+            # process's first one, which includes the compilation)
+            total = budget_generations(rule, per_gen, gen + n, n / dt, time.perf_counter() - t_loop)
             carry = runner.place(Carry(strategy.set_budget(carry.state, total), carry.key))
         rows, text = monitor.chunk(carry, metrics, convergence_rows(gen, metrics), strategy.restarts)
         convergence = np.concatenate([convergence, rows])
