@@ -31,6 +31,7 @@ from jaxarrival.search.finalise import Polish, SearchResult, finalise, reevaluat
 from jaxarrival.search.front import finalise_front, front_evaluator, front_monitor, objective_row
 from jaxarrival.search.pareto import make_epsilon_front
 from jaxarrival.search.polish import make_polisher
+from jaxarrival.search.refine import levels_of, stage_text
 from jaxarrival.search.tracks import corridor_seeds
 
 
@@ -170,7 +171,6 @@ def plan_search(cfg, pop, model) -> SearchPlan:
     polish = make_polish(cfg, pop, model, ev)
     stage = levels = None
     if hasattr(opt, "levels"):  # a multilevel search (search.refine): the level in the progress
-        from jaxarrival.search.refine import levels_of, stage_text
         orders = opt.levels(par.order)
         stage = lambda carry: stage_text(carry.state, orders)  # noqa: E731
         levels = partial(levels_of, orders=orders,

@@ -153,16 +153,22 @@ def cma_params(n: int, lam: int) -> CMAParams:
                      math.sqrt(c_c * (2 - c_c) * mu_eff))
 
 
-def level_params(n: int, lams: list[int], dtype) -> CMAParams:
-    """:func:`cma_params` of each population size in ``lams``, stacked: every field a (L,) array
-    (``weights`` (L, max lams), zero beyond each lambda; ``mu`` (L,) int32), for per-slot use."""
-    each = [cma_params(n, lam) for lam in lams]
-    width = max(lams)
+def stacked_params(sizes, dtype) -> CMAParams:
+    """:func:`cma_params` of each (dimension, population size) pair in ``sizes``, stacked: every
+    field an (L,) array (``weights`` (L, max lambda), zero beyond each lambda; ``mu`` (L,)
+    int32), for picking by index inside jitted code."""
+    each = [cma_params(n, lam) for n, lam in sizes]
+    width = max(lam for _, lam in sizes)
     weights = np.stack([np.pad(p.weights, (0, width - len(p.weights))) for p in each])
     fields = {f: np.asarray([getattr(p, f) for p in each], dtype)
               for f in CMAParams._fields if f not in ("weights", "mu")}
     return CMAParams(weights=weights.astype(dtype), mu=np.asarray([p.mu for p in each], np.int32),
                      **fields)
+
+
+def level_params(n: int, lams: list[int], dtype) -> CMAParams:
+    """:func:`stacked_params` of each population size in ``lams`` at dimension n (IPOP levels)."""
+    return stacked_params([(n, lam) for lam in lams], dtype)
 
 
 def _wrap(x):
@@ -206,10 +212,16 @@ def sample(key, mean, sigma, B, d, n: int) -> jax.Array:
     return mean + sigma * (z * d) @ B.T
 
 
-def inject(points, mean, sigma, B, d) -> jax.Array:
-    """Genotypes for external points (S, D) in [0, 1], steps clipped (Hansen 2011 eq. 4)."""
-    n = mean.shape[-1]
+def inject(points, mean, sigma, B, d, active=None, n_dim=None) -> jax.Array:
+    """Genotypes for external points (S, D) in [0, 1], steps clipped (Hansen 2011 eq. 4).
+
+    ``active`` (D,) bool and ``n_dim``: a distribution over the active coordinates only (the
+    multilevel search of :mod:`jaxarrival.search.refine`); the steps are zero elsewhere.
+    """
+    n = mean.shape[-1] if n_dim is None else n_dim
     y = (inverse_transform(points) - mean) / sigma
+    if active is not None:
+        y = jnp.where(active, y, 0.0)
     length = jnp.linalg.norm((y @ B) / d, axis=-1)  # ||C^-1/2 y||
     c_y = math.sqrt(n) + 2 * n / (n + 2)
     return mean + sigma * y * jnp.minimum(1.0, c_y / jnp.maximum(length, 1e-30))[:, None]

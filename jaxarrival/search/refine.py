@@ -60,13 +60,14 @@ from jaxarrival.search.cmaes import (
     _where,
     _wrap,
     best,
-    cma_params,
     eigen,
     improved,
+    inject,
     inverse_transform,
     metrics,
     no_effect,
     sample,
+    stacked_params,
     transform,
     update,
 )
@@ -132,16 +133,6 @@ def level_space(orders, ends_m: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> L
     return LevelSpace(orders, dims, to_top, top_off, up, up_off)
 
 
-def dims_params(dims, lam: int, dtype) -> CMAParams:
-    """:func:`jaxarrival.search.cmaes.cma_params` for each dimension of ``dims`` at one lambda,
-    stacked: every field an (L,) array (``weights`` (L, lambda)); ``mu`` is the same for all."""
-    each = [cma_params(n, lam) for n in dims]
-    fields = {f: np.asarray([getattr(p, f) for p in each], dtype)
-              for f in CMAParams._fields if f not in ("weights", "mu")}
-    return CMAParams(weights=np.stack([p.weights for p in each]).astype(dtype), mu=each[0].mu,
-                     **fields)
-
-
 class RefineState(NamedTuple):
     """R slots of P candidates; level arrays in the finest order's dimension D."""
 
@@ -177,10 +168,6 @@ class RefineState(NamedTuple):
     best_objective: jax.Array       # (R,)
     best_violation: jax.Array       # (R,)
     best_flight_time: jax.Array     # (R,)
-    stall_ref_objective: jax.Array  # (R,)
-    stall_ref_violation: jax.Array  # (R,)
-    stall_age: jax.Array            # (R,) int32
-    stall_generations: jax.Array    # () int32 (the first level's window)
     last_median_feasible: jax.Array  # (R,)
     last_feasible_share: jax.Array  # (R,)
     lowest_violation: jax.Array     # (R,)
@@ -300,14 +287,14 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
         raise ValueError(f"optimizer: need restarts >= 1 and population_size >= 2, got {R}, {P}")
     shares = np.asarray(shares, np.float64)
     if shares.shape != (L,) or not np.all(shares > 0):
-        raise ValueError(f"optimizer.level_shares: need {L} positive numbers, got {shares.tolist()}")
+        raise ValueError(f"shares: need {L} positive numbers (one per level), got {shares.tolist()}")
     cum = np.cumsum(shares / shares.sum())
     cum[-1] = 1.0
     eps = 10 * float(jnp.finfo(dtype).eps)
     tol_fun = max(1e-12, eps) if tol_fun is None else float(tol_fun)
     tol_x = max(1e-12, eps) if tol_x is None else float(tol_x)
-    params = dims_params(dims, P, dtype)
-    mu = params.mu
+    params = stacked_params([(n, P) for n in dims], dtype)  # each level's dimension, one lambda
+    mu = int(params.mu[0])
     active = np.arange(D)[None, :] < np.asarray(dims)[:, None]            # (L, D)
     windows = np.asarray([10 + math.ceil(30 * n / P) for n in dims], np.int32)
     to_top = jnp.asarray(space.to_top, dtype)
@@ -378,9 +365,7 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
             slot_converged=jnp.zeros((R,), bool), run_generation=zero, restart_count=zero,
             run_ref_objective=inf, run_ref_violation=inf, run_age=zero, best_z=z0,
             best_x=to_finest(z0, 0), best_level=zero, best_objective=inf, best_violation=inf,
-            best_flight_time=inf, stall_ref_objective=inf, stall_ref_violation=inf,
-            stall_age=zero, stall_generations=jnp.asarray(windows[0], jnp.int32),
-            last_median_feasible=inf, last_feasible_share=jnp.zeros((R,), dtype),
+            best_flight_time=inf, last_median_feasible=inf, last_feasible_share=jnp.zeros((R,), dtype),
             lowest_violation=inf)
 
     def ask(key, state: RefineState):
@@ -391,15 +376,9 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
         dist = (state.mean, state.sigma, state.B, state.d)
         geno = jax.vmap(partial(sample, n=P))(jax.random.split(k_sample, R), *dist)
         geno = jnp.where(on, geno, 0.0)
-        # seeds: generation 0 of the first level only; their genotypes as in cmaes.inject
-        n0 = dims[0]
-        y = (inverse_transform(state.seed_points)[None] - state.mean[:, None]) / state.sigma[:, None, None]
-        y = jnp.where(on, y, 0.0)
-        white = jnp.einsum("rpd,rde->rpe", y, state.B) / state.d[:, None, :]
-        length = jnp.linalg.norm(white, axis=-1)
-        c_y = math.sqrt(n0) + 2 * n0 / (n0 + 2)
-        seeded = state.mean[:, None] + state.sigma[:, None, None] * y * jnp.minimum(
-            1.0, c_y / jnp.maximum(length, 1e-30))[..., None]
+        # seeds: generation 0 of the first level only, injected over its coordinates
+        seeded = jax.vmap(partial(inject, active=on, n_dim=dims[0]), (None, 0, 0, 0, 0))(
+            state.seed_points, *dist)
         use = ((state.generation == 0) & (jnp.arange(P) < state.seed_count))[None, :, None]
         geno = jnp.where(use, seeded, geno)
         z = jnp.where(on, transform(geno), 0.0)
@@ -444,8 +423,6 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
         b_z = _where(better, g_z, state.best_z)
         b_lvl = jnp.where(better, lvl, state.best_level)
         run_up = improved(g_obj, g_viol, state.run_ref_objective, state.run_ref_violation, tol_fun, tol)
-        stall_up = improved(g_obj, g_viol, state.stall_ref_objective, state.stall_ref_violation,
-                            tol_fun, tol)
         run_age = jnp.where(run_up, 0, state.run_age + 1)
         max_std = new["sigma"] * jnp.max(new["d"], axis=-1)
         stop = ((max_std < tol_x) | (max_std > MAX_STD) | (cond > MAX_CONDITION) | ~finite
@@ -502,10 +479,6 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
             run_age=jnp.where(restarted, 0, run_age),
             best_z=b_z, best_x=b_x, best_level=b_lvl, best_objective=b_obj, best_violation=b_viol,
             best_flight_time=b_ft,
-            stall_ref_objective=jnp.where(stall_up, g_obj, state.stall_ref_objective),
-            stall_ref_violation=jnp.where(stall_up, g_viol, state.stall_ref_violation),
-            stall_age=jnp.where(stall_up | adv_r, 0, state.stall_age + 1),
-            stall_generations=jnp.asarray(windows)[jnp.where(advance, nxt, lvl)],
             last_median_feasible=_median_feasible(obj, ok),
             last_feasible_share=jnp.mean(ok.astype(dtype), axis=-1),
             lowest_violation=jnp.minimum(state.lowest_violation, jnp.min(viol, axis=-1)))
@@ -536,8 +509,6 @@ def from_config(opt, n_free: int, tol: float, space=None) -> Strategy:
         raise ValueError(f"optimizer=refine: the evaluator has {n_free} free parameters, the finest "
                          f"level {levels.dims[-1]}")
     shares = [opt.first_share] + [(1.0 - opt.first_share) / max(len(orders) - 1, 1)] * (len(orders) - 1)
-    if len(orders) == 1:
-        shares = [1.0]
     starts = getattr(space, "starts", None)
     return make_refine(space=levels, restarts=opt.restarts, population_size=opt.population_size,
                        shares=shares, sigma0=opt.sigma0, sigma_refine=opt.sigma_refine,
