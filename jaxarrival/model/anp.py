@@ -90,14 +90,12 @@ class ANPType:
     ratings: dict                        # rating -> (E, F, Ga, Gb, H)
 
 
-def load_type(acft_id: str) -> ANPType:
-    """Read one ANP jet.
+def jet_row(acft_id: str) -> dict:
+    """The Aircraft.csv row of one ANP jet.
 
     Raises:
-        InputError: an unknown id (naming the closest ids), a propeller type, a type without
-            DEFAULT approach steps or without approach NPD rows: one line naming it.
+        InputError: an unknown id (naming the closest ids) or a propeller type, in one line.
     """
-    acft_id = str(acft_id)
     rows = {r["ACFT_ID"]: r for r in read_table("Aircraft")}
     if acft_id not in rows:
         close = difflib.get_close_matches(acft_id, list(rows), n=3, cutoff=0.4)
@@ -110,6 +108,18 @@ def load_type(acft_id: str) -> ANPType:
         raise InputError(f"aircraft.anp_id: {acft_id!r} ({row['Description'].strip()}) is a "
                          f"{row['Engine Type'].strip().lower()} type; jaxarrival models jets only "
                          "(Doc 29 appendix B jet thrust)")
+    return row
+
+
+def load_type(acft_id: str) -> ANPType:
+    """Read one ANP jet.
+
+    Raises:
+        InputError: an unknown id (naming the closest ids), a propeller type, a type without
+            DEFAULT approach steps or without approach NPD rows: one line naming it.
+    """
+    acft_id = str(acft_id)
+    row = jet_row(acft_id)
     steps = tuple(
         ApproachStep(number=int(r["Step Number"]), step_type=r["Step Type"].strip(),
                      flap_id=r["Flap_ID"].strip(), start_altitude_ft=_float(r["Start Altitude(ft)"]),
@@ -290,6 +300,28 @@ def openap_entry(acft_id: str) -> dict | None:
     return None
 
 
+def wing_area(ac, acft_id: str, openap_type: str | None) -> tuple[float, str]:
+    """(wing area m^2, where it came from): ``aircraft.wing_area_m2``, else openap's of the type.
+
+    Raises:
+        InputError: neither gives one.
+    """
+    if ac.wing_area_m2 is not None:
+        return float(ac.wing_area_m2), "aircraft.wing_area_m2"
+    if openap_type is not None:
+        return fuel_mod.openap_wing_area_m2(openap_type), f"openap {openap_type}"
+    raise InputError(f"aircraft.wing_area_m2: the ANP has no wing area and {acft_id!r} has no "
+                     "openap type (set aircraft.wing_area_m2 or aircraft.openap_type)")
+
+
+def openap_names(ac, acft_id: str) -> tuple[str | None, str | None]:
+    """(openap type, engine) of an ANP type: the settings, else ``openap_map.csv``'s."""
+    entry = openap_entry(acft_id)
+    op_type = ac.openap_type or (entry["openap_type"] if entry else None)
+    op_engine = ac.openap_engine or (entry["openap_engine"] if entry and not ac.openap_type else None)
+    return op_type, op_engine
+
+
 @dataclass(frozen=True)
 class ANPAircraft:
     """An ANP type resolved into the model's numbers (knots, lbf, kg; see :func:`resolve`)."""
@@ -335,9 +367,7 @@ def resolve(ac, v_initial_kt: float, h_final_ft: float, v_final_kt: float | None
             or drag that neither ANP nor openap gives, a wing area nobody gives).
     """
     t = load_type(ac.anp_id)
-    entry = openap_entry(t.acft_id)
-    op_type = ac.openap_type or (entry["openap_type"] if entry else None)
-    op_engine = ac.openap_engine or (entry["openap_engine"] if entry and not ac.openap_type else None)
+    op_type, op_engine = openap_names(ac, t.acft_id)
     sources: dict = {"anp": ANP_SOURCE, "anp_id": t.acft_id, "npd_id": t.npd_id,
                      "openap_type": op_type, "openap_engine": op_engine}
 
@@ -345,14 +375,7 @@ def resolve(ac, v_initial_kt: float, h_final_ft: float, v_final_kt: float | None
     mass = float(ac.mass_kg) if ac.mass_kg is not None else ac.mass_fraction_of_mlw * mlw_kg
     sources["mass"] = ("aircraft.mass_kg" if ac.mass_kg is not None
                        else f"{ac.mass_fraction_of_mlw:g} x ANP max landing weight")
-    if ac.wing_area_m2 is not None:
-        area, sources["wing_area"] = float(ac.wing_area_m2), "aircraft.wing_area_m2"
-    elif op_type is not None:
-        area = fuel_mod.openap_wing_area_m2(op_type)
-        sources["wing_area"] = f"openap {op_type}"
-    else:
-        raise InputError(f"aircraft.wing_area_m2: the ANP has no wing area and {t.acft_id!r} has no "
-                         "openap type (set aircraft.wing_area_m2 or aircraft.openap_type)")
+    area, sources["wing_area"] = wing_area(ac, t.acft_id, op_type)
 
     groups = step_groups(t)
     flaps = assign_flaps(t, groups)
@@ -399,6 +422,30 @@ def resolve(ac, v_initial_kt: float, h_final_ft: float, v_final_kt: float | None
     if ac.max_thrust_rating not in t.ratings:
         raise InputError(f"aircraft.max_thrust_rating: {t.acft_id!r} has no {ac.max_thrust_rating!r} "
                          f"rating (it has: {', '.join(sorted(t.ratings)) or 'none'})")
+    idle, idle_sources = idle_thrust(ac, t, temperature_sl_c, temperature_lapse_c_per_ft)
+    sources.update(idle_sources)
+    sources["max_thrust"] = f"ANP {ac.max_thrust_rating}"
+    return ANPAircraft(
+        anp=t, name=ac.name or f"{t.description} (ANP {t.acft_id})", mass_kg=mass,
+        wing_area_m2=area, configurations=tuple(confs),
+        thrust_max_coeffs=t.ratings[ac.max_thrust_rating], thrust_idle_coeffs=idle,
+        idle_thrust_per_engine_lbf=float(ac.idle_thrust_per_engine_lbf),
+        npd=npd_tables(t.npd_id, "A"), final_v_kt=float(v_final_kt),
+        openap_type=op_type, openap_engine=op_engine, sources=sources)
+
+
+def idle_thrust(ac, t, temperature_sl_c: float, temperature_lapse_c_per_ft: float):
+    """The idle rating of an ANP jet under the ``aircraft=anp`` settings (docs/ANP_MODEL.md
+    section 4): its own ``idle_thrust_rating``, else the fleet's (``idle_without_rating=fleet``),
+    else None (the constant ``idle_thrust_per_engine_lbf``).
+
+    Args:
+        t: anything with ``acft_id`` and ``ratings`` (an :class:`ANPType`, a departure's type).
+
+    Returns:
+        ((E, F, Ga, Gb, H) or None, {"idle_thrust": where it came from, ...} for result.json).
+    """
+    sources: dict = {}
     idle = t.ratings.get(ac.idle_thrust_rating)
     if idle is not None:
         sources["idle_thrust"] = f"ANP {ac.idle_thrust_rating}"
@@ -415,14 +462,7 @@ def resolve(ac, v_initial_kt: float, h_final_ft: float, v_final_kt: float | None
     else:
         sources["idle_thrust"] = (f"aircraft.idle_thrust_per_engine_lbf "
                                   f"({ac.idle_thrust_per_engine_lbf:g} lbf; no ANP idle rating)")
-    sources["max_thrust"] = f"ANP {ac.max_thrust_rating}"
-    return ANPAircraft(
-        anp=t, name=ac.name or f"{t.description} (ANP {t.acft_id})", mass_kg=mass,
-        wing_area_m2=area, configurations=tuple(confs),
-        thrust_max_coeffs=t.ratings[ac.max_thrust_rating], thrust_idle_coeffs=idle,
-        idle_thrust_per_engine_lbf=float(ac.idle_thrust_per_engine_lbf),
-        npd=npd_tables(t.npd_id, "A"), final_v_kt=float(v_final_kt),
-        openap_type=op_type, openap_engine=op_engine, sources=sources)
+    return idle, sources
 
 
 @functools.lru_cache(maxsize=None)
