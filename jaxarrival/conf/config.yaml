@@ -8,6 +8,7 @@ defaults:
   - noise: doc29
   - dose_response: fican1997
   - population: baseline
+  - operation: arrival      # after the constraints: operation=departure sets constraints=departure
   - optimizer: refine       # multilevel CMA-ES: orders 6, 9, 12, the best route of any (docs/howto/search.md);
                             # optimizer=cmaes: CMA-ES at parameterization.order alone; optimizer=ga: the paper's GA
   - _self_

@@ -8,7 +8,10 @@ defaults:
   - noise: doc29
   - dose_response: fican1997
   - population: baseline
+  - operation: arrival      # after the constraints: operation=departure sets constraints=departure
   - _self_
 trajectory: null   # JSON {"x_m": [...], "y_m": [...], "h_m": [...]}; null: the straight-line default
+procedure: null    # operation=departure: an ANP default departure profile (DEFAULT, ICAO_A, ICAO_B)
+                   # flown straight out, instead of a trajectory (docs/departures.md)
 output: null       # where to write the JSON report; null: print the summary only
 precision: float64 # the CLI reports in float64

@@ -9,10 +9,8 @@ from __future__ import annotations
 
 from jaxarrival.config.schemas import GeoOutputsCfg, ModelConfig, OptimizeConfig, OptimizerCfg
 from jaxarrival.errors import increasing, require
-from jaxarrival.geo.scenario import scenario_end_points
 from jaxarrival.parsing import is_finite_number
 from jaxarrival.registry import lookup, objectives
-from jaxarrival.units import FT_TO_M
 
 
 def check_model_config(cfg: ModelConfig) -> None:
@@ -31,28 +29,11 @@ def check_model_config(cfg: ModelConfig) -> None:
         require(is_finite_number(lo) and is_finite_number(hi) and hi > lo, f"parameterization.box.{ax}_max_m", hi,
                 f"must be finite and above {ax}_min_m = {lo}")
 
-    sc = cfg.scenario
-    ends = scenario_end_points(sc)
     ac = cfg.aircraft
-    if sc.final.v_kt is None:
-        require(ac.brings_approach_speed, "scenario.final.v_kt", None,
-                "must be set (only an ANP aircraft brings its own approach speed)")
-    for end, pt in zip(("initial", "final"), ends[:2]):
-        named = pt.setting
-        for ax, val, key in (("x", pt.x_m, "x_m"), ("y", pt.y_m, "y_m"), ("h", pt.h_ft * FT_TO_M, "h_ft")):
-            lo, hi = getattr(box, f"{ax}_min_m"), getattr(box, f"{ax}_max_m")
-            if ends.frame is None:
-                require(lo <= val <= hi, f"scenario.{end}.{key}", getattr(pt, key),
-                        (f"in metres ({val:.1f} m) " if ax == "h" else "")
-                        + f"must lie inside the search box [{lo}, {hi}] m")
-            else:
-                require(lo <= val <= hi, named[ax], getattr(getattr(sc, end), named[ax].rsplit(".", 1)[1]),
-                        f"puts the {end} point at {ax} = {val:.1f} m in the runway frame, outside the "
-                        f"search box [{lo}, {hi}] m (widen parameterization.box.{ax}_min_m / {ax}_max_m)")
-    if sc.final.v_kt is not None:
-        require(sc.final.v_kt < sc.initial.v_kt, "scenario.final.v_kt", sc.final.v_kt,
-                f"must be below scenario.initial.v_kt = {sc.initial.v_kt} (an arrival decelerates)")
-
+    op = getattr(cfg, "operation", None)
+    operation = lookup("operation", getattr(op, "kind", "arrival"))
+    if operation.check is not None:
+        operation.check(op, cfg)
     require(ac.npd_thrust in ("plain", "corrected"), "aircraft.npd_thrust", ac.npd_thrust,
             "must be plain or corrected")
     kind = lookup("aircraft", ac.kind)
@@ -66,13 +47,21 @@ def check_shared_settings(cfg) -> None:
     co = cfg.constraints
     require(is_finite_number(co.bank_max_deg) and 0 < co.bank_max_deg < 90, "constraints.bank_max_deg",
             co.bank_max_deg, "must be positive and below 90")
-    require(is_finite_number(co.gamma_min_deg) and co.gamma_min_deg < 0, "constraints.gamma_min_deg",
-            co.gamma_min_deg, "must be negative (a descent)")
-    require(is_finite_number(co.gamma_max_deg) and co.gamma_min_deg < co.gamma_max_deg,
-            "constraints.gamma_max_deg", co.gamma_max_deg,
-            f"must be above gamma_min_deg = {co.gamma_min_deg}")
-    require(co.gamma_max_deg <= 0, "constraints.gamma_max_deg", co.gamma_max_deg,
-            "must be <= 0 (no climbing on arrival)")
+    op = getattr(cfg, "operation", None)
+    if lookup("operation", getattr(op, "kind", "arrival")).schema.descends:
+        require(is_finite_number(co.gamma_min_deg) and co.gamma_min_deg < 0, "constraints.gamma_min_deg",
+                co.gamma_min_deg, "must be negative (a descent)")
+        require(is_finite_number(co.gamma_max_deg) and co.gamma_min_deg < co.gamma_max_deg,
+                "constraints.gamma_max_deg", co.gamma_max_deg,
+                f"must be above gamma_min_deg = {co.gamma_min_deg}")
+        require(co.gamma_max_deg <= 0, "constraints.gamma_max_deg", co.gamma_max_deg,
+                "must be <= 0 (no climbing on arrival)")
+    else:  # a climb (a departure): at least level, and below vertical
+        require(is_finite_number(co.gamma_min_deg) and co.gamma_min_deg >= 0, "constraints.gamma_min_deg",
+                co.gamma_min_deg, "must be >= 0 (a climb; PANS-OPS's 3.3 % gradient is 1.89 deg)")
+        require(is_finite_number(co.gamma_max_deg) and co.gamma_min_deg < co.gamma_max_deg < 90,
+                "constraints.gamma_max_deg", co.gamma_max_deg,
+                f"must be above gamma_min_deg = {co.gamma_min_deg} and below 90")
     if co.flight_time_max_s is not None:
         require(is_finite_number(co.flight_time_max_s) and co.flight_time_max_s > 0,
                 "constraints.flight_time_max_s", co.flight_time_max_s, "must be positive (or null)")
@@ -230,3 +219,4 @@ def check_objectives_config(cfg: OptimizeConfig) -> None:
         require(len(ref) == len(names) and all(is_finite_number(v) and v > 0 for v in ref),
                 "pareto.reference", ref, f"must be {len(names)} positive numbers (one per objective) "
                 "or null")
+

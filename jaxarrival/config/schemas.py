@@ -19,6 +19,12 @@ AIRCRAFT_GROUP = register_group("aircraft", key="kind", default="table", package
 """The aircraft kinds: each a module of jaxarrival.model with a schema extending AircraftBaseCfg,
 registered as ``register_kind("aircraft", NAME, SCHEMA, check=...)``."""
 
+OPERATION_GROUP = register_group("operation", key="kind", default="arrival",
+                                 packages=("jaxarrival.operations",))
+"""The operations (arrival, departure): each a module of jaxarrival.operations with a schema
+extending OperationBaseCfg, registered as ``register_kind("operation", NAME, SCHEMA, check=...,
+build=build)``, where ``build(cfg) -> jaxarrival.model.Model``."""
+
 OPTIMIZER_GROUP = register_group("optimizer", key="strategy", default="ga",
                                  packages=("jaxarrival.search",))
 """The strategies: each a module of jaxarrival.search with a schema extending OptimizerCfg,
@@ -49,6 +55,14 @@ class AircraftBaseCfg:
     openap_engine: Optional[str] = None
     brings_approach_speed: ClassVar[bool] = False  # scenario.final.v_kt may be null: the kind's own
     has_lift_curve: ClassVar[bool] = True  # False: the model's alpha is C_L (no lift curve, ANP)
+
+
+@dataclass
+class OperationBaseCfg:
+    """What every operation shares (``operation.kind`` picks the schema: conf/operation)."""
+
+    kind: str = "arrival"
+    descends: ClassVar[bool] = True  # False: a climb (constraints.gamma_* bound a climb's angles)
 
 
 @dataclass
@@ -145,6 +159,23 @@ class EstablishedCfg:
 
 
 @dataclass
+class BankLimitCfg:
+    """One height band of a departure's bank limit (PANS-OPS)."""
+
+    below_ft: float = MISSING   # up to this height above the field ...
+    max_deg: float = MISSING    # ... the bank stays within this
+
+
+@dataclass
+class DepartureConstraintsCfg:
+    """constraints.departure (conf/constraints/departure.yaml): PANS-OPS limits of a departure."""
+
+    bank_limits: List[BankLimitCfg] = MISSING  # increasing heights; above the last: bank_max_deg
+    straight_below_ft: float = MISSING         # the earliest turn height above the field
+    straight_tolerance_deg: float = MISSING    # below it the track within this of the runway's
+
+
+@dataclass
 class ConstraintsCfg:
     bank_max_deg: float = MISSING
     gamma_min_deg: float = MISSING
@@ -152,6 +183,7 @@ class ConstraintsCfg:
     flight_time_max_s: Optional[float] = None
     feasibility_tolerance: float = 1e-9
     established: EstablishedCfg = field(default_factory=EstablishedCfg)
+    departure: Optional[DepartureConstraintsCfg] = None  # a departure's (operation=departure)
 
 
 @dataclass
@@ -244,6 +276,7 @@ class ModelConfig:
     """Everything the model needs (shared by the evaluate and optimize entry points)."""
 
     aircraft: AircraftBaseCfg = field(default_factory=AircraftBaseCfg)  # the kind's schema, when typed
+    operation: OperationBaseCfg = field(default_factory=OperationBaseCfg)  # the kind's schema, when typed
     scenario: ScenarioCfg = field(default_factory=ScenarioCfg)
     atmosphere: AtmosphereCfg = field(default_factory=AtmosphereCfg)
     constraints: ConstraintsCfg = field(default_factory=ConstraintsCfg)
@@ -258,6 +291,7 @@ class EvaluateConfig(ModelConfig):
     """``python -m jaxarrival.evaluate`` (conf/evaluate.yaml)."""
 
     trajectory: Optional[str] = None
+    procedure: Optional[str] = None  # a departure: fly this ANP default profile (ICAO_A, ...) instead
     output: Optional[str] = None
     precision: str = "float64"
 

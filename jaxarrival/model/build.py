@@ -61,6 +61,12 @@ class Model:
     fuel: FuelParams | None = None     # openap's fuel model; None: fuel not available
     fuel_note: str | None = None       # why fuel is not available
     aircraft_info: tuple = ()          # (key, value) pairs: what the aircraft came from (result.json)
+    operation: str = "arrival"         # the operation kind (conf/operation): arrival or departure
+    # The part of the event every candidate shares (a departure's take-off ground roll,
+    # jaxarrival.operations.takeoff.GroundRoll; None: none): its ``levels(ox, oy, params,
+    # options) -> (SEL (N,), L_max (N,))`` in float64 join each route's, its ``fuel_kg`` its fuel.
+    roll: Any = None
+    operation_info: tuple = ()         # (key, value) pairs: what the operation came from (result.json)
 
     def __post_init__(self):
         # the config's string becomes its enum once, here; the kernel branches on the member
@@ -100,7 +106,14 @@ def _npd(thrusts_lbf, distances_ft, levels) -> NPDTable:
 
 
 def build_model(cfg) -> Model:
-    """Build the SI model from a validated configuration (see :mod:`jaxarrival.config`).
+    """Build the SI model of the configured operation (``operation.kind``: arrival, the default,
+    or departure) from a validated configuration (see :mod:`jaxarrival.config`)."""
+    op = getattr(cfg, "operation", None)
+    return lookup("operation", getattr(op, "kind", "arrival")).build(cfg)
+
+
+def build_arrival_model(cfg) -> Model:
+    """Build an arrival's SI model from a validated configuration (see :mod:`jaxarrival.config`).
 
     Args:
         cfg: the typed configuration (``jaxarrival.config.ModelConfig`` or anything with the same
@@ -113,7 +126,7 @@ def build_model(cfg) -> Model:
     kind = lookup("aircraft", getattr(ac, "kind", "table"))
     built = kind.build(ac, ini, fin, at, nz)
     aircraft, npd, v_final_kt, v_min_kt, names, info = built
-    fuel, fuel_note = _fuel_model(ac, dict(info).get("openap_type"), dict(info).get("openap_engine"),
+    fuel, fuel_note = fuel_model(ac, dict(info).get("openap_type"), dict(info).get("openap_engine"),
                                   dict(info).get("anp_id"))
     scenario = Scenario(
         x_initial_m=float(ini.x_m), y_initial_m=float(ini.y_m),
@@ -133,37 +146,9 @@ def build_model(cfg) -> Model:
         established_gamma_min_rad=math.radians(est.gamma_min_deg) if est_on else -math.inf,
         established_gamma_max_rad=math.radians(est.gamma_max_deg) if est_on else math.inf,
     )
-    atmosphere = Atmosphere(
-        k_coeff=float(at.k_coeff), t0=float(at.t0), lapse_per_m=float(at.lapse_per_m),
-        exponent=float(at.exponent), rho0_kg_m3=float(at.rho0_kg_m3), g_m_s2=float(at.g_m_s2),
-        elevation_m=0.0 if frame is None else float(frame.elevation_m),
-        **{k: float(getattr(at, k, Atmosphere._field_defaults[k]))
-           for k in ("pressure_lapse_per_ft", "pressure_exponent", "temperature_sl_c",
-                     "temperature_lapse_c_per_ft")},
-    )
-    lat, inst = nz.lateral, nz.installation
-    noise = NoiseParams(
-        sel=_npd(npd["thrusts_lbf"], npd["distances_ft"], npd["sel_db"]),
-        lamax=_npd(npd["thrusts_lbf"], npd["distances_ft"], npd["lamax_db"]),
-        v_ref_ms=float(nz.reference_speed_kt) * KT_TO_MS,
-        d_min_m=float(nz.min_distance_m),
-        f_floor=float(nz.noise_fraction_floor),
-        gamma_a=float(lat.gamma_a), gamma_k_per_m=float(lat.gamma_k_per_m),
-        gamma_l_max_m=float(lat.gamma_l_max_m), lambda_a=float(lat.lambda_a),
-        lambda_b_per_deg=float(lat.lambda_b_per_deg), lambda_c=float(lat.lambda_c),
-        lambda_k_per_deg=float(lat.lambda_k_per_deg),
-        lambda_beta_max_deg=float(lat.lambda_beta_max_deg),
-        inst_a=float(inst.a), inst_exponent=float(inst.exponent), inst_b=float(inst.b),
-    )
-    defaults = DoseResponse()
-    dose = DoseResponse(
-        fican_coeff=_or(dr.coeff, defaults.fican_coeff),
-        fican_threshold_db=_or(dr.threshold_db, defaults.fican_threshold_db),
-        fican_exponent=_or(dr.exponent, defaults.fican_exponent),
-        fican_cap_percent=_or(dr.cap_percent, defaults.fican_cap_percent),
-        ansi_intercept=_or(dr.intercept, defaults.ansi_intercept),
-        ansi_slope_per_db=_or(dr.slope_per_db, defaults.ansi_slope_per_db),
-    )
+    atmosphere = atmosphere_of(at, frame)
+    noise = noise_params(nz, npd)
+    dose = dose_response_of(dr)
     return Model(
         aircraft=aircraft, atmosphere=atmosphere, scenario=scenario, constraints=constraints,
         noise=noise, dose=dose,
@@ -185,7 +170,50 @@ def build_model(cfg) -> Model:
     )
 
 
-def _fuel_model(ac, openap_type, openap_engine, anp_id):
+def atmosphere_of(at, frame) -> Atmosphere:
+    """The atmosphere config in the model's form (the runway's elevation from its frame)."""
+    return Atmosphere(
+        k_coeff=float(at.k_coeff), t0=float(at.t0), lapse_per_m=float(at.lapse_per_m),
+        exponent=float(at.exponent), rho0_kg_m3=float(at.rho0_kg_m3), g_m_s2=float(at.g_m_s2),
+        elevation_m=0.0 if frame is None else float(frame.elevation_m),
+        **{k: float(getattr(at, k, Atmosphere._field_defaults[k]))
+           for k in ("pressure_lapse_per_ft", "pressure_exponent", "temperature_sl_c",
+                     "temperature_lapse_c_per_ft")},
+    )
+
+
+def noise_params(nz, npd: dict) -> NoiseParams:
+    """The noise config's numbers with an NPD table dict (thrusts_lbf, distances_ft, sel_db, lamax_db)."""
+    lat, inst = nz.lateral, nz.installation
+    return NoiseParams(
+        sel=_npd(npd["thrusts_lbf"], npd["distances_ft"], npd["sel_db"]),
+        lamax=_npd(npd["thrusts_lbf"], npd["distances_ft"], npd["lamax_db"]),
+        v_ref_ms=float(nz.reference_speed_kt) * KT_TO_MS,
+        d_min_m=float(nz.min_distance_m),
+        f_floor=float(nz.noise_fraction_floor),
+        gamma_a=float(lat.gamma_a), gamma_k_per_m=float(lat.gamma_k_per_m),
+        gamma_l_max_m=float(lat.gamma_l_max_m), lambda_a=float(lat.lambda_a),
+        lambda_b_per_deg=float(lat.lambda_b_per_deg), lambda_c=float(lat.lambda_c),
+        lambda_k_per_deg=float(lat.lambda_k_per_deg),
+        lambda_beta_max_deg=float(lat.lambda_beta_max_deg),
+        inst_a=float(inst.a), inst_exponent=float(inst.exponent), inst_b=float(inst.b),
+    )
+
+
+def dose_response_of(dr) -> DoseResponse:
+    """The dose-response config's coefficients (unset ones: the published defaults)."""
+    defaults = DoseResponse()
+    return DoseResponse(
+        fican_coeff=_or(dr.coeff, defaults.fican_coeff),
+        fican_threshold_db=_or(dr.threshold_db, defaults.fican_threshold_db),
+        fican_exponent=_or(dr.exponent, defaults.fican_exponent),
+        fican_cap_percent=_or(dr.cap_percent, defaults.fican_cap_percent),
+        ansi_intercept=_or(dr.intercept, defaults.ansi_intercept),
+        ansi_slope_per_db=_or(dr.slope_per_db, defaults.ansi_slope_per_db),
+    )
+
+
+def fuel_model(ac, openap_type, openap_engine, anp_id):
     """openap's fuel model of the aircraft, or (None, why) when it has none (said once, here)."""
     if openap_type is None:
         what = f"ANP type {anp_id!r}" if anp_id else f"aircraft {ac.name!r}"

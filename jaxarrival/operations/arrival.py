@@ -1,0 +1,55 @@
+"""The arrival (``operation=arrival``, conf/operation/arrival.yaml, the default): the paper's
+arrival from the scenario's initial point to its final one (docs/model.md), the model
+:func:`jaxarrival.model.build.build_arrival_model` builds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from jaxarrival.config.schemas import OperationBaseCfg
+from jaxarrival.errors import InputError, require
+from jaxarrival.geo.scenario import scenario_end_points
+from jaxarrival.model.build import build_arrival_model
+from jaxarrival.registry import register_kind
+from jaxarrival.units import FT_TO_M
+
+
+@dataclass
+class ArrivalCfg(OperationBaseCfg):
+    """conf/operation/arrival.yaml: an arrival (its numbers are the scenario's and the constraints')."""
+
+    kind: str = "arrival"
+
+
+def check_arrival(op, cfg) -> None:
+    """The arrival's checks (``operation=arrival``): its end points against the search box and
+    an end speed below the start's (its flight-path angles: :func:`check_shared_settings`)."""
+    if cfg.constraints.departure is not None:
+        raise InputError("constraints.departure: set, but it is a departure's (operation=departure); "
+                         "an arrival takes constraints=default")
+    box = cfg.parameterization.box
+    ac = cfg.aircraft
+    sc = cfg.scenario
+    ends = scenario_end_points(sc)
+    if sc.final.v_kt is None:
+        require(ac.brings_approach_speed, "scenario.final.v_kt", None,
+                "must be set (only an ANP aircraft brings its own approach speed)")
+    for end, pt in zip(("initial", "final"), ends[:2]):
+        named = pt.setting
+        for ax, val, key in (("x", pt.x_m, "x_m"), ("y", pt.y_m, "y_m"), ("h", pt.h_ft * FT_TO_M, "h_ft")):
+            lo, hi = getattr(box, f"{ax}_min_m"), getattr(box, f"{ax}_max_m")
+            if ends.frame is None:
+                require(lo <= val <= hi, f"scenario.{end}.{key}", getattr(pt, key),
+                        (f"in metres ({val:.1f} m) " if ax == "h" else "")
+                        + f"must lie inside the search box [{lo}, {hi}] m")
+            else:
+                require(lo <= val <= hi, named[ax], getattr(getattr(sc, end), named[ax].rsplit(".", 1)[1]),
+                        f"puts the {end} point at {ax} = {val:.1f} m in the runway frame, outside the "
+                        f"search box [{lo}, {hi}] m (widen parameterization.box.{ax}_min_m / {ax}_max_m)")
+    if sc.final.v_kt is not None:
+        require(sc.final.v_kt < sc.initial.v_kt, "scenario.final.v_kt", sc.final.v_kt,
+                f"must be below scenario.initial.v_kt = {sc.initial.v_kt} (an arrival decelerates)")
+
+
+register_kind("operation", "arrival", ArrivalCfg, check=check_arrival, build=build_arrival_model)
