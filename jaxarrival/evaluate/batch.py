@@ -17,11 +17,12 @@ from jaxarrival.evaluate.kernel import (
     fuel,
     make_kernel,
     physics,
+    roll_arrays,
     tile_observers,
 )
 from jaxarrival.evaluate.sharding import shard_rows
 from jaxarrival.model.build import Model
-from jaxarrival.model.noise import search_sel_db, sel_db
+from jaxarrival.model.noise import add_exposure, search_sel_db, sel_db
 
 
 # segments per step of the float32 search kernel (measured: README "Benchmarks")
@@ -92,6 +93,7 @@ def make_batch_evaluator(order: int, nodes: int, observers, model: Model, dtype=
         known = " or ".join(repr(k.value) for k in NoiseKernel)
         raise ValueError(f"kernel: expected {known}, got {kernel!r}") from None
     tiles_x, tiles_y, tiles_r = tile_observers(obs, observer_tile)
+    roll = roll_arrays(model, obs, int(tiles_r.size), dtype)  # a departure's ground roll; else None
     if jnp.dtype(dtype) == jnp.float64 or kernel is NoiseKernel.REFERENCE:
         def levels(seg, x, y):
             return sel_db(seg, x, y, k.model.noise, opts)
@@ -103,8 +105,10 @@ def make_batch_evaluator(order: int, nodes: int, observers, model: Model, dtype=
         cp = control_points_from_normalised(p, model, order)
         st, viol, finite, seg = physics(k, cp)
         # observer tiles keep the (segments x tile) intermediates in cache
-        sel = jax.lax.map(lambda xy: levels(seg, xy[0], xy[1]), (tiles_x, tiles_y))
-        return st, finish(k, st, viol, finite, sel.reshape(-1), tiles_r.reshape(-1))
+        sel = jax.lax.map(lambda xy: levels(seg, xy[0], xy[1]), (tiles_x, tiles_y)).reshape(-1)
+        if roll is not None:
+            sel = add_exposure(sel, roll[0])
+        return st, finish(k, st, viol, finite, sel, tiles_r.reshape(-1))
 
     def one(p):
         return one_states(p)[1]

@@ -138,11 +138,37 @@ def physics(k: Kernel, control_points_m: jax.Array):
 
 def fuel(k: Kernel, st):
     """(fuel flow (K,) kg/s, fuel burnt () kg) of one trajectory's node states, or None when the
-    model has no fuel model (openap's flow at the inverse-dynamics thrust, trapezoid in time)."""
+    model has no fuel model (openap's flow at the inverse-dynamics thrust, trapezoid in time).
+    A departure's fuel includes its take-off ground roll's."""
     if k.model.fuel is None:
         return None
     flow = fuel_flow_kg_s(st.thrust_n, k.model.fuel)
-    return flow, fuel_burnt_kg(flow, st.t_s)
+    burnt = fuel_burnt_kg(flow, st.t_s)
+    if k.model.roll is not None and k.model.roll.fuel_kg is not None:
+        burnt = burnt + k.model.roll.fuel_kg
+    return flow, burnt
+
+
+def roll_arrays(model: Model, obs: Observers, size: int, dtype):
+    """The exposure and L_max of the part of the event every candidate shares (a departure's
+    ground roll, ``model.roll``) at the observers, or None where there is none (an arrival).
+
+    Args:
+        obs: (N,) observers; size: the length of the padded per-observer arrays (>= N).
+
+    Returns:
+        (energy (size,), L_max (size,) dB) in ``dtype``: 10^(SEL/10) to add to each route's
+        exposure (:func:`jaxarrival.model.noise.add_exposure`) and the L_max to compare with its;
+        the padding has no exposure and L_max = -inf.
+    """
+    if model.roll is None:
+        return None
+    sel, lmax = model.roll.levels(np.asarray(obs.x_m), np.asarray(obs.y_m), model.noise,
+                                  model.noise_options)
+    pad = size - sel.shape[0]
+    energy = np.concatenate([np.power(10.0, sel / 10.0), np.zeros(pad)])
+    lmax = np.concatenate([lmax, np.full(pad, -np.inf)])
+    return jnp.asarray(energy, dtype), jnp.asarray(lmax, dtype)
 
 
 def finish(k: Kernel, st, viol, finite, sel, residents):

@@ -16,11 +16,12 @@ from jaxarrival.evaluate.kernel import (
     fuel,
     make_kernel,
     physics,
+    roll_arrays,
     tile_observers,
 )
 from jaxarrival.model.build import Model
 from jaxarrival.model.dynamics import NodeStates, Violations
-from jaxarrival.model.noise import lamax_db, sel_db
+from jaxarrival.model.noise import add_exposure, lamax_db, sel_db
 
 
 class TrajectoryReport(NamedTuple):
@@ -54,13 +55,17 @@ def make_trajectory_evaluator(order: int, nodes: int, observers: Observers, mode
     n_obs = int(obs.x_m.shape[0])
     tiles = tile_observers(obs, observer_tile)
     opts = model.noise_options
+    roll = roll_arrays(model, obs, int(tiles.x_m.size), dtype)  # a departure's ground roll; else None
 
     def levels(seg):  # (N,) SEL and LAmax, one observer tile at a time (memory)
         def one(t):
             return (sel_db(seg, t[0], t[1], k.model.noise, opts),
                     lamax_db(seg, t[0], t[1], k.model.noise, opts))
         sel, lmax = jax.lax.map(one, (tiles.x_m, tiles.y_m))
-        return sel.reshape(-1)[:n_obs], lmax.reshape(-1)[:n_obs]
+        sel, lmax = sel.reshape(-1), lmax.reshape(-1)
+        if roll is not None:
+            sel, lmax = add_exposure(sel, roll[0]), jnp.maximum(lmax, roll[1])
+        return sel[:n_obs], lmax[:n_obs]
 
     @jax.jit
     def run(control_points_m):

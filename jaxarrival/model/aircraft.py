@@ -40,6 +40,12 @@ class Aircraft(NamedTuple):
     # with V_C in kt, h in ft, T in deg C; F_n = delta(h) (F_n/delta).
     thrust_max_coeffs: jax.Array = None   # (5,) E, F, Ga, Gb, H of the maximum rating
     thrust_idle_coeffs: jax.Array = None  # (5,) of the idle rating; None: thrust_per_engine_min_n
+    # A departure (jaxarrival.operations.departure): thrust_max_coeffs is the take-off rating,
+    # in force up to cutback_h_m above the field, and this climb rating above it; below the
+    # cutback the floor is the reduced take-off thrust's. None: one rating, one floor.
+    thrust_climb_coeffs: jax.Array = None  # (5,) E, F, Ga, Gb, H of the climb rating (MaxClimb)
+    thrust_takeoff_floor_coeffs: jax.Array = None  # (5,) the floor below the cutback
+    cutback_h_m: float = None              # height of the cutback from take-off to climb thrust, m
 
 
 def pressure_ratio(h_m: jax.Array, atm) -> jax.Array:

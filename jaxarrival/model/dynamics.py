@@ -42,6 +42,14 @@ class Constraints(NamedTuple):
     established_heading_max_rad: float = float("inf")  # |chi_K| bound (the course is chi = 0)
     established_gamma_min_rad: float = float("-inf")   # flight-path angle bounds at the end point
     established_gamma_max_rad: float = float("inf")
+    # A departure (jaxarrival.operations.departure; None: an arrival's single bank limit and no
+    # course to hold): PANS-OPS's bank limits by height, and the runway course held below the
+    # earliest turn height (a straight departure: the track within a tolerance of the runway's).
+    bank_band_top_m: tuple = None    # (B,) heights above the field below which ...
+    bank_band_max_rad: tuple = None  # (B,) ... each bank limit holds (bank_max_rad above them all)
+    course_rad: float = None         # the runway's take-off course in the runway frame, radians
+    straight_below_m: float = None   # the earliest turn height above the field, m
+    straight_heading_max_rad: float = None  # the largest |track - course| below it, radians
 
 
 class NodeGrid(NamedTuple):
@@ -95,7 +103,8 @@ class Violations(NamedTuple):
     bank: jax.Array    # (K,) |mu| against the bank limit
     gamma: jax.Array   # (K,) against [gamma_min, gamma_max]
     time: jax.Array    # () flight time against its upper bound; -inf when off
-    established: jax.Array  # () end point's heading and flight-path angle; -inf when off
+    established: jax.Array  # () on course: an arrival's end point's heading and flight-path
+                            # angle, a departure's track below the earliest turn height; -inf off
 
 
 VIOLATION_KINDS = Violations._fields
@@ -225,6 +234,10 @@ def thrust_limits_per_engine_n(states: NodeStates, aircraft: Aircraft, atm: Atmo
     hi = rated(aircraft.thrust_max_coeffs)
     if aircraft.thrust_idle_coeffs is not None:
         lo = rated(aircraft.thrust_idle_coeffs)
+    if aircraft.thrust_climb_coeffs is not None:  # a departure: the limits in force by height
+        below = states.h_m <= aircraft.cutback_h_m
+        hi = jnp.where(below, hi, rated(aircraft.thrust_climb_coeffs))
+        lo = jnp.where(below, rated(aircraft.thrust_takeoff_floor_coeffs), lo)
     return lo, hi
 
 
@@ -251,10 +264,19 @@ def violations(
         established = jnp.maximum(heading, gamma_end)
     else:
         established = jnp.full((), -jnp.inf, states.chi_rad.dtype)
+    bank_max = constraints.bank_max_rad
+    if constraints.bank_band_top_m is not None:  # a departure: the limit of each node's height
+        for top, most in zip(constraints.bank_band_top_m[::-1], constraints.bank_band_max_rad[::-1]):
+            bank_max = jnp.where(states.h_m < top, most, bank_max)
+    if constraints.course_rad is not None:  # a departure: on the runway course below turn height
+        off = jnp.abs(jnp.remainder(states.chi_rad - constraints.course_rad + jnp.pi, 2 * jnp.pi) - jnp.pi)
+        tol = constraints.straight_heading_max_rad
+        below = jnp.where(states.h_m < constraints.straight_below_m, (off - tol) / tol, -jnp.inf)
+        established = jnp.maximum(established, jnp.max(below))
     return Violations(
         alpha=_outside(states.alpha_deg, grid.alpha_min_deg, grid.alpha_max_deg),
         thrust=_outside(thrust_e, thrust_lo, thrust_hi),
-        bank=(jnp.abs(states.mu_rad) - constraints.bank_max_rad) / constraints.bank_max_rad,
+        bank=(jnp.abs(states.mu_rad) - bank_max) / bank_max,
         gamma=_outside(states.gamma_rad, constraints.gamma_min_rad, constraints.gamma_max_rad),
         time=time,
         established=established,

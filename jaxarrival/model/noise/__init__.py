@@ -62,6 +62,7 @@ from jaxarrival.model.noise.search import (
 from jaxarrival.model.noise.segments import (
     TEN_OVER_LN10,
     Segments,
+    add_exposure,
     atan2_upper,
     installation_db,
     lamax_db,
@@ -74,7 +75,7 @@ from jaxarrival.model.noise.segments import (
 
 __all__ = [
     "NPDTable", "NPDThrust", "NoiseModel", "NoiseOptions", "NoiseParams", "ScaledDistance",
-    "SearchColumns", "Segments", "TEN_OVER_LN10", "atan2_upper", "exp2_bits", "hinge_coefficients",
+    "SearchColumns", "Segments", "TEN_OVER_LN10", "add_exposure", "atan2_upper", "exp2_bits", "hinge_coefficients",
     "hinge_level", "installation_db", "lamax_db", "log2_bits", "make_segments", "npd_level",
     "npd_rows", "npd_thrust_kind", "poly_atan01", "recip_bits", "search_columns",
     "search_pair_energy", "search_sel_db", "segment_sel_energy", "segment_sel_levels", "sel_db",

@@ -276,3 +276,9 @@ def lamax_db(seg: Segments, ox: jax.Array, oy: jax.Array, params: NoiseParams,
         log_num, den, atten = _lateral_terms(cols, lat, q, params, fast)
         level = level + installation_db(log_num, den, params) - atten
     return jnp.max(level, axis=0)
+
+
+def add_exposure(sel_db_route: jax.Array, energy: jax.Array) -> jax.Array:
+    """SEL of a route and of a part every route shares (a departure's ground roll) together:
+    10 log10(10^(SEL/10) + E), E the shared part's exposure 10^(SEL_shared/10); any dtype."""
+    return TEN_OVER_LN10 * jnp.log(jnp.exp(_LN10_OVER_10 * sel_db_route) + energy)
