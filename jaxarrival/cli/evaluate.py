@@ -6,6 +6,11 @@ Usage::
         output=OUT.json [any override, e.g. noise.model=simple dose_response=ansi2008 \
         aircraft.wing_area_m2=541.2]
 
+A departure's ANP default profile instead of a trajectory (docs/departures.md)::
+
+    python -m jaxarrival.evaluate operation=departure procedure=ICAO_A aircraft=anp \
+        aircraft.anp_id=737800 population=case1 output=OUT.json
+
 The trajectory file is ``{"x_m": [...], "y_m": [...], "h_m": [...]}``: n+1 control points each,
 end points included; the order n is the length minus one. Without ``trajectory=`` the default
 straight-line trajectory of order ``parameterization.order`` is evaluated. Without
@@ -127,6 +132,7 @@ def report_dict(report, population, model, config: dict, inputs: dict | None = N
         "node_histories": histories,
         "inputs": inputs or {},
         "aircraft": dict(model.aircraft_info),
+        **({"operation": dict(model.operation_info)} if model.operation_info else {}),
         "config": config,
     }
 
@@ -168,10 +174,17 @@ def main(argv: list[str]) -> int:
     if typed.precision == "float64":
         jax.config.update("jax_enable_x64", True)
 
+    if typed.procedure is not None and model_operation(typed) != "departure":
+        raise InputError(f"procedure: {typed.procedure!r} is an ANP departure profile; it needs "
+                         "operation=departure")
+    if typed.procedure is not None and cp is not None:
+        raise InputError("procedure: give a trajectory file or a procedure, not both")
     model = build_model(typed)
     pop = load_population(typed.population, model.frame)
     box = OmegaConf.to_container(OmegaConf.structured(typed.parameterization.box))
     warn_if_box_uncovered(pop, box, typed.population.margin_m)
+    if typed.procedure is not None:
+        return evaluate_procedure_cli(typed, model, pop, resolved)
     if cp is None:
         cp = straight_line_control_points(model, typed.parameterization.order)
     else:
@@ -185,6 +198,30 @@ def main(argv: list[str]) -> int:
     print(summary_lines(pop.name, rep))
     if typed.output:
         atomic_write_json(typed.output, report_dict(rep, pop, model, resolved, input_digests(typed)))
+        print(f"wrote {typed.output}")
+    return 0
+
+
+def model_operation(typed) -> str:
+    return getattr(getattr(typed, "operation", None), "kind", "arrival")
+
+
+def evaluate_procedure_cli(typed, model, pop, resolved: dict) -> int:
+    """``procedure=ICAO_A`` (with ``operation=departure``): the ANP default departure profile
+    flown straight out, evaluated by the same model (docs/departures.md)."""
+    from jaxarrival.operations.profile import evaluate_procedure, profile_table
+
+    rep, segs = evaluate_procedure(typed, model, typed.procedure, as_observers(pop, jnp.float64))
+    print(SUMMARY_HEADER)
+    print(summary_lines(pop.name, rep))
+    if typed.output:
+        out = report_dict(rep, pop, model, resolved, input_digests(typed))
+        for key in ("order", "control_points_m"):
+            out.pop(key)
+        out["procedure"] = {"id": typed.procedure, "stage_length": str(typed.operation.stage_length),
+                            "ground_track": "straight out along the runway course",
+                            "segments": profile_table(segs)}
+        atomic_write_json(typed.output, out)
         print(f"wrote {typed.output}")
     return 0
 

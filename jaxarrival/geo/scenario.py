@@ -8,6 +8,7 @@ scenario places them from the runway it reads (:mod:`jaxarrival.geo`). The model
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any, NamedTuple, Optional
 
 from jaxarrival.errors import InputError, require
@@ -50,7 +51,7 @@ def _finite(pt, key: str, where: str) -> float:
     return float(v)
 
 
-def scenario_end_points(sc) -> ScenarioEnds:
+def scenario_end_points(sc, *, reverse_course: bool = False) -> ScenarioEnds:
     """The two end points of a scenario in the runway frame.
 
     A runway-frame scenario (no ``scenario.runway``, the paper's) gives x_m, y_m, h_ft and v_kt
@@ -59,6 +60,10 @@ def scenario_end_points(sc) -> ScenarioEnds:
     threshold or at ``latitude_deg``, ``longitude_deg``, with ``altitude_ft`` above mean sea
     level; the final point at the glide-slope intercept (``glide_path_deg``,
     ``threshold_crossing_height_ft``, ``intercept_height_ft`` above the threshold).
+
+    ``reverse_course``: a runway scenario's frame is turned round (x along the reverse of the
+    runway's heading), as a departure from that runway end takes it (its climb-out toward -x,
+    as in the paper's frame).
 
     Raises:
         InputError: a missing, extra or bad setting (one line naming it).
@@ -84,6 +89,8 @@ def scenario_end_points(sc) -> ScenarioEnds:
         return ScenarioEnds(ends[0], ends[1], None)
 
     frame = runway_frame_from_config(sc.runway)
+    if reverse_course:
+        frame = dataclasses.replace(frame, course_true_deg=frame.course_true_deg + 180.0)
     elevation_ft = frame.elevation_m / FT_TO_M
     ini, fin = sc.initial, sc.final
     for end, pt, allowed in (("initial", ini, _RUNWAY_INITIAL_KEYS), ("final", fin, _RUNWAY_FINAL_KEYS)):

@@ -471,6 +471,7 @@ def result_dict(record: RunRecord) -> dict:
         },
         "configuration_names": list(model.configuration_names),
         "aircraft": dict(model.aircraft_info),
+        **({"operation": dict(model.operation_info)} if model.operation_info else {}),
         "versions": {"jaxarrival": jaxarrival.__version__, "jax": jax.__version__,
                      "backend": jax.default_backend(), "devices": len(jax.devices())},
         "seed": record.seed,
