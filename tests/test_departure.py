@@ -298,9 +298,27 @@ def test_evaluate_icao_a_straight_out(tmp_path, capsys):
     assert [s["step_type"] for s in seg][:3] == ["Takeoff", "Climb", "Climb"]
     assert seg[-1]["end_altitude_ft"] == 10000.0
     assert rep["operation"]["operation"] == "departure"
-    assert max(rep["node_histories"]["h_m"]) == pytest.approx(3048.0)
-    assert all(y == 0.0 for y in rep["node_histories"]["y_m"])          # straight out
+    hist = rep["node_histories"]
+    h, y = np.array(hist["h_m"]), np.array(hist["y_m"])
+    assert h.max() == pytest.approx(3048.0)
+    climb = h < 3048.0 - 1.0
+    assert np.all(y[climb] == 0.0)                              # straight out to 10 000 ft ...
+    assert (hist["x_m"][-1], y[-1]) == pytest.approx((-57869.0, 12000.0))  # ... then to the exit fix
+    assert np.all(np.array(hist["gamma_deg"])[~climb][1:] == 0.0)  # level there
     assert "case1" in capsys.readouterr().out
+
+
+def test_level_leg_flies_at_drag(dep_model):
+    from jaxarrival.operations.profile import level_leg_states
+
+    _, m = dep_model
+    st = level_leg_states(m, -20000.0, 0.0, -57869.0, 12000.0, 3048.0, 250.0, 0.05625, t0_s=100.0)
+    w = m.aircraft.mass_kg * float(m.atmosphere.g_m_s2)
+    np.testing.assert_allclose(st.thrust_n, 0.05625 * w)
+    np.testing.assert_allclose(st.lift_n, w)
+    dist = math.hypot(37869.0, 12000.0)
+    assert st.flight_time_s - 100.0 == pytest.approx(dist / st.v_t_ms[0])
+    assert st.chi_rad[0] == pytest.approx(math.atan2(12000.0, -37869.0))
 
 
 BAD = [

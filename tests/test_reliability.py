@@ -455,7 +455,9 @@ def _generations_done(ckpt: Path) -> int:
     ["optimizer=cmaes"],
     # the multilevel default, orders 4 and 6: the kill lands in either level
     ["optimizer=refine", "optimizer.max_order=6", "optimizer.order_step=2"],
-], ids=["cmaes", "refine"])
+    # a departure: its ground roll shared by every candidate, its limits by height
+    ["optimizer=cmaes", "operation=departure", "aircraft=anp", "aircraft.anp_id=737800"],
+], ids=["cmaes", "refine", "departure"])
 def test_cmaes_killed_mid_search_resumes_bit_identically(tmp_path, work, strategy):
     """CMA-ES, fixed order and multilevel: SIGKILL at a random checkpointed generation, resume,
     same files."""

@@ -3,8 +3,9 @@ track and evaluated by the same model as an optimised departure (docs/departures
 
 Doc 29's procedural steps (:mod:`jaxarrival.operations.procedures`) give the profile: distance,
 altitude, calibrated airspeed and corrected net thrust at its points. Flown straight out along
-the runway course from the departure's brake release, up to the exit's altitude, its points
-become node states (sampled along each segment, linear between the segment's ends as Doc 29
+the runway course from the departure's brake release up to the exit's altitude, and from there
+direct to the exit fix, level at that altitude and at the profile's last speed (thrust = drag),
+its points become node states (sampled along each segment, linear between the segment's ends as Doc 29
 interpolates) and go through the same noise segments, dose-response, fuel flow and constraint
 checks as an optimised route; the ground roll is the profile's own Takeoff step, as the
 optimised departure's.
@@ -84,7 +85,43 @@ def procedure_states(cfg, model: Model, procedure: str, per_segment: int = 16):
                     gamma_rad=gamma, chi_rad=np.full(x.shape, math.pi), alpha_deg=nan,
                     mu_rad=np.zeros_like(x), thrust_n=thrust, lift_n=lift, drag_n=nan, cl=lift / qs,
                     cd=nan, configuration=conf, flight_time_s=np.float64(t_s[-1]))
+    ex, ey = float(model.scenario.x_final_m), float(model.scenario.y_final_m)
+    if math.hypot(ex - x[-1], ey) > 1.0:  # then direct to the exit fix, level at its altitude
+        leg = level_leg_states(model, x[-1], 0.0, ex, ey, float(h[-1]), float(pts["v_cas_kt"][-1]),
+                               t.flaps[segs[-1].flap_id].r, int(conf[-1]), t0_s=float(t_s[-1]))
+        st = NodeStates(*(np.concatenate([a, b]) if np.ndim(a) else b for a, b in zip(st, leg)))
     return st, segs, roll
+
+
+def level_leg_states(model: Model, x0: float, y0: float, x1: float, y1: float, h_m: float,
+                     v_cas_kt: float, r: float, configuration: int = -1, t0_s: float = 0.0,
+                     pieces: int = 32) -> NodeStates:
+    """A straight level leg at constant speed, as node states: thrust = drag = R W (C_D = R C_L,
+    lift = weight), the ISA of the model's atmosphere at h_m (Doc 29's sigma for V_T).
+
+    Args:
+        x0, y0, x1, y1: its ends in the runway frame, m; h_m: height above the field, m.
+        v_cas_kt: its calibrated airspeed; r: the flap's drag/lift ratio (the clean one's).
+    """
+    at = model.atmosphere
+    h_ft = h_m / FT_TO_M + float(at.elevation_m) / FT_TO_M
+    delta = (1 - float(at.pressure_lapse_per_ft) * h_ft) ** float(at.pressure_exponent)
+    theta = (float(at.temperature_sl_c) - float(at.temperature_lapse_c_per_ft) * h_ft + 273.15) / 288.15
+    u = np.linspace(0.0, 1.0, pieces + 1)
+    x, y = x0 + u * (x1 - x0), y0 + u * (y1 - y0)
+    v_i = v_cas_kt * KT_TO_MS
+    v_t = v_i / math.sqrt(delta / theta)
+    k = x.shape[0]
+    full = lambda v: np.full(k, float(v))  # noqa: E731
+    m, g = float(model.aircraft.mass_kg), float(at.g_m_s2)
+    qs = 0.5 * float(at.rho0_kg_m3) * v_i**2 * float(model.aircraft.wing_area_m2)
+    t_s = t0_s + np.hypot(x - x0, y - y0) / v_t
+    return NodeStates(t_s=t_s, x_m=x, y_m=y, h_m=full(h_m), v_i_ms=full(v_i), v_t_ms=full(v_t),
+                      gamma_rad=full(0.0), chi_rad=full(math.atan2(y1 - y0, x1 - x0)),
+                      alpha_deg=full(np.nan), mu_rad=full(0.0), thrust_n=full(r * m * g),
+                      lift_n=full(m * g), drag_n=full(r * m * g), cl=full(m * g / qs),
+                      cd=full(r * m * g / qs), configuration=np.full(k, configuration, np.int32),
+                      flight_time_s=np.float64(t_s[-1]))
 
 
 def procedure_violations(st: NodeStates, model: Model) -> Violations:
@@ -92,8 +129,9 @@ def procedure_violations(st: NodeStates, model: Model) -> Violations:
 
     The profile flies no turn (bank 0, on the runway course) at the thrust of each step's own
     rating (0: on the bound; its cutback is the profile's, not ``operation.cutback_height_ft``);
-    its climb gradient is checked against the PANS-OPS gradient and its lift against the limit
-    of its flap where the flap is one of the route's schedule (elsewhere: not checked, -inf).
+    its climb gradient is checked against the PANS-OPS gradient up to the exit's altitude (not on
+    the level leg to the exit fix) and its lift against the limit of its flap where the flap is
+    one of the route's schedule (elsewhere: not checked, -inf).
     """
     ac, co = model.aircraft, model.constraints
 
@@ -106,14 +144,59 @@ def procedure_violations(st: NodeStates, model: Model) -> Violations:
     thrust = np.zeros(conf.shape)  # each step at its own rating: on its bound
     time = (float(st.flight_time_s) - co.flight_time_max_s) / co.flight_time_max_s \
         if math.isfinite(float(co.flight_time_max_s)) else -math.inf
-    return Violations(alpha=alpha, thrust=thrust, bank=np.full(conf.shape, -1.0),
-                      gamma=outside(np.asarray(st.gamma_rad), float(co.gamma_min_rad), float(co.gamma_max_rad)),
+    h = np.asarray(st.h_m)
+    climbing = h < h.max() - 1.0  # the level leg to the exit fix is no climb: no gradient there
+    gamma = np.where(climbing, outside(np.asarray(st.gamma_rad), float(co.gamma_min_rad),
+                                       float(co.gamma_max_rad)), -np.inf)
+    return Violations(alpha=alpha, thrust=thrust, bank=np.full(conf.shape, -1.0), gamma=gamma,
                       time=np.float64(time), established=np.float64(-1.0))
+
+
+def route_levels(st: NodeStates, model: Model, observers, observer_tile: int = 16384):
+    """A route given by its node states through the model's noise, dose-response and fuel, in
+    float64, with ``model.roll`` (the shared ground roll; None: none) added.
+
+    Returns:
+        (SEL (N,), L_max (N,), fuel kg or None, fuel flow (K,) or None, awakenings).
+    """
+    with jax.enable_x64(True):
+        obs = observers if isinstance(observers, Observers) else as_observers(observers, jnp.float64)
+        obs = Observers(*(jnp.asarray(a, jnp.float64) for a in obs))
+        m64 = model.cast(jnp.float64)
+        st64 = NodeStates(*(jnp.asarray(a) for a in st))
+        seg = make_segments(st64, m64.aircraft.engines, LBF_TO_N)
+        if model.npd_thrust.value == "corrected":
+            seg = seg._replace(thrust_per_engine_lbf=corrected_thrust_per_engine_lbf(
+                st64.thrust_n, st64.h_m, m64.aircraft.engines, m64.atmosphere, LBF_TO_N))
+        tiles = tile_observers(obs, observer_tile)
+        shared = roll_arrays(model, obs, int(tiles.x_m.size), jnp.float64)
+
+        def one(tl):
+            return (sel_db(seg, tl[0], tl[1], m64.noise, model.noise_options),
+                    lamax_db(seg, tl[0], tl[1], m64.noise, model.noise_options))
+
+        sel, lmax = jax.lax.map(one, (tiles.x_m, tiles.y_m))
+        sel, lmax = sel.reshape(-1), lmax.reshape(-1)
+        if shared is not None:
+            sel, lmax = add_exposure(sel, shared[0]), jnp.maximum(lmax, shared[1])
+        n = int(obs.x_m.shape[0])
+        sel, lmax = np.asarray(sel[:n]), np.asarray(lmax[:n])
+        j = float(awakenings_of(jnp.asarray(sel), obs.residents, m64.dose, model.cost_options))
+        fuel_kg, flow = None, None
+        if model.fuel is not None:
+            flow = np.asarray(fuel_flow_kg_s(st64.thrust_n, m64.fuel))
+            fuel_kg = float(fuel_burnt_kg(jnp.asarray(flow), st64.t_s))
+            if model.roll is not None and model.roll.fuel_kg is not None:
+                fuel_kg += model.roll.fuel_kg
+    return sel, lmax, fuel_kg, flow, j
 
 
 def evaluate_procedure(cfg, model: Model, procedure: str, observers,
                        observer_tile: int = 16384) -> tuple[TrajectoryReport, tuple]:
-    """Evaluate an ANP default departure profile flown straight out, in float64.
+    """Evaluate an ANP default departure profile flown straight out, in float64: straight out
+    along the runway course up to the exit's altitude, then direct to the exit fix level at that
+    altitude (:func:`level_leg_states`), so that it starts and ends where an optimised
+    departure does.
 
     Args:
         cfg: the typed configuration (``operation=departure``); model: its departure model.
@@ -125,32 +208,8 @@ def evaluate_procedure(cfg, model: Model, procedure: str, observers,
         profile's segments).
     """
     st, segs, roll = procedure_states(cfg, model, procedure)
-    with jax.enable_x64(True):
-        obs = observers if isinstance(observers, Observers) else as_observers(observers, jnp.float64)
-        obs = Observers(*(jnp.asarray(a, jnp.float64) for a in obs))
-        m64 = model.cast(jnp.float64)
-        st64 = NodeStates(*(jnp.asarray(a) for a in st))
-        seg = make_segments(st64, m64.aircraft.engines, LBF_TO_N)
-        if model.npd_thrust.value == "corrected":
-            seg = seg._replace(thrust_per_engine_lbf=corrected_thrust_per_engine_lbf(
-                st64.thrust_n, st64.h_m, m64.aircraft.engines, m64.atmosphere, LBF_TO_N))
-        tiles = tile_observers(obs, observer_tile)
-        own = dataclasses.replace(model, roll=roll)  # the profile's own take-off
-        shared = roll_arrays(own, obs, int(tiles.x_m.size), jnp.float64)
-
-        def one(tl):
-            return (sel_db(seg, tl[0], tl[1], m64.noise, model.noise_options),
-                    lamax_db(seg, tl[0], tl[1], m64.noise, model.noise_options))
-
-        sel, lmax = jax.lax.map(one, (tiles.x_m, tiles.y_m))
-        sel, lmax = add_exposure(sel.reshape(-1), shared[0]), jnp.maximum(lmax.reshape(-1), shared[1])
-        n = int(obs.x_m.shape[0])
-        sel, lmax = np.asarray(sel[:n]), np.asarray(lmax[:n])
-        j = float(awakenings_of(jnp.asarray(sel), obs.residents, m64.dose, model.cost_options))
-        fuel_kg, flow = None, None
-        if model.fuel is not None:
-            flow = np.asarray(fuel_flow_kg_s(st64.thrust_n, m64.fuel))
-            fuel_kg = float(fuel_burnt_kg(jnp.asarray(flow), st64.t_s)) + (roll.fuel_kg or 0.0)
+    sel, lmax, fuel_kg, flow, j = route_levels(st, dataclasses.replace(model, roll=roll), observers,
+                                               observer_tile)
     viol = procedure_violations(st, model)
     worst = max(float(np.max(np.asarray(v))) for v in viol)
     rep = TrajectoryReport(awakenings=j, flight_time_s=float(st.flight_time_s),
