@@ -81,6 +81,7 @@ nav:
   - The model:
       - The model: model.md
       - Any ANP jet: ANP_MODEL.md
+      - Departures: departures.md
   - How-to guides:
       - "The search: any order, one budget": howto/search.md
       - A real airport: howto/real-airport.md
@@ -97,6 +98,7 @@ nav:
           - jaxarrival.config: reference/api/config.md
           - jaxarrival.geo: reference/api/geo.md
           - jaxarrival.model: reference/api/model.md
+          - jaxarrival.operations: reference/api/operations.md
           - jaxarrival.populations: reference/api/populations.md
           - jaxarrival.evaluate: reference/api/evaluate.md
           - jaxarrival.search: reference/api/search.md
@@ -108,3 +110,4 @@ nav:
       - Model tour: notebooks/01_model_tour.ipynb
       - Results: notebooks/02_results.ipynb
       - Trade-offs: notebooks/03_tradeoffs.ipynb
+      - Departures: notebooks/04_departures.ipynb

@@ -28,6 +28,7 @@ import _support as nbs  # noqa: E402  (notebooks/_support.py, the notebooks' hel
 TOUR = NOTEBOOKS / "01_model_tour.ipynb"
 RESULTS = NOTEBOOKS / "02_results.ipynb"
 TRADEOFFS = NOTEBOOKS / "03_tradeoffs.ipynb"
+DEPARTURES = NOTEBOOKS / "04_departures.ipynb"
 K = 41  # the notebooks' small setting
 CASES = ("baseline", "case1", "case2")
 TIMEOUT_S = 300  # per cell
@@ -51,7 +52,7 @@ def test_committed_notebook_has_no_outputs(path):
         assert cell.get("execution_count") is None, f"{path.name} cell {i} has an execution count"
 
 
-@pytest.mark.parametrize("path", [TOUR, RESULTS, TRADEOFFS], ids=lambda p: p.name)
+@pytest.mark.parametrize("path", [TOUR, RESULTS, TRADEOFFS, DEPARTURES], ids=lambda p: p.name)
 def test_notebook_is_valid_with_a_parameters_cell(path):
     nbformat = pytest.importorskip("nbformat")
     nb = nbformat.read(path, as_version=4)
@@ -409,3 +410,23 @@ def test_tradeoffs_reads_a_multirun_directory(tradeoffs_run, kernel_env):
     assert summary["optimised_here"] is False
     assert summary["fronts"] == first["fronts"] and summary["routes"] == first["routes"]
     assert [f["name"] for f in summary["figures"]] == [f["name"] for f in first["figures"]]
+
+
+def test_departures_notebook_shows_the_procedures_as_the_package_evaluates_them(kernel_env):
+    from jaxarrival.config import load_config
+    from jaxarrival.model import build_model
+    from jaxarrival.operations.profile import evaluate_procedure
+    from jaxarrival.populations import load_population
+
+    nb, summary = execute(DEPARTURES, kernel_env)
+    assert [f["name"] for f in summary["figures"]] == ["procedures", "optimum and procedures"]
+    assert all(len(p) > 1000 for p in pngs(nb))
+    cfg, _ = load_config("evaluate", ["operation=departure", "aircraft=anp", "aircraft.anp_id=737800",
+                                      "population=case1"])
+    model = build_model(cfg)
+    pop = load_population(cfg.population, model.frame)
+    for proc in ("ICAO_A", "ICAO_B"):
+        rep, _ = evaluate_procedure(cfg, model, proc, pop)
+        assert summary["procedures"][proc]["awakenings"] == pytest.approx(rep.awakenings, rel=1e-12)
+        assert summary["procedures"][proc]["fuel_kg"] == pytest.approx(rep.fuel_kg, rel=1e-12)
+    assert math.isfinite(summary["optimised"]["awakenings"])
