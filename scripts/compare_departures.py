@@ -2,7 +2,7 @@
 profile on the straight-out track, and the optimised 3-D departure, per type and map.
 
     .venv/bin/python scripts/compare_departures.py run   OUT_DIR [--types 737800 ...] [--maps case1 ...]
-                                                             [--budget N] [--seed S]
+                                                             [--budget N] [--seed S] [--override K=V ...]
     .venv/bin/python scripts/compare_departures.py table OUT_DIR [--docs docs/results/departures]
 
 ``run`` does, for each type (default 737800, A320-211, 747400) and paper map:
@@ -83,11 +83,11 @@ def vertical_exit_x(procs: dict) -> float:
     return brake - VERTICAL_STRETCH * (brake - far)
 
 
-def optimise(job: Path, acft: str, pop: str, extra: list[str], budget, seed) -> None:
+def optimise(job: Path, acft: str, pop: str, extra: list[str], budget, seed, overrides=()) -> None:
     if (job / "result.json").is_file():
         return
     cmd = [sys.executable, "-m", "jaxarrival.optimize", *base(acft, pop), f"hydra.run.dir={job}",
-           "figures=false", f"optimizer.seed={seed}", *extra]
+           "figures=false", f"optimizer.seed={seed}", *overrides, *extra]
     if budget:
         cmd.append(f"optimizer.max_evaluations={budget}")
     print(" ".join(cmd[2:]), file=sys.stderr, flush=True)
@@ -96,7 +96,7 @@ def optimise(job: Path, acft: str, pop: str, extra: list[str], budget, seed) -> 
         raise SystemExit(f"{job}: exit {done.returncode}")
 
 
-def run(out_dir: Path, types, maps, budget, seed) -> None:
+def run(out_dir: Path, types, maps, budget, seed, overrides=()) -> None:
     from jaxarrival.io.atomic import atomic_write_json
 
     for acft in types:
@@ -107,11 +107,11 @@ def run(out_dir: Path, types, maps, budget, seed) -> None:
             if not pj.is_file():
                 atomic_write_json(pj, procedures(acft, pop))
             procs = json.loads(pj.read_text())
-            optimise(case / "optimised", acft, pop, [], budget, seed)
+            optimise(case / "optimised", acft, pop, [], budget, seed, overrides)
             optimise(case / "vertical", acft, pop,
                      [f"scenario.initial.x_m={vertical_exit_x(procs)}", "scenario.initial.y_m=0.0",
                       "parameterization.box.y_min_m=-1.0", "parameterization.box.y_max_m=1.0"],
-                     budget, seed)
+                     budget, seed, overrides)
             print(json.dumps(row(case)), flush=True)
 
 
@@ -268,12 +268,14 @@ def main() -> None:
     r.add_argument("--maps", nargs="+", default=list(MAPS))
     r.add_argument("--budget", type=int, default=None)
     r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--override", action="append", default=[],
+                   help="a Hydra override for both optimisations (repeatable; e.g. optimizer=cmaes)")
     t = sub.add_parser("table")
     t.add_argument("out_dir", type=Path)
     t.add_argument("--docs", type=Path, default=REPO / "docs" / "results" / "departures")
     a = ap.parse_args()
     if a.cmd == "run":
-        run(a.out_dir, a.types, a.maps, a.budget, a.seed)
+        run(a.out_dir, a.types, a.maps, a.budget, a.seed, a.override)
     else:
         table(a.out_dir, a.docs)
 

@@ -66,3 +66,29 @@ def test_bench_search_reports_runs_and_time_to_target(tmp_path):
                            capture_output=True, text=True, timeout=120).stdout.splitlines()
     assert table[0].startswith("| case | strategy | within 5 %") and len(table) == 2 + len(summary)
     assert all(line.startswith("| case2 | ") for line in table[2:])
+
+
+@pytest.mark.slow
+def test_compare_departures_runs_every_variant_and_writes_the_table(tmp_path):
+    out, docs = tmp_path / "runs", tmp_path / "docs"
+    small = ["optimizer=cmaes", "optimizer.population_size=16", "optimizer.restarts=2",
+             "optimizer.polish.enabled=false", "parameterization.order=4", "parameterization.nodes=41"]
+    cmd = [sys.executable, str(SCRIPTS_DIR / "compare_departures.py"), "run", str(out), "--types",
+           "737800", "--maps", "case1", "--budget", "512", *[f"--override={o}" for o in small]]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stderr
+    (line,) = [json.loads(x) for x in done.stdout.splitlines() if x.startswith("{")]
+    assert line["aircraft"] == "737800" and line["map"] == "case1"
+    assert {"ICAO_A", "ICAO_B", "optimised"} <= set(line)
+    table = subprocess.run([sys.executable, str(SCRIPTS_DIR / "compare_departures.py"), "table",
+                            str(out), "--docs", str(docs)], capture_output=True, text=True, timeout=900)
+    assert table.returncode == 0, table.stderr
+    rows = json.loads((docs / "comparison.json").read_text())
+    (row,) = rows
+    for key in ("ICAO_A", "ICAO_B", "vertical", "optimised"):
+        assert row[key]["awakenings"] > 0, key
+    # the vertical optimum flies on to the exit fix: that leg only adds noise and fuel
+    assert row["vertical"]["awakenings"] >= row["vertical"]["to_exit_altitude_only"]["awakenings"]
+    assert row["vertical"]["fuel_kg"] > row["vertical"]["to_exit_altitude_only"]["fuel_kg"]
+    assert (docs / "comparison.md").read_text().count("| 737800 | case1 |") == 1
+    assert (docs / "profiles_737800_case1.png").stat().st_size > 10_000
