@@ -369,3 +369,27 @@ def test_optimise_a_departure_end_to_end(tmp_path):
     assert res["configuration_names"] == ["flaps T_00", "flaps T_01", "flaps T_05"]
     hist = (tmp_path / "run" / "trajectory.csv").read_text().splitlines()
     assert len(hist) == 42
+
+
+@pytest.mark.slow
+def test_departure_front_from_a_real_runway_writes_the_geographic_files(tmp_path):
+    (tmp_path / "pts.csv").write_text("lat,lon,pop\n51.47,-0.60,5000\n51.45,-0.70,3000\n51.50,-0.55,2000\n")
+    argv = DEP + ["scenario=runway", "scenario.initial.bearing_deg=281.7", "population=points",
+                  "population.path=pts.csv", "objectives=[awakenings,fuel_kg]", "pareto.slots=4",
+                  "pareto.anchor_slots.awakenings=1", "pareto.anchor_slots.fuel_kg=1",
+                  "pareto.evaluations_per_slot=256", "optimizer=cmaes", "optimizer.population_size=16",
+                  "optimizer.polish.enabled=false", "parameterization.order=4",
+                  "parameterization.nodes=41", "figures=false", "geo_outputs.map_html=false",
+                  "geo_outputs.contour_step_m=4000", "hydra.run.dir=run"]
+    status, err = run_main(argv, tmp_path)
+    assert status == 0, err
+    run = tmp_path / "run"
+    res = json.loads((run / "result.json").read_text())
+    assert res["operation"]["brake_release_x_m"] == 0.0 and "pareto" in res
+    assert (run / "pareto.csv").read_text().splitlines()[0].startswith("point")
+    track = json.loads((run / "trajectory.geojson").read_text())
+    lon, lat = track["features"][0]["geometry"]["coordinates"][0][:2]
+    # brake release on EGLL 27L's threshold; the climb-out heads west, along 270 deg true
+    lon_end = track["features"][0]["geometry"]["coordinates"][-1][0]
+    assert lon_end < lon - 0.3 and abs(lat - 51.465) < 0.01
+    assert (run / "route.kml").is_file() and (run / "contours.geojson").is_file()
