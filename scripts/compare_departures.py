@@ -2,7 +2,7 @@
 profile on the straight-out track, and the optimised 3-D departure, per type and map.
 
     .venv/bin/python scripts/compare_departures.py run   OUT_DIR [--types 737800 ...] [--maps case1 ...]
-                                                             [--budget N] [--seed S] [--override K=V ...]
+                                                             [--budget N] [--vertical-budget N] [--seed S] [--override K=V ...]
     .venv/bin/python scripts/compare_departures.py table OUT_DIR [--docs docs/results/departures]
 
 ``run`` does, for each type (default 737800, A320-211, 747400) and paper map:
@@ -96,7 +96,7 @@ def optimise(job: Path, acft: str, pop: str, extra: list[str], budget, seed, ove
         raise SystemExit(f"{job}: exit {done.returncode}")
 
 
-def run(out_dir: Path, types, maps, budget, seed, overrides=()) -> None:
+def run(out_dir: Path, types, maps, budget, seed, overrides=(), vertical_budget=None) -> None:
     from jaxarrival.io.atomic import atomic_write_json
 
     for acft in types:
@@ -111,7 +111,7 @@ def run(out_dir: Path, types, maps, budget, seed, overrides=()) -> None:
             optimise(case / "vertical", acft, pop,
                      [f"scenario.initial.x_m={vertical_exit_x(procs)}", "scenario.initial.y_m=0.0",
                       "parameterization.box.y_min_m=-1.0", "parameterization.box.y_max_m=1.0"],
-                     budget, seed, overrides)
+                     vertical_budget or budget, seed, overrides)
             print(json.dumps(row(case)), flush=True)
 
 
@@ -156,9 +156,10 @@ def _result(path: Path) -> dict:
             "feasible": r["feasible"], "evaluations": r["evaluations"], "wall_time_s": r["wall_time_s"]}
 
 
-def row(case: Path, fresh: bool = False) -> dict:
+def row(case: Path, fresh: bool = False, procs: dict | None = None) -> dict:
     acft, pop = case.name.rsplit("_", 1)
-    procs = procedures(acft, pop) if fresh else json.loads((case / "procedures.json").read_text())
+    if procs is None:
+        procs = procedures(acft, pop) if fresh else json.loads((case / "procedures.json").read_text())
     out = {"aircraft": acft, "map": pop}
     for p in PROCEDURES:
         out[p] = {k: procs[p][k] for k in ("awakenings", "fuel_kg", "flight_time_s", "feasible")}
@@ -181,10 +182,12 @@ def _fmt(v, f=".0f"):
 def table(out_dir: Path, docs: Path) -> None:
     from jaxarrival.io.atomic import atomic_write_json, atomic_write_text
 
-    rows = [row(c, fresh=True) for c in sorted(out_dir.glob("*_*")) if (c / "procedures.json").is_file()]
+    cases = [c for c in sorted(out_dir.glob("*_*")) if (c / "procedures.json").is_file()]
+    fresh = {c: procedures(*c.name.rsplit("_", 1)) for c in cases}  # with the leg to the exit fix
+    rows = [row(c, fresh=True, procs=fresh[c]) for c in cases]
     lines = ["| aircraft | map | ICAO_A | ICAO_B | vertical, straight out | optimised 3-D | "
-             "3-D / better ICAO |",
-             "|---|---|---|---|---|---|---|"]
+             "vertical / better ICAO | 3-D / better ICAO |",
+             "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         cells = [f"{_fmt(r[p]['awakenings'])} / {_fmt(r[p]['fuel_kg'])} kg" for p in PROCEDURES]
         for k in ("vertical", "optimised"):
@@ -192,16 +195,15 @@ def table(out_dir: Path, docs: Path) -> None:
             cells.append("-" if v is None else
                          f"{_fmt(v['awakenings'])} / {_fmt(v['fuel_kg'])} kg"
                          + ("" if v["feasible"] else " (infeasible)"))
-        ratio = r.get("optimised_ratio")
         lines.append(f"| {r['aircraft']} | {r['map']} | " + " | ".join(cells)
-                     + f" | {_fmt(ratio, '.3f')} |")
+                     + f" | {_fmt(r.get('vertical_ratio'), '.3f')} | {_fmt(r.get('optimised_ratio'), '.3f')} |")
     docs.mkdir(parents=True, exist_ok=True)
     atomic_write_text(docs / "comparison.md", "\n".join(lines) + "\n")
     atomic_write_json(docs / "comparison.json", rows)
     print("\n".join(lines))
-    for case in sorted(out_dir.glob("*_*")):
+    for case in cases:
         if (case / "optimised" / "trajectory.csv").is_file():
-            figure(case, docs / f"profiles_{case.name}.png")
+            figure(case, docs / f"profiles_{case.name}.png", fresh[case])
 
 
 def _csv(path: Path) -> dict:
@@ -212,9 +214,9 @@ def _csv(path: Path) -> dict:
     return {k: [r[k] for r in rows] for k in rows[0]}
 
 
-def figure(case: Path, path: Path) -> None:
+def figure(case: Path, path: Path, procs: dict) -> None:
     """Altitude, speed, thrust and flaps against distance flown: the optimum, the vertical
-    optimum, ICAO_A and ICAO_B."""
+    optimum (to its 10 000 ft point), ICAO_A and ICAO_B (with their level legs to the exit)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -222,7 +224,6 @@ def figure(case: Path, path: Path) -> None:
 
     from jaxarrival.io.atomic import atomic_write_bytes
 
-    procs = json.loads((case / "procedures.json").read_text())
     curves = {}
     for k, label in (("optimised", "optimised 3-D"), ("vertical", "vertical, straight out")):
         if (case / k / "trajectory.csv").is_file():
@@ -268,6 +269,8 @@ def main() -> None:
     r.add_argument("--maps", nargs="+", default=list(MAPS))
     r.add_argument("--budget", type=int, default=None)
     r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--vertical-budget", type=int, default=None,
+                   help="the vertical optimisation's evaluations (default: --budget)")
     r.add_argument("--override", action="append", default=[],
                    help="a Hydra override for both optimisations (repeatable; e.g. optimizer=cmaes)")
     t = sub.add_parser("table")
@@ -275,7 +278,7 @@ def main() -> None:
     t.add_argument("--docs", type=Path, default=REPO / "docs" / "results" / "departures")
     a = ap.parse_args()
     if a.cmd == "run":
-        run(a.out_dir, a.types, a.maps, a.budget, a.seed, a.override)
+        run(a.out_dir, a.types, a.maps, a.budget, a.seed, a.override, a.vertical_budget)
     else:
         table(a.out_dir, a.docs)
 
