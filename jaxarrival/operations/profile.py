@@ -30,7 +30,7 @@ from jaxarrival.model.noise import add_exposure, lamax_db, make_segments, sel_db
 from jaxarrival.model.aircraft import corrected_thrust_per_engine_lbf
 from jaxarrival.model.anp_departure import departure_profile
 from jaxarrival.operations.departure import departure_setup, ground_roll
-from jaxarrival.operations.procedures import cut_at_altitude, fly_departure, sample
+from jaxarrival.operations.procedures import Air, cut_at_altitude, fly_departure, sample
 from jaxarrival.units import FT_TO_M, KT_TO_MS, LBF_TO_N
 
 
@@ -104,13 +104,12 @@ def level_leg_states(model: Model, x0: float, y0: float, x1: float, y1: float, h
         v_cas_kt: its calibrated airspeed; r: the flap's drag/lift ratio (the clean one's).
     """
     at = model.atmosphere
-    h_ft = h_m / FT_TO_M + float(at.elevation_m) / FT_TO_M
-    delta = (1 - float(at.pressure_lapse_per_ft) * h_ft) ** float(at.pressure_exponent)
-    theta = (float(at.temperature_sl_c) - float(at.temperature_lapse_c_per_ft) * h_ft + 273.15) / 288.15
+    air = Air(float(at.pressure_lapse_per_ft), float(at.pressure_exponent), float(at.temperature_sl_c),
+              float(at.temperature_lapse_c_per_ft), float(at.elevation_m) / FT_TO_M)
     u = np.linspace(0.0, 1.0, pieces + 1)
     x, y = x0 + u * (x1 - x0), y0 + u * (y1 - y0)
     v_i = v_cas_kt * KT_TO_MS
-    v_t = v_i / math.sqrt(delta / theta)
+    v_t = air.tas_kt(v_cas_kt, h_m / FT_TO_M) * KT_TO_MS
     k = x.shape[0]
     full = lambda v: np.full(k, float(v))  # noqa: E731
     m, g = float(model.aircraft.mass_kg), float(at.g_m_s2)
