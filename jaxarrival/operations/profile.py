@@ -20,14 +20,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxarrival.evaluate.kernel import Observers, as_observers, roll_arrays, tile_observers
+from jaxarrival.evaluate.kernel import NPD_THRUST, Observers, as_observers, roll_arrays, tile_observers
 from jaxarrival.evaluate.single import TrajectoryReport
 from jaxarrival.model.build import Model
 from jaxarrival.model.cost import awakenings as awakenings_of
 from jaxarrival.model.dynamics import NodeStates, Violations
 from jaxarrival.model.fuel import fuel_burnt_kg, fuel_flow_kg_s
 from jaxarrival.model.noise import add_exposure, lamax_db, make_segments, sel_db
-from jaxarrival.model.aircraft import corrected_thrust_per_engine_lbf
 from jaxarrival.model.anp_departure import departure_profile
 from jaxarrival.operations.departure import departure_setup, ground_roll
 from jaxarrival.operations.procedures import Air, cut_at_altitude, fly_departure, sample
@@ -163,10 +162,8 @@ def route_levels(st: NodeStates, model: Model, observers, observer_tile: int = 1
         obs = Observers(*(jnp.asarray(a, jnp.float64) for a in obs))
         m64 = model.cast(jnp.float64)
         st64 = NodeStates(*(jnp.asarray(a) for a in st))
-        seg = make_segments(st64, m64.aircraft.engines, LBF_TO_N)
-        if model.npd_thrust.value == "corrected":
-            seg = seg._replace(thrust_per_engine_lbf=corrected_thrust_per_engine_lbf(
-                st64.thrust_n, st64.h_m, m64.aircraft.engines, m64.atmosphere, LBF_TO_N))
+        # the NPD's thrust as the route kernel enters it (plain or corrected: aircraft.npd_thrust)
+        seg = NPD_THRUST[model.npd_thrust](make_segments(st64, m64.aircraft.engines, LBF_TO_N), st64, m64)
         tiles = tile_observers(obs, observer_tile)
         shared = roll_arrays(model, obs, int(tiles.x_m.size), jnp.float64)
 
