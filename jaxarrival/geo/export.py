@@ -143,10 +143,12 @@ def contours_geojson(frame: RunwayFrame, x_m: np.ndarray, y_m: np.ndarray,
     Args:
         frame: the runway frame.
         x_m, y_m: (nx,), (ny,) grid of observers, runway frame, metres, increasing.
-        levels: {metric: (grid (ny, nx) dB, contour levels dB)}, e.g. {"sel_db": (sel, [70, 80])}.
+        levels: {metric: (grid (ny, nx), contour levels)}, e.g. {"sel_db": (sel, [70, 80])}: a
+            metric named ``*_db`` in dB, any other a count of events (a night's ``n60``).
 
     Returns:
-        One feature per metric and level, ``properties`` {metric, level_db, label}: the area where
+        One feature per metric and level, ``properties`` {metric, level_db (a count's: level),
+        label}: the area where
         the metric is at least that level (rings as lon/lat, outer counter-clockwise, holes
         clockwise). A level the grid never reaches gives a feature with no polygons (an empty
         MultiPolygon, which RFC 7946 allows).
@@ -161,7 +163,20 @@ def contours_geojson(frame: RunwayFrame, x_m: np.ndarray, y_m: np.ndarray,
                     lon, lat = frame.to_lonlat(ring[:, 0], ring[:, 1])
                     lonlat_rings.append(_oriented(np.column_stack([lon, lat]), ccw=(i == 0)))
                 polygons.append(lonlat_rings)
-            label = f"{metric.removesuffix('_db').upper()} {float(level):g} dB"
+            if metric.endswith("_db"):
+                props = {"metric": metric, "level_db": float(level),
+                         "label": f"{metric.removesuffix('_db').upper()} {float(level):g} dB"}
+            else:  # a count (a night's N-above): the area with at least that many events
+                props = {"metric": metric, "level": float(level),
+                         "label": f"{metric.upper()} {float(level):g} events"}
             features.append({"type": "Feature", "geometry": {"type": "MultiPolygon", "coordinates": polygons},
-                             "properties": {"metric": metric, "level_db": float(level), "label": label}})
+                             "properties": props})
     return {"type": "FeatureCollection", "features": features}
+
+
+def contour_grid(box, step_m: float, margin_m: float = 5000.0):
+    """(x (nx,), y (ny,)) metres: the grid of observers the contours come from, over the search
+    box and the threshold, plus a margin (``box``: parameterization.box)."""
+    x = np.arange(box.x_min_m - margin_m, max(box.x_max_m, 0.0) + margin_m + 0.5 * step_m, step_m)
+    y = np.arange(box.y_min_m - margin_m, box.y_max_m + margin_m + 0.5 * step_m, step_m)
+    return x, y

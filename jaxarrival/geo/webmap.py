@@ -45,13 +45,14 @@ def _runs(index: np.ndarray) -> list[tuple[int, int]]:
     return [(int(a), int(min(b, len(index)))) for a, b in zip(starts, stops)]
 
 
-def make_map(frame: RunwayFrame, route: Mapping[str, np.ndarray], observers: Mapping[str, np.ndarray],
+def make_map(frame: RunwayFrame, route, observers: Mapping[str, np.ndarray],
              contours: Mapping | None = None, *, title: str = "") -> str:
     """The HTML of the map.
 
     Args:
         frame: the runway frame.
-        route: node columns: x_m, y_m, h_m, configuration (names), configuration_index (K,).
+        route: node columns: x_m, y_m, h_m, configuration (names), configuration_index (K,); or
+            a list of (label, node columns), one per route of a night (each its own layer).
         observers: x_m, y_m, residents (N,) in the runway frame.
         contours: a GeoJSON FeatureCollection from :func:`jaxarrival.geo.export.contours_geojson`.
         title: shown above the map.
@@ -60,7 +61,7 @@ def make_map(frame: RunwayFrame, route: Mapping[str, np.ndarray], observers: Map
         A self-contained HTML page (Leaflet inlined).
     """
     folium = _folium()
-    lon_r, lat_r = frame.to_lonlat(route["x_m"], route["y_m"])
+    routes = [(None, route)] if isinstance(route, Mapping) else list(route)
     m = folium.Map(location=[frame.latitude_deg, frame.longitude_deg], zoom_start=10, tiles=None,
                    control_scale=True)
     m.default_js, m.default_css = [], []  # Leaflet is inlined below, nothing else is needed
@@ -78,12 +79,13 @@ def make_map(frame: RunwayFrame, route: Mapping[str, np.ndarray], observers: Map
     pop.add_to(m)
 
     if contours is not None:
-        for metric in ("sel_db", "lamax_db"):
+        metrics = list(dict.fromkeys(f["properties"]["metric"] for f in contours["features"]))
+        for metric in metrics:
             feats = [f for f in contours["features"] if f["properties"]["metric"] == metric]
-            if not feats:
-                continue
-            group = folium.FeatureGroup(name=LAYER_NAMES[metric], show=(metric == "sel_db"))
-            for i, feat in enumerate(sorted(feats, key=lambda f: f["properties"]["level_db"])):
+            group = folium.FeatureGroup(name=LAYER_NAMES.get(metric, f"{metric.upper()} contours"),
+                                        show=(metric == metrics[0]))
+            level = lambda f: f["properties"].get("level_db", f["properties"].get("level"))  # noqa: E731
+            for i, feat in enumerate(sorted(feats, key=level)):
                 if not feat["geometry"]["coordinates"]:
                     continue
                 colour = CONTOUR_COLOURS[i % len(CONTOUR_COLOURS)]
@@ -92,18 +94,28 @@ def make_map(frame: RunwayFrame, route: Mapping[str, np.ndarray], observers: Map
                                                                    "fillOpacity": 0.12}).add_to(group)
             group.add_to(m)
 
-    line = folium.FeatureGroup(name=LAYER_NAMES["route"], show=True)
-    index = np.asarray(route["configuration_index"]).astype(np.int64)
-    names = [str(n) for n in np.asarray(route["configuration"])]
-    for a, b in _runs(index):
-        colour = CONFIGURATION_COLOURS[int(index[a]) % len(CONFIGURATION_COLOURS)]
-        h0, h1 = float(route["h_m"][a]), float(route["h_m"][b - 1])
-        folium.PolyLine(list(zip(lat_r[a:b].tolist(), lon_r[a:b].tolist())), color=colour, weight=4,
-                        opacity=0.9, tooltip=f"{names[a]}: {h0:.0f} m to {h1:.0f} m above the threshold").add_to(line)
+    for label, one in routes:
+        lon_r, lat_r = frame.to_lonlat(one["x_m"], one["y_m"])
+        name = LAYER_NAMES["route"] if label is None else f"{label} (by flap configuration)"
+        line = folium.FeatureGroup(name=name, show=True)
+        index = np.asarray(one["configuration_index"]).astype(np.int64)
+        names = [str(n) for n in np.asarray(one["configuration"])]
+        what = "" if label is None else f"{label}: "
+        for a, b in _runs(index):
+            colour = CONFIGURATION_COLOURS[int(index[a]) % len(CONFIGURATION_COLOURS)]
+            h0, h1 = float(one["h_m"][a]), float(one["h_m"][b - 1])
+            folium.PolyLine(list(zip(lat_r[a:b].tolist(), lon_r[a:b].tolist())), color=colour, weight=4,
+                            opacity=0.9, tooltip=f"{what}{names[a]}: {h0:.0f} m to {h1:.0f} m above the "
+                                                 "threshold").add_to(line)
+        line.add_to(m)
+    marks = folium.FeatureGroup(name="Runway threshold", show=True)
     folium.CircleMarker([frame.latitude_deg, frame.longitude_deg], radius=5, color="#444444", fill=True,
-                        tooltip=f"threshold {frame.name}").add_to(line)
-    line.add_to(m)
+                        tooltip=f"threshold {frame.name}").add_to(marks if len(routes) > 1 else line)
+    if len(routes) > 1:
+        marks.add_to(m)
     folium.LayerControl(collapsed=False).add_to(m)
+    lon_r, lat_r = frame.to_lonlat(np.concatenate([np.asarray(r["x_m"], float) for _, r in routes]),
+                                   np.concatenate([np.asarray(r["y_m"], float) for _, r in routes]))
     lats = np.concatenate([lat_r, [frame.latitude_deg]])
     lons = np.concatenate([lon_r, [frame.longitude_deg]])
     m.fit_bounds([[float(lats.min()), float(lons.min())], [float(lats.max()), float(lons.max())]],

@@ -144,7 +144,8 @@ def input_paths(typed) -> dict[str, Path]:
     """Every input file a config reads, by the setting that names it: what the run is pinned to.
 
     ``population.path`` (kinds csv, map, raster, points; an ESRI grid's ``.prj`` beside it when
-    it gives the CRS), ``scenario.runway.runways_csv`` and ``trajectory`` (the evaluate CLI). A new input
+    it gives the CRS), ``scenario.runway.runways_csv``, ``traffic`` (a night's traffic file) and
+    ``trajectory`` (the evaluate CLI). A new input
     file (e.g. the ANP tables of an aircraft) is one more entry here; config.json, result.json and
     the resume check follow.
 
@@ -167,6 +168,9 @@ def input_paths(typed) -> dict[str, Path]:
     runway = getattr(getattr(typed, "scenario", None), "runway", None)
     if runway is not None and getattr(runway, "runways_csv", None):
         out["scenario.runway.runways_csv"] = Path(os.path.abspath(str(runway.runways_csv)))
+    traffic = getattr(typed, "traffic", None)
+    if traffic:
+        out["traffic"] = Path(os.path.abspath(str(traffic)))
     trajectory = getattr(typed, "trajectory", None)
     if trajectory:
         out["trajectory"] = Path(os.path.abspath(str(trajectory)))
@@ -238,16 +242,22 @@ def check_inputs(saved: Any, now: dict[str, dict[str, str]], where: str) -> None
                 f"start a new run")
 
 
-def check_resume(resume_dir: Path, cfg: dict) -> None:
+def check_resume(resume_dir: Path, cfg: dict, checkpoint: str | None = CHECKPOINT) -> None:
     """Refuse, in one line, to resume a directory that holds no run, a damaged config.json or a
     run of another config or of other input files. Reads only; changes nothing.
+
+    Args:
+        checkpoint: the file a resumable run of this kind always holds besides config.json (None:
+            config.json alone; a night designed in rounds keeps what it finished in rounds.npz,
+            written after its first route search).
 
     Raises:
         InputError: naming the directory or file and the first setting or input that differs.
     """
     saved_path = resume_dir / CONFIG_JSON
-    if not (resume_dir / CHECKPOINT).is_file() or not saved_path.is_file():
-        raise InputError(f"resume: {resume_dir} holds no run (no {CHECKPOINT} and {CONFIG_JSON})")
+    if (checkpoint is not None and not (resume_dir / checkpoint).is_file()) or not saved_path.is_file():
+        what = f"no {checkpoint} and {CONFIG_JSON}" if checkpoint else f"no {CONFIG_JSON}"
+        raise InputError(f"resume: {resume_dir} holds no run ({what})")
     saved = read_json_object(saved_path, "resume:")
     if "inputs" in cfg:
         check_inputs(saved.get("inputs"), cfg["inputs"], f"resume: {resume_dir}")

@@ -578,3 +578,17 @@ def check_cmaes(opt: CMAESOptimizerCfg, cfg=None) -> None:
 
 
 register_kind("optimizer", "cmaes", CMAESOptimizerCfg, check=check_cmaes, build=from_config)
+
+
+def started_at(strategy: Strategy, point) -> Strategy:
+    """The CMA-ES ``strategy`` with every slot's first mean at ``point`` (D,) in [0, 1]: a search
+    that refines a known design (a night's later rounds, :mod:`jaxarrival.traffic.design`).
+    Restarts in place draw fresh means as before."""
+    genotype = inverse_transform(jnp.asarray(point, jnp.float32))
+
+    def init(key, seeds=None):
+        state = strategy.init(key, seeds)
+        mean = jnp.broadcast_to(genotype.astype(state.mean.dtype), state.mean.shape)
+        return state._replace(mean=mean, genotypes=jnp.broadcast_to(mean[:, None], state.genotypes.shape))
+
+    return strategy._replace(init=init)

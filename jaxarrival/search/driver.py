@@ -193,18 +193,19 @@ class Monitor(NamedTuple):
     chunk: Callable     # (carry, metrics, rows, restarts) -> (rows with the extra columns, text)
 
 
-def single_objective_monitor(stage: Optional[Callable] = None) -> Monitor:
+def single_objective_monitor(stage: Optional[Callable] = None, name: str = "awakenings") -> Monitor:
     """The progress of a one-objective run: the best feasible value and the restarts' agreement.
 
     Args:
         stage: carry -> text of the stage the search is in (a multilevel search's order and
             level), put first; None: no stage.
+        name: what the objective is called in the line (a night's: hsd or awakenings).
     """
 
     def chunk(carry, metrics, rows, restarts):
         last = np.asarray(metrics.best_feasible)[-1]
         best = float(np.min(last))
-        text = (f"best feasible awakenings {f'{best:.1f}' if math.isfinite(best) else 'none yet'} | "
+        text = (f"best feasible {name} {f'{best:.1f}' if math.isfinite(best) else 'none yet'} | "
                 f"{agreement(last)}/{restarts} restarts within 1 %")
         if stage is not None:
             text = f"{stage(carry)} | {text}"
