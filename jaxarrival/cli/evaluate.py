@@ -160,11 +160,16 @@ def main(argv: list[str]) -> int:
         print(HELP)
         return 0
     cfg = compose_config("evaluate", argv)
+    if cfg.get("traffic"):  # the routes name the aircraft and operation: refuse them here first
+        from jaxarrival.traffic.night import check_base_overrides
+        check_base_overrides(argv)
     typed = typed_config(cfg, EvaluateConfig)
     if typed.precision not in ("float64", "float32"):
         raise InputError(f"precision: must be float64 or float32, got {typed.precision!r}")
-    cp = read_trajectory(typed.trajectory) if typed.trajectory else None
     resolved = OmegaConf.to_container(cfg, resolve=True)
+    if typed.traffic:  # a night's traffic (docs/traffic.md)
+        return evaluate_traffic_cli(typed, argv, resolved)
+    cp = read_trajectory(typed.trajectory) if typed.trajectory else None
     if cp is not None:  # the trajectory's order is the one evaluated, and the one reported
         order = int(cp.shape[1] - 1)
         typed = dataclasses.replace(typed, parameterization=dataclasses.replace(
@@ -223,6 +228,30 @@ def evaluate_procedure_cli(typed, model, pop, resolved: dict) -> int:
                             "segments": profile_table(segs)}
         atomic_write_json(typed.output, out)
         print(f"wrote {typed.output}")
+    return 0
+
+
+def evaluate_traffic_cli(typed, argv: list[str], resolved: dict) -> int:
+    """``traffic=FILE``: every flight of the night flies its route from ``trajectory=`` (a
+    routes.json or routes.csv), its route's ``procedure``, or the straight line; the night's
+    metrics in float64 (docs/traffic.md)."""
+    from jaxarrival.traffic.night import check_base_overrides
+    from jaxarrival.traffic.run import evaluate_night, night_result, summary_text, write_observers
+
+    if typed.precision != "float64":
+        raise InputError("precision: a traffic evaluation reports in float64")
+    if typed.procedure is not None:
+        raise InputError("procedure: a traffic file gives each departure route's procedure")
+    jax.config.update("jax_enable_x64", True)
+    rep, parts = evaluate_night(typed, check_base_overrides(argv))
+    print(summary_text(rep, parts["flights"]))
+    if typed.output:
+        out = night_result(rep, parts["traffic"], parts["flights"], typed, parts["population"],
+                           parts["params"], resolved, input_digests(typed))
+        atomic_write_json(typed.output, out)
+        observers = Path(typed.output).with_suffix(".observers.csv")
+        write_observers(observers, rep, parts["population"])
+        print(f"wrote {typed.output}, {observers}")
     return 0
 
 

@@ -38,6 +38,7 @@ from jaxarrival.cli.precheck import precheck
 from jaxarrival.config import CONF_PATH, OptimizeConfig, check_config, typed_config
 from jaxarrival.errors import InputError
 from jaxarrival.evaluate import evaluate_trajectory
+from jaxarrival.geo.export import contour_grid
 from jaxarrival.io import rundir
 from jaxarrival.io.atomic import atomic_write_text
 from jaxarrival.io.report import trajectory_columns
@@ -185,13 +186,6 @@ def interrupted_line(err: Interrupted, command: str | None) -> str:
             f"{err.generation}; resume with: {command}")
 
 
-def contour_grid(box, step_m: float, margin_m: float = 5000.0):
-    """(x (nx,), y (ny,)) metres: the contour grid over the search box and the threshold, plus a margin."""
-    x = np.arange(box.x_min_m - margin_m, max(box.x_max_m, 0.0) + margin_m + 0.5 * step_m, step_m)
-    y = np.arange(box.y_min_m - margin_m, box.y_max_m + margin_m + 0.5 * step_m, step_m)
-    return x, y
-
-
 def write_geographic_outputs(out_dir: Path, cfg, model, pop, rep) -> list[str]:
     """A runway scenario's geographic files (:func:`jaxarrival.io.rundir.write_geographic`).
 
@@ -219,11 +213,14 @@ def is_multirun() -> bool:
 
 def with_absolute_paths(typed):
     """The config with its file paths taken from the directory the command was started in
-    (``population.path``, ``scenario.runway.runways_csv``), also with ``hydra.job.chdir=true``.
+    (``population.path``, ``scenario.runway.runways_csv``, ``traffic``), also with
+    ``hydra.job.chdir=true``.
 
     A new object: the config as given (result.json's ``config``) keeps the paths as given.
     """
     pop, sc = typed.population, typed.scenario
+    if getattr(typed, "traffic", None):
+        typed = dataclasses.replace(typed, traffic=to_absolute_path(str(typed.traffic)))
     if pop.path is not None:
         typed = dataclasses.replace(typed, population=dataclasses.replace(
             pop, path=to_absolute_path(str(pop.path))))
@@ -251,8 +248,14 @@ def run_job(cfg) -> dict | None:
     """
     out_dir = Path(HydraConfig.get().runtime.output_dir)
     try:
-        typed = with_absolute_paths(typed_config(cfg, OptimizeConfig))
-        check_config(typed)
+        task = list(HydraConfig.get().overrides.task)
+        if cfg.get("traffic"):  # a night's traffic: its own optimiser unless the command line names one
+            from jaxarrival.traffic.run import traffic_run_config
+            cfg, typed = traffic_run_config(cfg, task)
+        else:
+            typed = typed_config(cfg, OptimizeConfig)
+            check_config(typed)
+        typed = with_absolute_paths(typed)
         if typed.scenario.runway is not None and typed.geo_outputs.map_html:
             require_folium()
         resume_dir = None
@@ -263,7 +266,11 @@ def run_job(cfg) -> dict | None:
         config_dict = OmegaConf.to_container(cfg, resolve=True)
         on_first = lambda sig: log.warning(  # noqa: E731
             "%s: stopping after the current chunk's checkpoint (again: stop at once)", sig)
-        with InterruptGuard(on_first):
+        with InterruptGuard(on_first) as guard:
+            if typed.traffic:
+                from jaxarrival.traffic.run import optimize_night
+                return optimize_night(typed, resume_dir or out_dir, config_dict, task,
+                                      resume_dir=resume_dir, guard=guard)
             return optimize(typed, resume_dir or out_dir, config_dict, resume_dir=resume_dir)
     except Interrupted as err:
         # also in a sweep: the whole sweep stops (Ctrl-C means stop), this job's line says how

@@ -8,12 +8,17 @@ defaults:
   - noise: doc29
   - dose_response: fican1997
   - population: baseline
+  - night: default         # a traffic run's night period and metrics (traffic=FILE)
   - operation: arrival      # after the constraints: operation=departure sets constraints=departure
   - optimizer: refine       # multilevel CMA-ES: orders 6, 9, 12, the best route of any (docs/howto/search.md);
                             # optimizer=cmaes: CMA-ES at parameterization.order alone; optimizer=ga: the paper's GA
   - _self_
 
-objectives: [awakenings]  # two or three of awakenings, fuel_kg, flight_time_s: a Pareto front (README, "Trade-offs")
+traffic: null      # a traffic file: a night's movements on route groups, optimised or
+                   # evaluated together (docs/traffic.md)
+
+objectives: [awakenings]  # two or three of awakenings, fuel_kg, flight_time_s: a Pareto front (README, "Trade-offs");
+                          # a traffic run's front: hsd or awakenings with fuel_kg, flight_time_s
 pareto:            # used only when objectives lists two or three
   slots: 16        # restarts side by side: the anchor slots minimise one objective alone, each
                    # other one its own weighted (Chebyshev) or capped (epsilon) mix of them
@@ -21,6 +26,7 @@ pareto:            # used only when objectives lists two or three
     awakenings: 4  # a map and fuel are both multimodal (4 restarts of a fuel-only search end
     fuel_kg: 4     # 541-573 kg), so each end gets the single-objective run's 4 restarts; flight
     flight_time_s: 1  # time gets one (README, "Trade-offs")
+    hsd: 4         # a night's people highly sleep disturbed (traffic=FILE), as awakenings
   evaluations_per_slot: 20800  # the budget: slots x this (332 800), what each restart of the
                    # single-objective run gets (83 200 / 4); null: optimizer's stop rule alone.
                    # optimizer.generations and max_seconds still stop a front run earlier.

@@ -8,8 +8,12 @@ defaults:
   - noise: doc29
   - dose_response: fican1997
   - population: baseline
+  - night: default         # a traffic run's night period and metrics (traffic=FILE)
   - operation: arrival      # after the constraints: operation=departure sets constraints=departure
   - _self_
+
+traffic: null      # a traffic file: a night's movements on route groups, optimised or
+                   # evaluated together (docs/traffic.md)
 trajectory: null   # JSON {"x_m": [...], "y_m": [...], "h_m": [...]}; null: the straight-line default
 procedure: null    # operation=departure: an ANP default departure profile (DEFAULT, ICAO_A, ICAO_B)
                    # flown straight out, instead of a trajectory (docs/departures.md)

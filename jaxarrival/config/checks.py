@@ -190,6 +190,10 @@ def check_objectives_config(cfg: OptimizeConfig) -> None:
             names, f"must list one to three distinct of {', '.join(known)}")
     require(len(names) != 1 or names[0] == "awakenings", "objectives", names,
             "a single objective must be awakenings (list two or three for a front)")
+    require("hsd" not in names or getattr(cfg, "traffic", None), "objectives", names,
+            "hsd is a night's metric: it needs traffic=FILE (docs/traffic.md)")
+    require(not ({"hsd", "awakenings"} <= set(names)), "objectives", names,
+            "a night's front minimises one noise metric: hsd or awakenings, not both")
     require(len(names) == 1 or cfg.optimizer.stall_generations is None, "optimizer.stall_generations",
             cfg.optimizer.stall_generations, "a front run stops by generations, evaluations or "
             "seconds (the stall rule watches one objective)")

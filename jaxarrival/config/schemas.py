@@ -272,6 +272,35 @@ class PopulationCfg:
 
 
 @dataclass
+class HSDCfg:
+    """night.hsd: %HSD = a + b L_night + c L_night^2 where L_night >= lower_db (else 0)."""
+
+    a: float = MISSING
+    b: float = MISSING
+    c: float = MISSING
+    lower_db: float = MISSING
+
+
+@dataclass
+class NightCfg:
+    """conf/night: the night period and its metrics, for a traffic run (docs/traffic.md)."""
+
+    period_h: float = MISSING         # T of L_night, hours
+    start_hour: int = MISSING         # the period's first hour of the day (23: 23:00-07:00)
+    objective: str = MISSING          # what a traffic run minimises: hsd or awakenings
+    track: str = MISSING              # shared: the types of a route share its ground track; own
+    design: str = MISSING             # rounds: each route alone, then against the others; joint
+    rounds: int = MISSING             # design=rounds: rounds in all (1: alone only)
+    refine_share: float = MISSING     # a later round's evaluations per route, x optimizer.max_evaluations
+    refine_sigma: float = MISSING     # a later round's initial step around the current design
+    hsd: HSDCfg = field(default_factory=HSDCfg)
+    hsd_tie_break: float = MISSING    # objective=hsd minimises hsd + this x awakenings
+    n_above_db: List[float] = MISSING  # N-above thresholds, outdoor L_max, dB(A)
+    l_night_levels_db: List[float] = MISSING  # L_night contours (figure, contours.geojson)
+    n_above_levels: List[float] = MISSING     # N-above contours: at least this many events
+
+
+@dataclass
 class ModelConfig:
     """Everything the model needs (shared by the evaluate and optimize entry points)."""
 
@@ -284,6 +313,8 @@ class ModelConfig:
     noise: NoiseCfg = field(default_factory=NoiseCfg)
     dose_response: DoseResponseCfg = field(default_factory=DoseResponseCfg)
     population: PopulationCfg = field(default_factory=PopulationCfg)
+    traffic: Optional[str] = None  # a traffic file: a night's movements on route groups (docs/traffic.md)
+    night: NightCfg = field(default_factory=NightCfg)
 
 
 @dataclass
@@ -312,7 +343,7 @@ class ParetoCfg:
 
     slots: int = 16                 # restarts side by side (replaces optimizer.restarts in a front run)
     anchor_slots: Dict[str, int] = field(default_factory=lambda: {
-        "awakenings": 4, "fuel_kg": 4, "flight_time_s": 1})  # slots minimising one objective alone
+        "awakenings": 4, "fuel_kg": 4, "flight_time_s": 1, "hsd": 4})  # slots minimising one objective alone
     evaluations_per_slot: Optional[int] = 20800  # budget: slots x this (null: optimizer's stop rule)
     population_size: Optional[int] = None  # each slot's population (null: optimizer.population_size)
     archive: int = 64               # most non-dominated points kept (and reported)

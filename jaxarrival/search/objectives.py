@@ -2,7 +2,8 @@
 
 An objective is one :class:`Objective`: how to read it from the batch evaluator's fitness of a
 generation (float32, inside the fused search call) and from a float64 trajectory report (what
-the run reports). The built-in ones are awakenings, fuel_kg and flight_time_s; a new one is
+the run reports). The built-in ones are awakenings, fuel_kg, flight_time_s and hsd (a night's
+people highly sleep disturbed: ``traffic=FILE`` runs only); a new one is
 registered with :func:`jaxarrival.registry.register_objective` from its own module (or a
 notebook, or a test) and is then accepted by the config checks and the front search without an
 edit elsewhere.
@@ -42,3 +43,7 @@ register_objective(Objective(
 register_objective(Objective(
     "flight_time_s", "s", lambda f: f.flight_time, lambda rep: rep.flight_time_s,
     description="flight time from the initial to the final point"))
+register_objective(Objective(
+    "hsd", "people", lambda f: f.objective, lambda rep: getattr(rep, "hsd", None),
+    description="people highly sleep disturbed by a night's traffic (traffic=FILE; "
+                "docs/traffic.md section 3)"))

@@ -1,0 +1,267 @@
+"""A night's traffic file: route groups, each flown by a night's movements (docs/traffic.md).
+
+A route group is one ground track from an entry point (an arrival) or to an exit point (a
+departure); its movements are the aircraft types that fly it in the night period, each with a
+count and optionally the hour. Two forms, the same content:
+
+YAML::
+
+    routes:
+      - name: east                      # unique
+        operation: arrival              # arrival or departure (conf/operation)
+        point: {x_m: -57869.0, y_m: 12000.0}   # scenario.initial's keys: the entry (arrival)
+                                        # or the exit (departure) of this route
+        procedure: ICAO_B               # optional, a departure: the ANP profile evaluate flies
+        movements:
+          - {aircraft: b747_400, count: 4}        # a conf/aircraft option (the paper's table) ...
+          - {aircraft: "737800", count: 9, hour: 23}  # ... or an ANP ACFT_ID
+
+CSV (one row per movement line; a route's rows repeat its operation and point)::
+
+    route,operation,x_m,y_m,aircraft,count,hour
+    east,arrival,-57869,12000,b747_400,4,
+    east,arrival,-57869,12000,737800,9,23
+
+The point's keys are those of ``scenario.initial`` (x_m, y_m, h_ft, v_kt in the paper's frame;
+bearing_deg, distance_nm or latitude_deg, longitude_deg, altitude_ft, v_kt in a runway scenario).
+Every problem is one :class:`InputError` line naming the file, the route and the key.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+from jaxarrival.errors import InputError
+
+POINT_KEYS = ("x_m", "y_m", "h_ft", "v_kt", "bearing_deg", "distance_nm", "latitude_deg",
+              "longitude_deg", "altitude_ft")
+"""The keys a route's point may give: those of ``scenario.initial`` (config.schemas.EndPointCfg)."""
+ROUTE_KEYS = ("name", "operation", "point", "procedure", "movements")
+MOVEMENT_KEYS = ("aircraft", "count", "hour")
+TOP_KEYS = ("routes",)
+
+
+@dataclass(frozen=True)
+class Movement:
+    """Movements of one type in the night: ``count`` flights (a whole number >= 0)."""
+
+    aircraft: str            # a conf/aircraft option (the paper's table) or an ANP ACFT_ID
+    count: int
+    hour: int | None = None  # the hour of the day (0-23) they fly in, if given
+
+
+@dataclass(frozen=True)
+class Route:
+    """A route group: one ground track and the movements that fly it."""
+
+    name: str
+    operation: str                 # arrival or departure
+    point: tuple                   # ((key, value), ...) of scenario.initial
+    movements: tuple[Movement, ...]
+    procedure: str | None = None   # a departure: the ANP profile evaluate flies without a route
+
+    @property
+    def types(self) -> tuple[str, ...]:
+        """The route's aircraft types that fly in the night (count > 0), in order of first
+        appearance; each flies its own profile."""
+        return tuple(t for t in dict.fromkeys(m.aircraft for m in self.movements) if self.count(t) > 0)
+
+    def count(self, aircraft: str) -> int:
+        """Movements of ``aircraft`` on this route in the night."""
+        return sum(m.count for m in self.movements if m.aircraft == aircraft)
+
+
+@dataclass(frozen=True)
+class Traffic:
+    """A night's traffic: route groups in file order."""
+
+    routes: tuple[Route, ...]
+    path: str = ""
+
+    @property
+    def movements(self) -> int:
+        return sum(m.count for r in self.routes for m in r.movements)
+
+    def pairs(self) -> list[tuple[Route, str, int]]:
+        """(route, aircraft type, count) of every route and type, in file order."""
+        return [(r, t, r.count(t)) for r in self.routes for t in r.types]
+
+
+def read_traffic(path: str | Path, operations=("arrival", "departure")) -> Traffic:
+    """Read and check a traffic file (``.yaml``/``.yml`` or ``.csv``).
+
+    Args:
+        path: the file.
+        operations: the operation kinds that exist (a route naming another is refused).
+
+    Raises:
+        InputError: a missing, unreadable or malformed file; a route with no movements; an
+            unknown key or operation; counts that are not whole and non-negative; an hour outside
+            0-23; repeated route names; a point without a position.
+    """
+    p = Path(path)
+    where = f"traffic file {path}"
+    if not p.is_file():
+        raise InputError(f"{where}: no such file")
+    try:
+        text = p.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError as err:
+        raise InputError(f"{where}: damaged, not UTF-8 text (byte {err.start})") from None
+    except OSError as err:
+        raise InputError(f"{where}: cannot read ({err.strerror or err})") from None
+    suffix = p.suffix.lower()
+    if suffix in (".yaml", ".yml"):
+        raw = _yaml_routes(text, where)
+    elif suffix == ".csv":
+        raw = _csv_routes(text, where)
+    else:
+        raise InputError(f"{where}: expected a .yaml, .yml or .csv file, got {p.suffix or 'no suffix'!r}")
+    routes = tuple(_route(r, i, where, operations) for i, r in enumerate(raw))
+    if not routes:
+        raise InputError(f"{where}: no routes")
+    names = [r.name for r in routes]
+    for n in names:
+        if names.count(n) > 1:
+            raise InputError(f"{where}: route name {n!r} is given twice")
+    return Traffic(routes=routes, path=str(path))
+
+
+def _yaml_routes(text: str, where: str) -> list:
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        at = f" (line {mark.line + 1})" if mark is not None else ""
+        raise InputError(f"{where}: not valid YAML{at}") from None
+    if not isinstance(data, dict):
+        raise InputError(f"{where}: expected a mapping with key 'routes', got {type(data).__name__}")
+    unknown = sorted(set(map(str, data)) - set(TOP_KEYS))
+    if unknown:
+        raise InputError(f"{where}: unknown key {unknown[0]!r} (expected: routes)")
+    routes = data.get("routes")
+    if not isinstance(routes, list):
+        raise InputError(f"{where}: routes must be a list of route groups, got {type(routes).__name__}")
+    return routes
+
+
+def _csv_routes(text: str, where: str) -> list:
+    try:
+        rows = list(csv.reader(io.StringIO(text)))
+    except csv.Error as err:
+        raise InputError(f"{where}: damaged, not CSV ({err})") from None
+    rows = [r for r in rows if r and any(c.strip() for c in r)]
+    if not rows:
+        raise InputError(f"{where}: empty file, expected a header row")
+    header = [h.strip() for h in rows[0]]
+    known = ("route", "operation", "aircraft", "count", "hour", "procedure") + POINT_KEYS
+    for h in header:
+        if h not in known:
+            raise InputError(f"{where}: unknown column {h!r} (known: {', '.join(known)})")
+    if len(set(header)) != len(header):
+        raise InputError(f"{where}: repeated column in header {header}")
+    for need in ("route", "operation", "aircraft", "count"):
+        if need not in header:
+            raise InputError(f"{where}: missing column {need!r}")
+    routes: dict[str, dict] = {}
+    for i, r in enumerate(rows[1:], start=2):
+        if len(r) != len(header):
+            raise InputError(f"{where}: line {i} has {len(r)} values, the header has {len(header)}")
+        cell = {h: c.strip() for h, c in zip(header, r)}
+        name = cell["route"]
+        point = {k: _csv_number(cell[k], f"{where}: line {i}, {k}") for k in POINT_KEYS
+                 if k in cell and cell[k] != ""}
+        route = routes.setdefault(name, {"name": name, "operation": cell["operation"], "point": point,
+                                         "procedure": cell.get("procedure") or None, "movements": []})
+        if route["operation"] != cell["operation"] or route["point"] != point:
+            raise InputError(f"{where}: line {i}: route {name!r} has another operation or point "
+                             "than on its first line")
+        move = {"aircraft": cell["aircraft"], "count": _csv_number(cell["count"], f"{where}: line {i}, count")}
+        if cell.get("hour"):
+            move["hour"] = _csv_number(cell["hour"], f"{where}: line {i}, hour")
+        route["movements"].append(move)
+    return list(routes.values())
+
+
+def _csv_number(text: str, where: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise InputError(f"{where}: not a number: {text!r}") from None
+
+
+def _number(value, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise InputError(f"{where}: must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _whole(value, where: str, low: int, high: int | None = None) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+            or value != int(value) or value < low or (high is not None and value > high):
+        span = f"a whole number >= {low}" if high is None else f"a whole number from {low} to {high}"
+        raise InputError(f"{where}: must be {span}, got {value!r}")
+    return int(value)
+
+
+def _route(raw, i: int, where: str, operations) -> Route:
+    if not isinstance(raw, dict):
+        raise InputError(f"{where}: routes[{i}] must be a mapping, got {type(raw).__name__}")
+    name = raw.get("name")
+    if not isinstance(name, str) or not name.strip():
+        raise InputError(f"{where}: routes[{i}].name: every route needs a name")
+    here = f"{where}: route {name!r}"
+    unknown = sorted(set(map(str, raw)) - set(ROUTE_KEYS))
+    if unknown:
+        raise InputError(f"{here}: unknown key {unknown[0]!r} (known: {', '.join(ROUTE_KEYS)})")
+    op = raw.get("operation")
+    if op not in operations:
+        raise InputError(f"{here}: operation {op!r} is not built (known: {', '.join(operations)})")
+    point = raw.get("point")
+    if not isinstance(point, dict) or not point:
+        raise InputError(f"{here}: point must be a mapping of scenario.initial keys "
+                         f"({', '.join(POINT_KEYS)})")
+    bad = sorted(set(map(str, point)) - set(POINT_KEYS))
+    if bad:
+        raise InputError(f"{here}: point.{bad[0]} is not a key of scenario.initial "
+                         f"(known: {', '.join(POINT_KEYS)})")
+    values = tuple((k, _number(point[k], f"{here}: point.{k}")) for k in POINT_KEYS if k in point)
+    keys = {k for k, _ in values}
+    if not ({"x_m", "y_m"} <= keys or {"bearing_deg", "distance_nm"} <= keys
+            or {"latitude_deg", "longitude_deg"} <= keys):
+        raise InputError(f"{here}: point needs a position: x_m and y_m (paper frame), bearing_deg "
+                         "and distance_nm, or latitude_deg and longitude_deg (runway scenario)")
+    procedure = raw.get("procedure")
+    if procedure is not None and (not isinstance(procedure, str) or op != "departure"):
+        raise InputError(f"{here}: procedure: an ANP departure profile name (DEFAULT, ICAO_A, "
+                         f"ICAO_B) for a departure route, got {procedure!r} on an {op}")
+    moves = raw.get("movements")
+    if not isinstance(moves, list) or not moves:
+        raise InputError(f"{here}: has no movements (movements: a list of aircraft and count)")
+    out = []
+    for j, m in enumerate(moves):
+        at = f"{here}: movements[{j}]"
+        if not isinstance(m, dict):
+            raise InputError(f"{at}: must be a mapping of aircraft, count and hour")
+        unknown = sorted(set(map(str, m)) - set(MOVEMENT_KEYS))
+        if unknown:
+            raise InputError(f"{at}: unknown key {unknown[0]!r} (known: {', '.join(MOVEMENT_KEYS)})")
+        ac = m.get("aircraft")
+        if isinstance(ac, (int, float)) and not isinstance(ac, bool):
+            ac = str(int(ac)) if float(ac) == int(ac) else str(ac)  # 737800 written unquoted
+        if not isinstance(ac, str) or not ac.strip():
+            raise InputError(f"{at}: aircraft must name a type (a conf/aircraft option or an ANP id)")
+        if "count" not in m:
+            raise InputError(f"{at}: count is missing")
+        count = _whole(m["count"], f"{at}.count", 0)
+        hour = None if m.get("hour") is None else _whole(m["hour"], f"{at}.hour", 0, 23)
+        out.append(Movement(aircraft=ac.strip(), count=count, hour=hour))
+    if sum(m.count for m in out) == 0:
+        raise InputError(f"{here}: has no movements (every count is 0)")
+    return Route(name=name.strip(), operation=op, point=values, movements=tuple(out),
+                 procedure=procedure)
