@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from helpers import run_main, write_small_grid
-from jaxarrival.config import EvaluateConfig, OptimizeConfig, load_config
+from jaxarrival.config import EvaluateConfig, load_config
 from jaxarrival.errors import InputError
 from jaxarrival.evaluate import as_observers, evaluate_trajectory, make_batch_evaluator
 from jaxarrival.evaluate import straight_line_control_points
@@ -23,7 +23,6 @@ from jaxarrival.populations import load_population
 from jaxarrival.traffic.file import read_traffic
 from jaxarrival.traffic.metrics import (
     HSDRelation,
-    NightParams,
     awakened_at_least_once,
     exposure,
     hsd_percent,
@@ -436,3 +435,59 @@ def test_an_interrupted_night_resumes_at_its_route(night_dir, tmp_path):
     assert again["night"] == whole["night"]
     assert again["search"]["rounds"] == whole["search"]["rounds"]
     assert (cut / "routes.json").read_text() == (night_dir / "whole" / "routes.json").read_text()
+
+
+@pytest.mark.slow
+def test_a_one_flight_night_optimises_to_the_one_flight_run(night_dir):
+    """A traffic file of one movement, minimising awakenings in one round with the one-flight
+    run's optimiser, is that run: the same route and numbers, exactly."""
+    write(night_dir / "one.yaml", "routes:\n  - {name: paper, operation: arrival, point: "
+          "{x_m: -57869.0, y_m: 12000.0}, movements: [{aircraft: b747_400, count: 1}]}\n")
+    common = ["parameterization.order=4", "parameterization.nodes=41", "population=file",
+              "population.path=grid.csv", "optimizer=cmaes", "optimizer.max_evaluations=768",
+              "optimizer.population_size=16", "optimizer.restarts=2", "figures=false"]
+    code, err = run_main([*common, "hydra.run.dir=single"], night_dir)
+    assert code == 0, err
+    code, err = run_main([*common, "traffic=one.yaml", "night.objective=awakenings", "night.rounds=1",
+                          "hydra.run.dir=one"], night_dir)
+    assert code == 0, err
+    single = json.loads((night_dir / "single" / "result.json").read_text())
+    night = json.loads((night_dir / "one" / "result.json").read_text())
+    flight = night["flights"][0]
+    assert flight["control_points_m"] == single["control_points_m"]
+    assert night["night"]["awakenings"] == single["awakenings"]
+    assert flight["fuel_kg_per_movement"] == single["fuel_kg"]
+    assert flight["flight_time_s"] == single["flight_time_s"]
+    with open(night_dir / "one" / "observers.csv") as a, open(night_dir / "single" / "observers.csv") as b:
+        ra, rb = list(csv.DictReader(a)), list(csv.DictReader(b))
+    assert [r["sel_db:paper/b747_400"] for r in ra] == [r["sel_db"] for r in rb]
+
+
+def test_an_hour_outside_the_night_is_one_line(night_dir):
+    write(night_dir / "noon.yaml", NIGHT.replace("count: 3, hour: 23", "count: 3, hour: 12"))
+    code, err = run_main(["traffic=noon.yaml", *SMALL, "hydra.run.dir=noon"], night_dir)
+    assert code == 2 and err.count("\n") == 1
+    assert "route 'east': hour 12 is outside the night period (night.start_hour 23" in err
+
+
+@pytest.mark.slow
+def test_a_night_objective_registers_itself(flights, pop):
+    """A new night objective is one registration: the night's evaluator and reports find it."""
+    from jaxarrival.traffic.metrics import NIGHT_OBJECTIVES, NightObjective, register_night_objective
+    from jaxarrival.traffic.run import night_objective
+    register_night_objective(NightObjective(
+        "exposed_40", lambda e, w, r, params, tie: jnp.sum(r * (l_night_db(e, params.period_s) >= 40.0)),
+        lambda rep, tie: float(np.sum(rep.residents * (rep.l_night_db >= 40.0)))))
+    try:
+        _, fl = flights
+        layout = make_layout(fl, 4)
+        params = night_params(fl[0].cfg.night)
+        p = np.full((1, layout.n_free), 0.5)
+        ev = make_night_evaluator(fl, layout, 41, as_observers(pop), params, "exposed_40")
+        assert np.isfinite(np.asarray(ev.evaluate(p)[0])).all()
+        from jaxarrival.traffic.run import flight_reports_of
+        rep = night_report(flight_reports_of(fl, layout, p[0], as_observers(pop, jnp.float64), 41, "x"),
+                           np.asarray(pop.residents), params, fl)
+        assert night_objective(rep, "exposed_40") == float(np.sum(rep.residents * (rep.l_night_db >= 40)))
+    finally:
+        NIGHT_OBJECTIVES.pop("exposed_40")

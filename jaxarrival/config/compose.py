@@ -99,10 +99,16 @@ CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 def compose_config(config_name: str, overrides: list[str], *, return_hydra_config: bool = False):
     """Compose ``conf/<config_name>.yaml`` with command-line overrides (Hydra's compose API).
 
+    Also from inside a running Hydra app (the optimiser's, whose GlobalHydra is set): a traffic
+    run composes each flight's configuration there.
+
     Raises:
         InputError: a malformed override, an unknown key or an unknown group option, in one line.
     """
+    from hydra.core.global_hydra import GlobalHydra
     try:
+        if GlobalHydra.instance().is_initialized():
+            return compose(config_name, overrides=overrides, return_hydra_config=return_hydra_config)
         with initialize_config_module(config_module=CONF_MODULE, version_base="1.3"):
             return compose(config_name, overrides=overrides, return_hydra_config=return_hydra_config)
     except MissingConfigException as err:

@@ -8,6 +8,8 @@ group, the metrics regulators ask for, and the routes designed together.
 - :mod:`jaxarrival.traffic.night`: the flights' models, the night's decision vector (shared
   ground tracks, each type's own heights), the fused evaluation of a population of nights and
   the float64 night report;
+- :mod:`jaxarrival.traffic.design`: the routes designed in rounds (each alone, then each
+  against the rest of the night);
 - :mod:`jaxarrival.traffic.run`: the optimisation and evaluation of a traffic config and the
   run directory's files; :mod:`jaxarrival.traffic.geo`: a runway scenario's geographic files.
 """

@@ -11,9 +11,10 @@ search at one route's size and still let every route see the others:
 2. **Against the others** (``night.rounds`` - 1 more rounds): route by route, the route is
    searched again with the rest of the night held fixed (its exposure joins the route's in
    L_night, its awakenings are added: :class:`jaxarrival.traffic.night.Background`), starting
-   at its current design with the step ``night.refine_sigma`` (the current design is one of the
-   first candidates), ``night.refine_share`` x ``optimizer.max_evaluations`` evaluations; each
-   route's new design is in force for the routes after it (Gauss-Seidel).
+   at its current design with the step ``night.refine_sigma`` and no restarts in place (a local
+   search; the current design is one of the first candidates), ``night.refine_share`` x
+   ``optimizer.max_evaluations`` evaluations; each route's new design is in force for the routes
+   after it (Gauss-Seidel).
 
 After every round the whole night is evaluated in float64; the best night of any round, by the
 feasibility rules, is the answer, so a night designed together is never worse than the routes
@@ -159,7 +160,10 @@ def design_in_rounds(flights, layout, typed, obs, pop, params, objective: str, t
                 reports = reevaluate(flights, layout, p[None])[0].flights
                 bg = background_of([r.report for r in reports], counts, set(b.flights), residents)
                 evals = max(1, int(round(float(night.refine_share) * opt.max_evaluations)))
-                settings = dataclasses.replace(opt, sigma0=float(night.refine_sigma))
+                # a local search around the design: its step, and no restart away from it
+                local = {k: v for k, v in (("sigma0", float(night.refine_sigma)), ("restart_in_place", False))
+                         if hasattr(opt, k)}
+                settings = dataclasses.replace(opt, **local)
                 seeds = p[b.start:b.start + b.size][None]
                 bkey = jax.random.fold_in(key, 1000 * rnd + b.start)
             strategy = lookup("optimizer", settings.strategy).build(settings, b.size, tol)

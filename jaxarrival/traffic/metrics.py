@@ -27,7 +27,7 @@ and the float64 report computes the same formula.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Callable, NamedTuple
 
 import jax.numpy as jnp
 
@@ -113,3 +113,42 @@ def awakened_at_least_once(sel_db: jnp.ndarray, counts: jnp.ndarray, dose: DoseR
     p = ansi_probability(sel_db, dose, options)
     log_stay = jnp.sum(counts[:, None] * jnp.log1p(-jnp.minimum(p, 1.0 - 1e-12)), axis=0)
     return 1.0 - jnp.exp(log_stay)
+
+
+# --- what a traffic run may minimise (night.objective) ---------------------------------------
+
+class NightObjective(NamedTuple):
+    """One night objective: its value inside the fused night evaluation and from a float64 report.
+
+    ``fused(energy (N,), woken (), residents (N,), params, tie_break) -> ()``: energy is the night's
+    exposure (:func:`exposure`, the fixed rest of the night included), woken its expected
+    awakenings; ``of_report(report, tie_break) -> float`` reads a
+    :class:`jaxarrival.traffic.night.NightReport`.
+    """
+
+    name: str
+    fused: Callable
+    of_report: Callable
+    description: str = ""
+
+
+NIGHT_OBJECTIVES: dict[str, NightObjective] = {}
+"""The night objectives by name (``night.objective``); :func:`register_night_objective` adds one."""
+
+
+def register_night_objective(objective: NightObjective) -> NightObjective:
+    """Register (or replace) a night objective: the config checks and the night's evaluator find
+    it by name (from a module of its own, a notebook or a test)."""
+    NIGHT_OBJECTIVES[objective.name] = objective
+    return objective
+
+
+register_night_objective(NightObjective(
+    "hsd",
+    lambda energy, woken, residents, params, tie: highly_sleep_disturbed(energy, residents, params)
+    + tie * woken,
+    lambda rep, tie: rep.hsd + tie * rep.awakenings,
+    "people highly sleep disturbed (+ night.hsd_tie_break x expected awakenings)"))
+register_night_objective(NightObjective(
+    "awakenings", lambda energy, woken, residents, params, tie: woken,
+    lambda rep, tie: rep.awakenings, "expected awakenings, summed over events"))

@@ -20,7 +20,6 @@ objective sees how routes share or spare the same people.
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import math
 from pathlib import Path
@@ -47,6 +46,7 @@ from jaxarrival.model.build import Model, build_model
 from jaxarrival.model.noise import add_exposure, search_sel_db, sel_db
 from jaxarrival.traffic.file import Route, Traffic
 from jaxarrival.traffic.metrics import (
+    NIGHT_OBJECTIVES,
     HSDRelation,
     NightParams,
     awakened_at_least_once,
@@ -60,9 +60,6 @@ from jaxarrival.traffic.metrics import (
 
 log = logging.getLogger("jaxarrival.traffic")
 
-NIGHT_OBJECTIVES = ("hsd", "awakenings")
-"""What a traffic run may minimise (``night.objective``): people highly sleep disturbed, or
-expected awakenings."""
 TRACKS = ("shared", "own")
 
 
@@ -93,7 +90,7 @@ def check_night(night) -> None:
     require(isinstance(night.start_hour, int) and 0 <= night.start_hour <= 23, "night.start_hour",
             night.start_hour, "must be a whole hour from 0 to 23")
     require(night.objective in NIGHT_OBJECTIVES, "night.objective", night.objective,
-            f"must be one of {', '.join(NIGHT_OBJECTIVES)}")
+            f"must be one of {', '.join(NIGHT_OBJECTIVES)} (registered night objectives)")
     require(night.track in TRACKS, "night.track", night.track, f"must be one of {', '.join(TRACKS)}")
     require(night.design in ("rounds", "joint"), "night.design", night.design, "must be rounds or joint")
     require(isinstance(night.rounds, int) and night.rounds >= 1, "night.rounds", night.rounds,
@@ -158,20 +155,6 @@ def check_base_overrides(overrides) -> list[str]:
     return out
 
 
-def _compose(config_name: str, overrides: list[str]):
-    """Hydra's compose, also from inside a running Hydra app (whose GlobalHydra is set)."""
-    from hydra.core.global_hydra import GlobalHydra
-    if GlobalHydra.instance().is_initialized():
-        from hydra import compose
-        from hydra.errors import HydraException
-        from omegaconf.errors import OmegaConfBaseException
-        try:
-            return compose(config_name, overrides=overrides)
-        except (HydraException, OmegaConfBaseException) as err:
-            raise InputError(" ".join(str(err).split())) from None
-    return compose_config(config_name, overrides)
-
-
 def build_flights(traffic: Traffic, base_overrides, schema, config_name: str = "config",
                   check: Callable | None = None) -> list[Flight]:
     """Compose, check and build the model of every (route, type) pair of ``traffic``.
@@ -194,7 +177,7 @@ def build_flights(traffic: Traffic, base_overrides, schema, config_name: str = "
         ovs = [*base, f"operation={route.operation}", *aircraft_overrides(aircraft),
                *point_overrides(route)]
         try:
-            typed = typed_config(_compose(config_name, ovs), schema)
+            typed = typed_config(compose_config(config_name, ovs), schema)
             check(typed)
             model = build_model(typed)
         except InputError as err:
@@ -334,6 +317,10 @@ def make_night_evaluator(flights: list[Flight], layout: Layout, nodes: int, obse
             exposure joins theirs in L_night, its awakenings are added.
     """
     order = layout.order
+    try:
+        night_objective = NIGHT_OBJECTIVES[objective]
+    except KeyError:
+        raise InputError(f"night.objective: unknown {objective!r} (known: {', '.join(NIGHT_OBJECTIVES)})") from None
     night = night_frame(flights)
     obs = Observers(*(jnp.asarray(np.asarray(a, np.float64), dtype) for a in observers))
     groups = kernel_groups(flights)
@@ -380,12 +367,9 @@ def make_night_evaluator(flights: list[Flight], layout: Layout, nodes: int, obse
         sel, j, mv, tf, burnt = (jnp.concatenate([q[i] for q in parts]) for i in range(5))
         ok = jnp.all(jnp.isfinite(j))
         woken = jnp.sum(counts * j) + bg_awakenings
-        if objective == "awakenings":
-            value = woken
-        else:
-            value = highly_sleep_disturbed(exposure(sel, counts) + bg_energy, residents,
-                                           NightParams(period, hsd_rel, params.n_above_db))
-            value = value + jnp.asarray(tie_break, dtype) * woken
+        value = night_objective.fused(exposure(sel, counts) + bg_energy, woken, residents,
+                                      NightParams(period, hsd_rel, params.n_above_db),
+                                      jnp.asarray(tie_break, dtype))
         value = jnp.where(ok & jnp.isfinite(value), value, jnp.inf)
         return value, jnp.max(mv), jnp.sum(counts * tf), jnp.sum(counts * burnt)
 

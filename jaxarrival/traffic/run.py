@@ -33,8 +33,8 @@ from jaxarrival.io.report import trajectory_columns
 from jaxarrival.populations import load_population
 from jaxarrival.registry import lookup
 from jaxarrival.traffic.file import read_traffic
+from jaxarrival.traffic.metrics import NIGHT_OBJECTIVES
 from jaxarrival.traffic.night import (
-    NIGHT_OBJECTIVES,
     FlightReport,
     NightReport,
     build_flights,
@@ -105,11 +105,12 @@ def traffic_run_config(cfg, overrides):
             awakenings) is the one ``objectives`` lists.
     """
     from jaxarrival.config import OptimizeConfig, check_config, typed_config
-    from jaxarrival.traffic.night import _compose, check_base_overrides
+    from jaxarrival.config import compose_config
+    from jaxarrival.traffic.night import check_base_overrides
     check_base_overrides(overrides)
     keys = [o.split("=", 1)[0].lstrip("+~") for o in overrides]
     if "optimizer" not in keys:
-        cfg = _compose("config", [*overrides, "optimizer=night"])
+        cfg = compose_config("config", [*overrides, "optimizer=night"])
     typed = typed_config(cfg, OptimizeConfig)
     check_config(typed)
     names = list(typed.objectives)
@@ -347,19 +348,18 @@ def flight_reports_of(flights, layout, p, obs: Observers, nodes: int, source: st
 
 
 def night_objective(rep: NightReport, objective: str, tie_break: float = 0.0) -> float:
-    """What the search minimised, in float64: hsd (+ tie_break x awakenings) or awakenings."""
-    if objective == "hsd":
-        return rep.hsd + tie_break * rep.awakenings
-    return rep.awakenings
+    """What the search minimised, in float64 (a registered night objective's ``of_report``)."""
+    return NIGHT_OBJECTIVES[objective].of_report(rep, tie_break)
 
 
 def rank_nights(reports: list[NightReport], objective: str, tie_break: float = 0.0) -> int:
-    """The best night by the feasibility rules: feasible first, then the objective, then the
-    smaller violation."""
+    """The best night by the feasibility rules, as one flight's finalists are ranked
+    (:func:`jaxarrival.search.finalise.rank_finalists`): feasible first, an infeasible one by its
+    violation, then the objective."""
     def key(i):
         r = reports[i]
-        value = night_objective(r, objective, tie_break)
-        return (not r.feasible, value if r.feasible else r.max_violation, r.max_violation)
+        return (not r.feasible, r.max_violation if not r.feasible else 0.0,
+                night_objective(r, objective, tie_break))
     return min(range(len(reports)), key=key)
 
 

@@ -13,7 +13,9 @@ track: shared        # shared: the types of a route fly its ground track, each i
 design: rounds
 rounds: 2            # in all: 1 is each route alone
 refine_share: 0.5    # a later round's budget per route, times optimizer.max_evaluations
-refine_sigma: 0.05   # its initial step (normalised) around the route's current design
+refine_sigma: 0.02   # its initial step (normalised) around the route's current design, with no
+                     # restarts in place (measured on case1's east route, 4 000 evaluations:
+                     # 0.02 gains 5.8 %, 0.05 0.7 %, 0.05 with restarts nothing)
 # %HSD = a + b L_night + c L_night^2 (Commission Directive (EU) 2020/367, annex III of Directive
 # 2002/49/EC, aircraft noise, after WHO 2018), applied where L_night >= lower_db, else 0: 40 dB,
 # the lower end of the exposure range of the studies behind it and the WHO guideline value
