@@ -1,8 +1,12 @@
-"""Number tests shared by the readers, the config checks and the figures (one copy each)."""
+"""Number tests and the text reader shared by the readers, the config checks and the figures
+(one copy each)."""
 
 from __future__ import annotations
 
 import math
+from pathlib import Path
+
+from jaxarrival.errors import InputError
 
 
 def parses_as_float(text: str) -> bool:
@@ -22,3 +26,17 @@ def is_finite_number(value) -> bool:
         return math.isfinite(float(value))
     except (TypeError, ValueError):
         return False
+
+
+def read_text(path: Path, what: str) -> str:
+    """A text file's content (UTF-8, a byte-order mark allowed), or one InputError line.
+
+    Raises:
+        InputError: unreadable or not UTF-8, naming ``what`` and the file.
+    """
+    try:
+        return Path(path).read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError as err:
+        raise InputError(f"{what} {path}: damaged, not UTF-8 text (byte {err.start})") from None
+    except OSError as err:
+        raise InputError(f"{what} {path}: cannot read ({err.strerror or err})") from None

@@ -29,6 +29,7 @@ TOUR = NOTEBOOKS / "01_model_tour.ipynb"
 RESULTS = NOTEBOOKS / "02_results.ipynb"
 TRADEOFFS = NOTEBOOKS / "03_tradeoffs.ipynb"
 DEPARTURES = NOTEBOOKS / "04_departures.ipynb"
+NIGHT = NOTEBOOKS / "05_night.ipynb"
 K = 41  # the notebooks' small setting
 CASES = ("baseline", "case1", "case2")
 TIMEOUT_S = 300  # per cell
@@ -52,7 +53,7 @@ def test_committed_notebook_has_no_outputs(path):
         assert cell.get("execution_count") is None, f"{path.name} cell {i} has an execution count"
 
 
-@pytest.mark.parametrize("path", [TOUR, RESULTS, TRADEOFFS, DEPARTURES], ids=lambda p: p.name)
+@pytest.mark.parametrize("path", [TOUR, RESULTS, TRADEOFFS, DEPARTURES, NIGHT], ids=lambda p: p.name)
 def test_notebook_is_valid_with_a_parameters_cell(path):
     nbformat = pytest.importorskip("nbformat")
     nb = nbformat.read(path, as_version=4)
@@ -430,3 +431,21 @@ def test_departures_notebook_shows_the_procedures_as_the_package_evaluates_them(
         assert summary["procedures"][proc]["awakenings"] == pytest.approx(rep.awakenings, rel=1e-12)
         assert summary["procedures"][proc]["fuel_kg"] == pytest.approx(rep.fuel_kg, rel=1e-12)
     assert math.isfinite(summary["optimised"]["awakenings"])
+
+
+def test_night_notebook_shows_both_nights_as_the_package_evaluates_them(kernel_env):
+    from jaxarrival.config import load_config
+    from jaxarrival.traffic.run import evaluate_night
+
+    nb, summary = execute(NIGHT, kernel_env)
+    assert [f["name"] for f in summary["figures"]] == ["today", "designed"]
+    assert all(len(p) > 1000 for p in pngs(nb))
+    traffic = REPO / "jaxarrival" / "data" / "traffic" / "case1_night.yaml"
+    routes = REPO / "docs" / "results" / "traffic" / "case1_night" / "routes.json"
+    base = ["population=case1", f"traffic={traffic}", "parameterization.nodes=41"]
+    for name, extra in (("today", []), ("designed", [f"trajectory={routes}"])):
+        typed, _ = load_config("evaluate", base + extra)
+        rep, _ = evaluate_night(typed, base + extra)
+        for key, value in (("hsd", rep.hsd), ("awakenings", rep.awakenings), ("fuel_kg", rep.fuel_kg)):
+            assert summary[name][key] == pytest.approx(value, rel=1e-12), (name, key)
+    assert summary["designed"]["feasible"] in (True, False)

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from jaxarrival.errors import InputError
-from jaxarrival.parsing import parses_as_float
+from jaxarrival.parsing import parses_as_float, read_text
 
 CHECKPOINT = "checkpoint.npz"
 CONFIG_JSON = "config.json"
@@ -44,12 +44,7 @@ def read_json_object(path: Path, what: str) -> dict[str, Any]:
     Raises:
         InputError: unreadable, not UTF-8, not JSON (cut short or damaged) or not an object.
     """
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except UnicodeDecodeError as err:
-        raise InputError(f"{what} {path}: damaged, not UTF-8 text (byte {err.start})") from None
-    except OSError as err:
-        raise InputError(f"{what} {path}: cannot read ({err.strerror or err})") from None
+    text = read_text(path, what)
     try:
         data = json.loads(text)
     except json.JSONDecodeError as err:

@@ -38,6 +38,7 @@ from pathlib import Path
 import yaml
 
 from jaxarrival.errors import InputError
+from jaxarrival.parsing import read_text
 
 POINT_KEYS = ("x_m", "y_m", "h_ft", "v_kt", "bearing_deg", "distance_nm", "latitude_deg",
               "longitude_deg", "altitude_ft")
@@ -109,12 +110,7 @@ def read_traffic(path: str | Path, operations=("arrival", "departure")) -> Traff
     where = f"traffic file {path}"
     if not p.is_file():
         raise InputError(f"{where}: no such file")
-    try:
-        text = p.read_text(encoding="utf-8-sig")
-    except UnicodeDecodeError as err:
-        raise InputError(f"{where}: damaged, not UTF-8 text (byte {err.start})") from None
-    except OSError as err:
-        raise InputError(f"{where}: cannot read ({err.strerror or err})") from None
+    text = read_text(p, "traffic file")
     suffix = p.suffix.lower()
     if suffix in (".yaml", ".yml"):
         raw = _yaml_routes(text, where)
@@ -141,9 +137,7 @@ def _yaml_routes(text: str, where: str) -> list:
         raise InputError(f"{where}: not valid YAML{at}") from None
     if not isinstance(data, dict):
         raise InputError(f"{where}: expected a mapping with key 'routes', got {type(data).__name__}")
-    unknown = sorted(set(map(str, data)) - set(TOP_KEYS))
-    if unknown:
-        raise InputError(f"{where}: unknown key {unknown[0]!r} (expected: routes)")
+    _no_unknown(data, TOP_KEYS, where)
     routes = data.get("routes")
     if not isinstance(routes, list):
         raise InputError(f"{where}: routes must be a list of route groups, got {type(routes).__name__}")
@@ -188,6 +182,13 @@ def _csv_routes(text: str, where: str) -> list:
     return list(routes.values())
 
 
+def _no_unknown(mapping: dict, known, where: str) -> None:
+    """One InputError line for the first key of ``mapping`` not in ``known``."""
+    unknown = sorted(set(map(str, mapping)) - set(known))
+    if unknown:
+        raise InputError(f"{where}: unknown key {unknown[0]!r} (known: {', '.join(known)})")
+
+
 def _csv_number(text: str, where: str) -> float:
     try:
         return float(text)
@@ -216,9 +217,7 @@ def _route(raw, i: int, where: str, operations) -> Route:
     if not isinstance(name, str) or not name.strip():
         raise InputError(f"{where}: routes[{i}].name: every route needs a name")
     here = f"{where}: route {name!r}"
-    unknown = sorted(set(map(str, raw)) - set(ROUTE_KEYS))
-    if unknown:
-        raise InputError(f"{here}: unknown key {unknown[0]!r} (known: {', '.join(ROUTE_KEYS)})")
+    _no_unknown(raw, ROUTE_KEYS, here)
     op = raw.get("operation")
     if op not in operations:
         raise InputError(f"{here}: operation {op!r} is not built (known: {', '.join(operations)})")
@@ -248,9 +247,7 @@ def _route(raw, i: int, where: str, operations) -> Route:
         at = f"{here}: movements[{j}]"
         if not isinstance(m, dict):
             raise InputError(f"{at}: must be a mapping of aircraft, count and hour")
-        unknown = sorted(set(map(str, m)) - set(MOVEMENT_KEYS))
-        if unknown:
-            raise InputError(f"{at}: unknown key {unknown[0]!r} (known: {', '.join(MOVEMENT_KEYS)})")
+        _no_unknown(m, MOVEMENT_KEYS, at)
         ac = m.get("aircraft")
         if isinstance(ac, (int, float)) and not isinstance(ac, bool):
             ac = str(int(ac)) if float(ac) == int(ac) else str(ac)  # 737800 written unquoted

@@ -475,8 +475,9 @@ def evaluate_flights(flights: list[Flight], cps: list, observers: Observers, nod
     a procedure name, the ANP departure profile (:func:`jaxarrival.operations.profile.evaluate_procedure`).
 
     Args:
-        cache: a dict the compiled float64 evaluators are kept in (pass the same one to evaluate
-            several nights on the same observers without compiling again).
+        cache: a dict the compiled float64 evaluators and the reports are kept in (pass the same
+            one to evaluate several nights on the same observers without compiling or computing
+            a flight's report again; only with the same ``observers``).
     """
     from jaxarrival.evaluate import evaluate_trajectory
     out = []
@@ -494,8 +495,13 @@ def evaluate_flights(flights: list[Flight], cps: list, observers: Observers, nod
                 key = (id(f.model), cp.shape[1])
                 if key not in cache:
                     cache[key] = make_trajectory_evaluator(cp.shape[1] - 1, nodes, here, f.model, jnp.float64)
-                rep = evaluate_trajectory(cp, here, f.model, nodes=nodes, dtype=jnp.float64,
-                                          evaluator=cache[key])
+                # the same flight on the same path: its report again (a night's rounds re-evaluate
+                # nights that differ in one route)
+                seen = ("report", key, cp.tobytes())
+                rep = cache.get(seen)
+                if rep is None:
+                    rep = cache[seen] = evaluate_trajectory(cp, here, f.model, nodes=nodes,
+                                                            dtype=jnp.float64, evaluator=cache[key])
             out.append(FlightReport(f.route.name, f.aircraft, f.count, rep, src))
     return out
 

@@ -598,9 +598,7 @@ def write_night_files(out_dir: Path, rep: NightReport, flights, pop, params, typ
     atomic_write_json(out_dir / ROUTES_JSON, routes_json(rep))
     write_routes_csv(out_dir / ROUTES_CSV, rep, flights)
     frame = flights[0].model.frame
-    grid = None
-    if frame is not None or typed.figures:
-        grid = night_grid(rep, flights, typed, params)
+    grid = night_grid(rep, flights, typed, params) if frame is not None else None
     if frame is not None:
         from jaxarrival.traffic.geo import write_night_geographic
         written = write_night_geographic(out_dir, frame, rep, flights, pop, grid, typed, result)

@@ -24,7 +24,8 @@ def night_figure(rep, flights, pop, grid=None, title: str = "",
         flights: the flights (route, type) in the report's order.
         pop: the population (x_m, y_m, residents).
         grid: (x (nx,), y (ny,), {"l_night_db": (ny, nx), ...}) from
-            :func:`jaxarrival.traffic.run.night_grid`, or None (no contours).
+            :func:`jaxarrival.traffic.run.night_grid`, or None: the contours of the report's own
+            L_night at the observers.
         levels_db: the L_night contour levels (``night.l_night_levels_db``).
         title: the figure's title.
     """
@@ -34,12 +35,15 @@ def night_figure(rep, flights, pop, grid=None, title: str = "",
     top = res.max() if res.size and res.max() > 0 else 1.0
     ax.scatter(np.asarray(pop.x_m) / 1e3, np.asarray(pop.y_m) / 1e3, s=16, c=res / top, cmap="Greys",
                vmin=-0.2, vmax=1.2, marker="s", linewidths=0, zorder=0)
-    if grid is not None:
+    style = dict(levels=list(levels_db), cmap="autumn_r", linewidths=1.0, zorder=1)
+    if grid is not None:  # the contour grid of a runway scenario's run
         gx, gy, metrics = grid
         ln = np.where(np.isfinite(metrics["l_night_db"]), metrics["l_night_db"], -99.0)
-        cs = ax.contour(gx / 1e3, gy / 1e3, ln, levels=list(levels_db), cmap="autumn_r",
-                        linewidths=1.0, zorder=1)
-        ax.clabel(cs, fmt=lambda v: f"{v:.0f} dB", fontsize=7)
+        cs = ax.contour(gx / 1e3, gy / 1e3, ln, **style)
+    else:  # the night's own L_night at the observers
+        ln = np.where(np.isfinite(rep.l_night_db), rep.l_night_db, -99.0)
+        cs = ax.tricontour(np.asarray(pop.x_m) / 1e3, np.asarray(pop.y_m) / 1e3, ln, **style)
+    ax.clabel(cs, fmt=lambda v: f"{v:.0f} dB", fontsize=7)
     routes = list(dict.fromkeys(fr.route for fr in rep.flights))
     types = list(dict.fromkeys(fr.aircraft for fr in rep.flights))
     from jaxarrival.traffic.night import convert, night_frame

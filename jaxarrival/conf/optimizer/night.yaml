@@ -7,7 +7,7 @@ strategy: cmaes
 population_size: 24       # lambda per restart (Hansen's default: 13 for D = 25, 16 for D = 75)
 restarts: 2               # side by side; each restarts in place when it stalls
 generations: null
-max_evaluations: 16000    # rounds: each route's first search (a later round's: night.refine_share
+max_evaluations: 12000    # rounds: each route's first search (a later round's: night.refine_share
                           # of it); joint: night evaluations in all
 max_seconds: null
 stall_generations: null
