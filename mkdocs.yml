@@ -82,6 +82,7 @@ nav:
       - The model: model.md
       - Any ANP jet: ANP_MODEL.md
       - Departures: departures.md
+      - "A night's traffic": traffic.md
   - How-to guides:
       - "The search: any order, one budget": howto/search.md
       - A real airport: howto/real-airport.md
@@ -99,6 +100,7 @@ nav:
           - jaxarrival.geo: reference/api/geo.md
           - jaxarrival.model: reference/api/model.md
           - jaxarrival.operations: reference/api/operations.md
+          - jaxarrival.traffic: reference/api/traffic.md
           - jaxarrival.populations: reference/api/populations.md
           - jaxarrival.evaluate: reference/api/evaluate.md
           - jaxarrival.search: reference/api/search.md
@@ -111,3 +113,4 @@ nav:
       - Results: notebooks/02_results.ipynb
       - Trade-offs: notebooks/03_tradeoffs.ipynb
       - Departures: notebooks/04_departures.ipynb
+      - "A night's traffic": notebooks/05_night.ipynb
