@@ -37,7 +37,7 @@ import numpy as np
 from jaxarrival.errors import InputError
 from jaxarrival.io.atomic import atomic_write_bytes
 from jaxarrival.search.cmaes import started_at
-from jaxarrival.traffic.night import Background, make_layout, make_night_evaluator
+from jaxarrival.traffic.night import Background, make_layout, make_night_evaluator, rank_nights
 
 log = logging.getLogger("jaxarrival.traffic")
 
@@ -133,7 +133,6 @@ def design_in_rounds(flights, layout, typed, obs, pop, params, objective: str, t
         (candidates: the night's vector after each round, their float64 NightReports).
     """
     from jaxarrival.registry import lookup
-    from jaxarrival.traffic.run import rank_nights
 
     opt, night = typed.optimizer, typed.night
     blocks = route_blocks(flights, layout)

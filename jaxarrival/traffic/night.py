@@ -318,7 +318,7 @@ def make_night_evaluator(flights: list[Flight], layout: Layout, nodes: int, obse
     """
     order = layout.order
     try:
-        night_objective = NIGHT_OBJECTIVES[objective]
+        chosen = NIGHT_OBJECTIVES[objective]
     except KeyError:
         raise InputError(f"night.objective: unknown {objective!r} (known: {', '.join(NIGHT_OBJECTIVES)})") from None
     night = night_frame(flights)
@@ -367,7 +367,7 @@ def make_night_evaluator(flights: list[Flight], layout: Layout, nodes: int, obse
         sel, j, mv, tf, burnt = (jnp.concatenate([q[i] for q in parts]) for i in range(5))
         ok = jnp.all(jnp.isfinite(j))
         woken = jnp.sum(counts * j) + bg_awakenings
-        value = night_objective.fused(exposure(sel, counts) + bg_energy, woken, residents,
+        value = chosen.fused(exposure(sel, counts) + bg_energy, woken, residents,
                                       NightParams(period, hsd_rel, params.n_above_db),
                                       jnp.asarray(tie_break, dtype))
         value = jnp.where(ok & jnp.isfinite(value), value, jnp.inf)
@@ -514,3 +514,18 @@ def straight_night(flights: list[Flight], layout: Layout) -> np.ndarray:
         p = layout.free(straight_line_control_points(f.model, layout.order), i, f.model, p)
     return np.clip(p, 0.0, 1.0)
 
+
+def night_objective(rep: NightReport, objective: str, tie_break: float = 0.0) -> float:
+    """What the search minimised, in float64 (a registered night objective's ``of_report``)."""
+    return NIGHT_OBJECTIVES[objective].of_report(rep, tie_break)
+
+
+def rank_nights(reports: list[NightReport], objective: str, tie_break: float = 0.0) -> int:
+    """The best night by the feasibility rules, as one flight's finalists are ranked
+    (:func:`jaxarrival.search.finalise.rank_finalists`): feasible first, an infeasible one by its
+    violation, then the objective."""
+    def key(i):
+        r = reports[i]
+        return (not r.feasible, r.max_violation if not r.feasible else 0.0,
+                night_objective(r, objective, tie_break))
+    return min(range(len(reports)), key=key)

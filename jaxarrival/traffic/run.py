@@ -33,9 +33,10 @@ from jaxarrival.io.report import trajectory_columns
 from jaxarrival.populations import load_population
 from jaxarrival.registry import lookup
 from jaxarrival.traffic.file import read_traffic
-from jaxarrival.traffic.metrics import NIGHT_OBJECTIVES
 from jaxarrival.traffic.night import (
     FlightReport,
+    night_objective,
+    rank_nights,
     NightReport,
     build_flights,
     check_night,
@@ -345,22 +346,6 @@ def flight_reports_of(flights, layout, p, obs: Observers, nodes: int, source: st
         q = jnp.asarray(p, jnp.float64)
         cps = [np.asarray(layout.control_points(q, i, f.model)) for i, f in enumerate(flights)]
     return evaluate_flights(flights, cps, obs, nodes, [source] * len(flights), cache)
-
-
-def night_objective(rep: NightReport, objective: str, tie_break: float = 0.0) -> float:
-    """What the search minimised, in float64 (a registered night objective's ``of_report``)."""
-    return NIGHT_OBJECTIVES[objective].of_report(rep, tie_break)
-
-
-def rank_nights(reports: list[NightReport], objective: str, tie_break: float = 0.0) -> int:
-    """The best night by the feasibility rules, as one flight's finalists are ranked
-    (:func:`jaxarrival.search.finalise.rank_finalists`): feasible first, an infeasible one by its
-    violation, then the objective."""
-    def key(i):
-        r = reports[i]
-        return (not r.feasible, r.max_violation if not r.feasible else 0.0,
-                night_objective(r, objective, tie_break))
-    return min(range(len(reports)), key=key)
 
 
 # --- evaluate ---------------------------------------------------------------------------------
