@@ -22,6 +22,7 @@ from jaxarrival.model.dynamics import (
     make_node_grid,
     max_violation,
     node_states,
+    path_states,
     states_finite,
     violations,
 )
@@ -130,6 +131,18 @@ def physics(k: Kernel, control_points_m: jax.Array):
     """Node states, signed violations, finiteness and noise segments of one trajectory (3, n+1) m."""
     m = k.model
     st = node_states(control_points_m, k.basis, k.grid, m.aircraft, m.atmosphere)
+    return physics_of_states(k, st)
+
+
+def physics_of_path(k: Kernel, r: jax.Array, r1: jax.Array, r2: jax.Array):
+    """:func:`physics` of any path given at the nodes: position, dr/dtau, d2r/dtau2 (3, K) m."""
+    m = k.model
+    return physics_of_states(k, path_states(r, r1, r2, k.grid, m.aircraft, m.atmosphere))
+
+
+def physics_of_states(k: Kernel, st):
+    """Violations, finiteness and noise segments of one trajectory's node states."""
+    m = k.model
     viol = violations(st, k.grid, m.aircraft, m.constraints, m.atmosphere)
     finite = states_finite(st)
     seg = k.npd_segments(make_segments(st, m.aircraft.engines, LBF_TO_N), st, m)

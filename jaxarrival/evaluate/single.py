@@ -16,6 +16,7 @@ from jaxarrival.evaluate.kernel import (
     fuel,
     make_kernel,
     physics,
+    physics_of_path,
     roll_arrays,
     tile_observers,
 )
@@ -41,10 +42,13 @@ class TrajectoryReport(NamedTuple):
 
 
 def make_trajectory_evaluator(order: int, nodes: int, observers: Observers, model: Model,
-                              dtype=None, observer_tile: int = 16384) -> Callable[[jax.Array], dict]:
+                              dtype=None, observer_tile: int = 16384,
+                              of_path: bool = False) -> Callable[..., dict]:
     """Jitted single-trajectory evaluator returning every quantity of the report as arrays.
 
     Args:
+        of_path: False: the evaluator takes control points (3, n+1) m; True: it takes any path
+            as (r, dr/dtau, d2r/dtau2) at the K nodes, (3, K) m each (``order`` is then unused).
         dtype: float32 or float64 (default: float64 when x64 is enabled, else float32).
         observer_tile: observers per step of the map over observers (memory is bounded by
             segments x tile whatever the number of observers).
@@ -67,10 +71,7 @@ def make_trajectory_evaluator(order: int, nodes: int, observers: Observers, mode
             sel, lmax = add_exposure(sel, roll[0]), jnp.maximum(lmax, roll[1])
         return sel[:n_obs], lmax[:n_obs]
 
-    @jax.jit
-    def run(control_points_m):
-        cp = jnp.asarray(control_points_m, dtype)
-        st, viol, finite, seg = physics(k, cp)
+    def report(st, viol, finite, seg):
         sel, lmax = levels(seg)
         j, mv, tf = finish(k, st, viol, finite, sel, obs.residents)
         ok = jnp.isfinite(j)
@@ -83,6 +84,17 @@ def make_trajectory_evaluator(order: int, nodes: int, observers: Observers, mode
             flow, burnt = fu
             out.update(fuel_flow_kg_s=flow, fuel_kg=jnp.where(ok, burnt, jnp.inf))
         return out
+
+    if of_path:
+        @jax.jit
+        def run_path(r, r1, r2):
+            return report(*physics_of_path(k, *(jnp.asarray(a, dtype) for a in (r, r1, r2))))
+        return run_path
+
+    @jax.jit
+    def run(control_points_m):
+        cp = jnp.asarray(control_points_m, dtype)
+        return report(*physics(k, cp))
 
     return run
 
@@ -118,7 +130,30 @@ def evaluate_trajectory(control_points_m, observers, model: Model, nodes: int = 
     else:
         obs = observers if isinstance(observers, Observers) else as_observers(observers, jnp.float64)
         run = make_trajectory_evaluator(order, nodes, obs, model, dtype)
-    out = jax.device_get(run(cp))
+    return _report(jax.device_get(run(cp)), cp, model)
+
+
+def evaluate_path(r, r1, r2, observers, model: Model, dtype=None, evaluator=None) -> TrajectoryReport:
+    """Evaluate any path given at the K nodes (a procedure's legs re-flown) end to end.
+
+    Args:
+        r, r1, r2: (3, K) x, y, h in m and their first and second tau-derivatives at the nodes
+            tau_k = k / (K - 1), the speeds the model's (V_I linear in tau).
+        observers, model, dtype: as :func:`evaluate_trajectory`.
+        evaluator: ``make_trajectory_evaluator(2, K, ..., of_path=True)`` to reuse.
+
+    Returns:
+        :class:`TrajectoryReport` with ``control_points_m`` empty (3, 0).
+    """
+    r = np.asarray(r, np.float64)
+    if evaluator is None:
+        obs = observers if isinstance(observers, Observers) else as_observers(observers, jnp.float64)
+        evaluator = make_trajectory_evaluator(2, r.shape[1], obs, model, dtype, of_path=True)
+    out = jax.device_get(evaluator(r, np.asarray(r1, np.float64), np.asarray(r2, np.float64)))
+    return _report(out, np.zeros((3, 0)), model)
+
+
+def _report(out: dict, cp: np.ndarray, model: Model) -> TrajectoryReport:
     mv = float(out["max_violation"])
     return TrajectoryReport(
         awakenings=float(out["awakenings"]),

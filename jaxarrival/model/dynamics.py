@@ -169,10 +169,22 @@ def node_states(
         tangent, altitude above the ISA model's range) gives non-finite entries; the callers turn
         those into an infeasible trajectory with max_violation = +inf.
     """
-    m, g = aircraft.mass_kg, atm.g_m_s2
     r = control_points_m @ basis.value.T    # (3, K)
     r1 = control_points_m @ basis.first.T   # dr/dtau
     r2 = control_points_m @ basis.second.T  # d2r/dtau2
+    return path_states(r, r1, r2, grid, aircraft, atm)
+
+
+def path_states(r: jax.Array, r1: jax.Array, r2: jax.Array, grid: NodeGrid, aircraft: Aircraft,
+                atm: Atmosphere) -> NodeStates:
+    """Every state and control at the nodes of any path given by its position and its first and
+    second tau-derivatives at the nodes (:func:`node_states` for a Bernstein path; a procedure's
+    legs for :mod:`jaxarrival.procedure`).
+
+    Args:
+        r, r1, r2: (3, K) x, y, h in m, dr/dtau and d2r/dtau2 in m, at the grid's nodes.
+    """
+    m, g = aircraft.mass_kg, atm.g_m_s2
     x, y, h = r
     xp, yp, hp = r1
     xpp, ypp, hpp = r2
