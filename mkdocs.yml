@@ -83,6 +83,7 @@ nav:
       - Any ANP jet: ANP_MODEL.md
       - Departures: departures.md
       - "A night's traffic": traffic.md
+      - From the optimum to a procedure: procedures.md
   - How-to guides:
       - "The search: any order, one budget": howto/search.md
       - A real airport: howto/real-airport.md
@@ -101,6 +102,7 @@ nav:
           - jaxarrival.model: reference/api/model.md
           - jaxarrival.operations: reference/api/operations.md
           - jaxarrival.traffic: reference/api/traffic.md
+          - jaxarrival.procedure: reference/api/procedure.md
           - jaxarrival.populations: reference/api/populations.md
           - jaxarrival.evaluate: reference/api/evaluate.md
           - jaxarrival.search: reference/api/search.md

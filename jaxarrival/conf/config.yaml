@@ -9,6 +9,7 @@ defaults:
   - dose_response: fican1997
   - population: baseline
   - night: default         # a traffic run's night period and metrics (traffic=FILE)
+  - pbn: default           # the optimum as a PBN procedure (python -m jaxarrival.procedure RUN_DIR)
   - operation: arrival      # after the constraints: operation=departure sets constraints=departure
   - optimizer: refine       # multilevel CMA-ES: orders 6, 9, 12, the best route of any (docs/howto/search.md);
                             # optimizer=cmaes: CMA-ES at parameterization.order alone; optimizer=ga: the paper's GA

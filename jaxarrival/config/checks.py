@@ -144,6 +144,26 @@ def check_geo_outputs(geo: GeoOutputsCfg) -> None:
                 levels, "must be finite levels in increasing order (may be empty)")
 
 
+def check_pbn(pbn) -> None:
+    """Check ``pbn`` (one-line InputError naming the setting)."""
+    for key, positive in (("tolerance_nm", True), ("roll_time_s", False), ("tailwind_kt", False),
+                          ("altitude_window_ft", False), ("speed_step_kt", True)):
+        v = getattr(pbn, key)
+        ok = is_finite_number(v) and (v > 0 if positive else v >= 0)
+        require(ok, f"pbn.{key}", v, "must be positive" if positive else "must be at least 0")
+    require(is_finite_number(pbn.max_turn_deg) and 0 < pbn.max_turn_deg < 180, "pbn.max_turn_deg",
+            pbn.max_turn_deg, "must be in (0, 180) degrees")
+    require(isinstance(pbn.max_turns, int) and 0 <= pbn.max_turns <= 30, "pbn.max_turns", pbn.max_turns,
+            "must be a whole number from 0 to 30")
+    if pbn.bank_max_deg is not None:
+        require(is_finite_number(pbn.bank_max_deg) and 0 < pbn.bank_max_deg < 90, "pbn.bank_max_deg",
+                pbn.bank_max_deg, "must be in (0, 90) degrees or null (the model's)")
+    require(pbn.vertical in ("constraints", "optimum"), "pbn.vertical", pbn.vertical,
+            "must be constraints or optimum")
+    require(isinstance(pbn.name_prefix, str) and pbn.name_prefix.isalnum() and 1 <= len(pbn.name_prefix) <= 3,
+            "pbn.name_prefix", pbn.name_prefix, "must be 1 to 3 letters or digits (fix names have five)")
+
+
 def check_optimizer_config(opt: OptimizerCfg, cfg=None) -> None:
     """Check the optimiser settings (one-line InputError naming the setting and the value)."""
     require(opt.population_size >= 4, "optimizer.population_size", opt.population_size,

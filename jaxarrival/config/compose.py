@@ -23,6 +23,7 @@ from jaxarrival.config.checks import (
     check_model_config,
     check_objectives_config,
     check_optimizer_config,
+    check_pbn,
 )
 from jaxarrival.config.schemas import EvaluateConfig, OptimizeConfig
 from jaxarrival.errors import InputError
@@ -168,4 +169,5 @@ def check_config(typed) -> None:
     if isinstance(typed, OptimizeConfig):
         check_optimizer_config(typed.optimizer, typed)
         check_geo_outputs(typed.geo_outputs)
+        check_pbn(typed.pbn)
         check_objectives_config(typed)

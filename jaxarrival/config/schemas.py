@@ -328,6 +328,22 @@ class EvaluateConfig(ModelConfig):
 
 
 @dataclass
+class PBNCfg:
+    """pbn: the optimum as a PBN procedure of TF and RF legs (conf/pbn, docs/procedures.md)."""
+
+    tolerance_nm: float = MISSING   # largest cross-track deviation from the optimum, NM
+    max_turns: int = MISSING        # the most RF legs tried
+    bank_max_deg: Optional[float] = None  # the RF radius's bank limit; None: the model's
+    tailwind_kt: float = MISSING    # wind allowance of the RF radius
+    roll_time_s: float = MISSING    # the shortest TF leg, seconds at its ground speed
+    max_turn_deg: float = MISSING   # the largest turn at one waypoint
+    altitude_window_ft: float = MISSING  # half-width of an intermediate fix's altitude window
+    speed_step_kt: float = MISSING  # speed constraints rounded up to this
+    vertical: str = MISSING         # constraints or optimum: the re-flown profile
+    name_prefix: str = MISSING      # fix names
+
+
+@dataclass
 class GeoOutputsCfg:
     """geo_outputs: what a runway scenario's run writes in geographic coordinates (conf/config.yaml)."""
 
@@ -358,6 +374,7 @@ class OptimizeConfig(ModelConfig):
 
     optimizer: OptimizerCfg = field(default_factory=OptimizerCfg)
     geo_outputs: GeoOutputsCfg = field(default_factory=GeoOutputsCfg)
+    pbn: PBNCfg = field(default_factory=PBNCfg)
     objectives: list = field(default_factory=lambda: ["awakenings"])
     pareto: ParetoCfg = field(default_factory=ParetoCfg)
     resume: Optional[str] = None

@@ -1,0 +1,27 @@
+# From the optimum to a PBN procedure (jaxarrival/procedure; docs/procedures.md): TF and RF legs
+# between fly-by waypoints, altitude and speed constraints at the fixes, the procedure re-flown
+# and evaluated with the same model: `python -m jaxarrival.procedure RUN_DIR [pbn.KEY=VALUE]`
+# writes RUN_DIR/procedure/ for any run directory (the run's model, these settings).
+tolerance_nm: 0.1      # the largest cross-track deviation from the optimum (1 NM = 1 852 m); the
+                       # RNP 0.1-0.3 of RNP AR approaches bound the total system error, so 0.1 NM
+                       # keeps the path definition error well inside the tightest
+max_turns: 8           # the most RF legs tried (legs = 2 x turns + 1)
+bank_max_deg: null     # the RF radius's bank limit; null: the model's (constraints.bank_max_deg,
+                       # 25 deg, PANS-OPS vol. II part III 2.1.2.4: approach phases; a
+                       # departure's by height, 15/20/25 deg)
+tailwind_kt: 0.0       # wind allowance in the RF radius (V_g + V_w)^2 / (g tan phi); the model
+                       # has no wind, so 0 (PANS-OPS protects with the ICAO standard wind; a
+                       # designer adds it here: 2 h + 47 kt, h in thousands of feet)
+roll_time_s: 5.0       # the shortest TF leg, as seconds at its ground speed: the roll-out and
+                       # roll-in between two turns (PANS-OPS vol. II part III section 2
+                       # chapter 1, minimum stabilisation distance beyond r tan(A/2))
+max_turn_deg: 120.0    # the largest turn at one waypoint (PANS-OPS: fly-by turns up to 120 deg)
+altitude_window_ft: 300.0  # each intermediate fix: a WINDOW from the optimum's height less this
+                       # (rounded down to 100 ft) to it plus this (rounded up); 0: AT the
+                       # optimum's height to the nearest 100 ft
+speed_step_kt: 5.0     # speed constraints AT OR BELOW the optimum's speed rounded up to this
+vertical: optimum      # the re-flown profile: optimum (its height and speed at the same fraction of
+                       # the way, the legs' length against the optimum's) or constraints (height
+                       # and speed PCHIP in ground distance through the fixes' values alone; may
+                       # fail where the cubic's slope vanishes: one line, exit 2)
+name_prefix: JA        # fix names: JA00, JA01, ... (five characters, as ICAO names fixes)

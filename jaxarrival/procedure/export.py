@@ -1,0 +1,178 @@
+"""A procedure's files (docs/procedures.md section 5): ``procedure/`` of a run directory.
+
+- ``waypoints.csv``: one row per fix in flying order: name, the leg that ends there (IF, TF,
+  RF), runway-frame x, y (m) and, in a runway scenario, latitude and longitude (WGS 84), the
+  course (deg: true in a runway scenario, else from the frame's +x toward +y), the leg's length
+  (NM), an RF leg's centre and radius (NM) and turn direction, the altitude constraint (kind,
+  lower and upper bound in ft above the threshold) and the speed constraint (kind, kt IAS);
+- ``procedure.json``: the summary (legs, deviation, criteria, the re-flown evaluation beside
+  the optimum's, the settings) and the same fixes;
+- ``trajectory.csv``: the re-flown path's node columns (as a run's ``trajectory.csv``);
+- ``procedure.png``: the optimum and the procedure, ground track and profile;
+- a runway scenario also: ``legs.geojson`` (RFC 7946: each leg a LineString, each fix a Point),
+  ``procedure.kml`` and ``map.html`` (both routes on the map, needs folium).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from pathlib import Path as FsPath
+
+import numpy as np
+
+from jaxarrival.io.atomic import atomic_write_json, atomic_write_text
+from jaxarrival.io.report import TRAJECTORY_COLUMNS, trajectory_columns
+from jaxarrival.procedure.legs import sample
+from jaxarrival.units import NM_TO_M
+
+DIR = "procedure"
+WAYPOINT_COLUMNS = (
+    "name", "leg", "x_m", "y_m", "latitude_deg", "longitude_deg", "course_deg", "leg_length_nm",
+    "rf_centre_x_m", "rf_centre_y_m", "rf_centre_latitude_deg", "rf_centre_longitude_deg",
+    "rf_radius_nm", "turn", "altitude_constraint", "altitude_min_ft", "altitude_max_ft",
+    "speed_constraint", "speed_kt",
+)
+
+
+def _course_deg(course_rad: float, frame) -> float:
+    """A course in the runway frame as a true course (runway scenario) or frame degrees."""
+    if frame is None:
+        return round(math.degrees(course_rad) % 360.0, 3)
+    return round((float(frame.course_true_deg) - math.degrees(course_rad)) % 360.0, 3)
+
+
+def waypoint_rows(proc, frame) -> list[dict]:
+    """The fixes as rows of :data:`WAYPOINT_COLUMNS` (module docstring)."""
+    path = proc.fit.path
+    rows = []
+    for j, f in enumerate(proc.fixes):
+        row = dict.fromkeys(WAYPOINT_COLUMNS, "")
+        row.update(name=f.name, leg=f.leg, x_m=round(float(f.xy[0]), 2), y_m=round(float(f.xy[1]), 2),
+                   course_deg=_course_deg(f.course_rad, frame),
+                   leg_length_nm="" if j == 0 else round(float(path.lengths[j - 1]) / NM_TO_M, 4),
+                   altitude_constraint=f.alt_kind, altitude_min_ft=f.alt_lo_ft, altitude_max_ft=f.alt_hi_ft,
+                   speed_constraint=f.speed_kind, speed_kt=f.speed_kt)
+        if frame is not None:
+            lon, lat = frame.to_lonlat(np.array([f.xy[0]]), np.array([f.xy[1]]))
+            row.update(latitude_deg=round(float(lat[0]), 8), longitude_deg=round(float(lon[0]), 8))
+        if f.leg == "RF":
+            i = (j - 2) // 2  # fixes: IF, TF(A_1), RF(B_1), TF(A_2), RF(B_2), ...
+            cx, cy = path.centres[i]
+            row.update(rf_centre_x_m=round(float(cx), 2), rf_centre_y_m=round(float(cy), 2),
+                       rf_radius_nm=round(float(path.radii[i]) / NM_TO_M, 4),
+                       turn="L" if path.turn[i] > 0 else "R")
+            if frame is not None:
+                lon, lat = frame.to_lonlat(np.array([cx]), np.array([cy]))
+                row.update(rf_centre_latitude_deg=round(float(lat[0]), 8),
+                           rf_centre_longitude_deg=round(float(lon[0]), 8))
+        rows.append(row)
+    return rows
+
+
+def _csv(rows, columns) -> str:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(columns), lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in columns})
+    return buf.getvalue()
+
+
+def leg_polylines(path, per_km: float = 2.0) -> list[np.ndarray]:
+    """Each leg as an (P, 2) polyline in the runway frame, m (arcs sampled ``per_km``, >= 8)."""
+    bounds = np.concatenate([[0.0], np.cumsum(np.maximum(path.lengths, 0.0))])
+    out = []
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        n = max(8, int(math.ceil((b - a) / 1000.0 * per_km)) + 1)
+        out.append(sample(path, np.linspace(a, b, n))[0])
+    return out
+
+
+def legs_geojson(proc, frame) -> dict:
+    """legs.geojson: each leg a LineString (lon, lat), each fix a Point with its constraints."""
+    feats = []
+    kinds = ["TF" if i % 2 == 0 else "RF" for i in range(len(proc.fit.path.lengths))]
+    for i, (line, kind) in enumerate(zip(leg_polylines(proc.fit.path), kinds)):
+        lon, lat = frame.to_lonlat(line[:, 0], line[:, 1])
+        feats.append({"type": "Feature", "properties": {"leg": kind, "to": proc.fixes[i + 1].name,
+                                                        "length_nm": float(proc.fit.path.lengths[i]) / NM_TO_M},
+                      "geometry": {"type": "LineString", "coordinates": [[float(a), float(b)]
+                                                                         for a, b in zip(lon, lat)]}})
+    for row in waypoint_rows(proc, frame):
+        props = {k: (None if row[k] == "" else row[k]) for k in WAYPOINT_COLUMNS
+                 if k not in ("latitude_deg", "longitude_deg")}
+        feats.append({"type": "Feature", "properties": props,
+                      "geometry": {"type": "Point", "coordinates": [row["longitude_deg"], row["latitude_deg"]]}})
+    return {"type": "FeatureCollection", "features": feats}
+
+
+def procedure_kml(proc, frame) -> str:
+    """procedure.kml: the legs clamped to the ground, one placemark per fix (KML 2.2)."""
+    from xml.sax.saxutils import escape
+    parts = []
+    for line in leg_polylines(proc.fit.path):
+        lon, lat = frame.to_lonlat(line[:, 0], line[:, 1])
+        coords = " ".join(f"{a!r},{b!r},0" for a, b in zip(lon.tolist(), lat.tolist()))
+        parts.append(f"  <Placemark><styleUrl>#leg</styleUrl><LineString><tessellate>1</tessellate>"
+                     f"<coordinates>{coords}</coordinates></LineString></Placemark>\n")
+    for row in waypoint_rows(proc, frame):
+        alt = row["altitude_constraint"]
+        desc = escape(f"{row['leg']} {alt} {row['altitude_min_ft']}-{row['altitude_max_ft']} ft, "
+                      f"{row['speed_constraint']} {row['speed_kt']} kt")
+        parts.append(f"  <Placemark><name>{escape(row['name'])}</name><description>{desc}</description>"
+                     f"<Point><coordinates>{row['longitude_deg']!r},{row['latitude_deg']!r},0</coordinates>"
+                     f"</Point></Placemark>\n")
+    return ("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<kml xmlns=\"http://www.opengis.net/kml/2.2\">\n"
+            f"<Document>\n  <name>{escape('procedure to ' + frame.name)}</name>\n"
+            "  <Style id=\"leg\"><LineStyle><color>ffff7f00</color><width>3</width></LineStyle></Style>\n"
+            + "".join(parts) + "</Document>\n</kml>\n")
+
+
+def _fmt(v) -> str:
+    return "-" if v is None else f"{v:,.0f}".replace(",", " ")
+
+
+def write_procedure(out_dir, proc, model, *, observers=None, figures: bool = True, map_html: bool = True) -> list[str]:
+    """Write ``out_dir/procedure/`` (module docstring), each file atomically; the names written.
+
+    Args:
+        observers: x_m, y_m, residents (N,) for map.html (a runway scenario).
+    """
+    d = FsPath(out_dir) / DIR
+    d.mkdir(parents=True, exist_ok=True)
+    frame = model.frame
+    rows = waypoint_rows(proc, frame)
+    atomic_write_text(d / "waypoints.csv", _csv(rows, WAYPOINT_COLUMNS))
+    atomic_write_json(d / "procedure.json", {**proc.summary, "fixes": rows})
+    cols = trajectory_columns(proc.report, model)
+    atomic_write_text(d / "trajectory.csv", _csv(
+        [{k: cols[k][i] for k in TRAJECTORY_COLUMNS} for i in range(cols["x_m"].shape[0])], TRAJECTORY_COLUMNS))
+    written = ["waypoints.csv", "procedure.json", "trajectory.csv"]
+    if frame is not None:
+        atomic_write_json(d / "legs.geojson", legs_geojson(proc, frame))
+        atomic_write_text(d / "procedure.kml", procedure_kml(proc, frame))
+        written += ["legs.geojson", "procedure.kml"]
+        if map_html and observers is not None:
+            from jaxarrival.errors import InputError
+            from jaxarrival.geo.webmap import make_map
+            try:
+                html = make_map(frame, [("optimum", trajectory_columns(proc.optimum_report, model)),
+                                        ("procedure", cols)], observers,
+                                title=f"optimum and procedure ({proc.summary['legs']} legs)")
+            except InputError:  # folium is not installed: the other files need nothing extra
+                html = None
+            if html is not None:
+                atomic_write_text(d / "map.html", html)
+                written.append("map.html")
+    if figures:
+        from jaxarrival.viz.procedure import save_procedure_figure
+        s = proc.summary
+        title = (f"{s['legs']} legs, deviation {s['deviation_nm']:.3f} NM; awakenings "
+                 f"{_fmt(s['procedure']['awakenings'])} re-flown against {_fmt(s['optimum']['awakenings'])}"
+                 f"{'' if s['procedure']['feasible'] else ' (re-flown: infeasible)'}")
+        save_procedure_figure(d / "procedure.png", trajectory_columns(proc.optimum_report, model), cols,
+                              leg_polylines(proc.fit.path), rows, title)
+        written.append("procedure.png")
+    return [f"{DIR}/{w}" for w in written]

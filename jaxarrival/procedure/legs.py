@@ -1,0 +1,147 @@
+"""A lateral path of track-to-fix (TF) and radius-to-fix (RF) legs (docs/procedures.md section 1).
+
+A path is a polyline of fly-by waypoints W_0 .. W_m (W_0 the start, W_m the end) with, at every
+interior waypoint W_i, a circular arc of radius r_i tangent to both legs (ICAO Doc 8168 PANS-OPS
+vol. II part III section 2: the turn anticipation distance r tan(A/2) before and after a fly-by
+waypoint; published as an RF leg its path is fixed, whatever the navigation system). The turn at
+W_i deflects by A_i; its arc starts at A_i = W_i - r_i tan(A_i/2) u_in and ends at
+B_i = W_i + r_i tan(A_i/2) u_out, and the legs flown are
+
+    TF(W_0 -> A_1), RF(A_1 -> B_1), TF(B_1 -> A_2), ..., RF(A_k -> B_k), TF(B_k -> W_m).
+
+Everything is NumPy float64 in the frame of the run (metres): these are geometric helpers of a
+procedure export, not of the search.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+
+class Path(NamedTuple):
+    """A TF/RF path; k turns (k >= 0)."""
+
+    start: np.ndarray      # (2,) x, y of W_0, m
+    end: np.ndarray        # (2,) x, y of W_m, m
+    vertices: np.ndarray   # (k, 2) fly-by waypoints W_1 .. W_k, m
+    radii: np.ndarray      # (k,) arc radii, m
+    arc_start: np.ndarray  # (k, 2) A_i, where each RF leg begins
+    arc_end: np.ndarray    # (k, 2) B_i, where it ends
+    centres: np.ndarray    # (k, 2) arc centres
+    turn: np.ndarray       # (k,) signed deflection, rad (> 0: left, toward +y of the course)
+    courses: np.ndarray    # (k+1,) course of each straight leg, rad from +x toward +y
+    tf_lengths: np.ndarray  # (k+1,) length of each TF leg, m (negative: arcs overlap, invalid)
+    lengths: np.ndarray    # (2k+1,) length of every leg in flying order (TF, RF, TF, ...), m
+
+    @property
+    def turns(self) -> int:
+        return int(self.radii.shape[0])
+
+    @property
+    def total_length_m(self) -> float:
+        return float(np.sum(self.lengths))
+
+    @property
+    def valid(self) -> bool:
+        """Every TF leg of non-negative length and every turn short of a reversal."""
+        return bool(np.all(self.tf_lengths >= -1e-6) and np.all(np.abs(self.turn) < np.pi - 1e-9)
+                    and np.all(self.radii > 0))
+
+
+def _wrap(a):
+    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def make_path(start, vertices, end, radii) -> Path:
+    """The path through fly-by ``vertices`` (k, 2) with arcs of ``radii`` (k,), in metres."""
+    start, end = np.asarray(start, float), np.asarray(end, float)
+    v = np.asarray(vertices, float).reshape(-1, 2)
+    r = np.asarray(radii, float).reshape(-1)
+    pts = np.vstack([start, v, end])
+    d = np.diff(pts, axis=0)                      # (k+1, 2)
+    seg = np.hypot(d[:, 0], d[:, 1])
+    courses = np.arctan2(d[:, 1], d[:, 0])
+    u = d / np.where(seg > 0, seg, 1.0)[:, None]
+    turn = _wrap(courses[1:] - courses[:-1])      # (k,)
+    tan_half = np.tan(np.abs(turn) / 2.0)
+    dist = r * tan_half                           # anticipation distance along each leg
+    a = v - dist[:, None] * u[:-1]
+    b = v + dist[:, None] * u[1:]
+    left = np.sign(turn)
+    normal = np.stack([-u[:-1, 1], u[:-1, 0]], axis=1)  # left normal of the inbound leg
+    centres = a + (left * r)[:, None] * normal
+    before = np.concatenate([[0.0], dist])
+    after = np.concatenate([dist, [0.0]])
+    tf = seg - before - after
+    arcs = r * np.abs(turn)
+    lengths = np.empty(2 * v.shape[0] + 1)
+    lengths[0::2] = tf
+    lengths[1::2] = arcs
+    return Path(start, end, v, r, a, b, centres, turn, courses, tf, lengths)
+
+
+def sample(path: Path, s: np.ndarray):
+    """Position, course and curvature at arc lengths ``s`` (M,) m along the path.
+
+    Returns:
+        xy (M, 2) m, course (M,) rad, curvature (M,) 1/m (> 0 turning left); s is clipped to
+        [0, total length].
+    """
+    s = np.clip(np.asarray(s, float), 0.0, path.total_length_m)
+    bounds = np.concatenate([[0.0], np.cumsum(np.maximum(path.lengths, 0.0))])
+    leg = np.clip(np.searchsorted(bounds, s, side="right") - 1, 0, path.lengths.shape[0] - 1)
+    ds = s - bounds[leg]
+    k = path.turns
+    starts = np.empty((2 * k + 1, 2))
+    starts[0] = path.start
+    starts[2::2] = path.arc_end
+    starts[1::2] = path.arc_start
+    course0 = np.empty(2 * k + 1)
+    course0[0::2] = path.courses
+    course0[1::2] = path.courses[:-1]
+    kappa = np.zeros(2 * k + 1)
+    kappa[1::2] = np.sign(path.turn) / path.radii
+    c = course0[leg] + kappa[leg] * ds
+    xy = np.empty((s.shape[0], 2))
+    straight = kappa[leg] == 0.0
+    p0 = starts[leg]
+    xy[straight] = p0[straight] + ds[straight, None] * np.stack(
+        [np.cos(c[straight]), np.sin(c[straight])], axis=1)
+    arc = ~straight
+    if np.any(arc):
+        kk = kappa[leg][arc]
+        c0 = course0[leg][arc]
+        # on an arc: p = p0 + (sin(c) - sin(c0), -(cos(c) - cos(c0))) / kappa
+        xy[arc, 0] = p0[arc, 0] + (np.sin(c[arc]) - np.sin(c0)) / kk
+        xy[arc, 1] = p0[arc, 1] - (np.cos(c[arc]) - np.cos(c0)) / kk
+    return xy, c, kappa[leg]
+
+
+def distance_to_path(path: Path, pts: np.ndarray) -> np.ndarray:
+    """Shortest distance (M,) m from each point (M, 2) to the path (its legs as flown)."""
+    pts = np.asarray(pts, float).reshape(-1, 2)
+    k = path.turns
+    a = np.vstack([path.start, path.arc_end])        # TF starts (k+1, 2)
+    b = np.vstack([path.arc_start, path.end])        # TF ends
+    ab = b - a
+    L2 = np.maximum(np.sum(ab * ab, axis=1), 1e-12)
+    t = np.clip(((pts[:, None, :] - a[None]) * ab[None]).sum(-1) / L2[None], 0.0, 1.0)
+    near = a[None] + t[..., None] * ab[None]
+    best = np.min(np.hypot(*(pts[:, None, :] - near).transpose(2, 0, 1)), axis=1)
+    if k == 0:
+        return best
+    rel = pts[:, None, :] - path.centres[None]       # (M, k, 2)
+    rho = np.hypot(rel[..., 0], rel[..., 1])
+    ang = np.arctan2(rel[..., 1], rel[..., 0])
+    left = np.sign(path.turn)
+    # the angle of A_i around the centre, and the swept angle from it to the point (in the
+    # turn's sense), inside [0, |A_i|] when the point's projection falls on the arc
+    a0 = np.arctan2(path.arc_start[:, 1] - path.centres[:, 1], path.arc_start[:, 0] - path.centres[:, 0])
+    swept = np.mod(left[None] * (ang - a0[None]), 2.0 * np.pi)
+    on_arc = swept <= np.abs(path.turn)[None]
+    d_arc = np.where(on_arc, np.abs(rho - path.radii[None]), np.inf)
+    ends = np.minimum(np.hypot(*(pts[:, None, :] - path.arc_start[None]).transpose(2, 0, 1)),
+                      np.hypot(*(pts[:, None, :] - path.arc_end[None]).transpose(2, 0, 1)))
+    return np.minimum(best, np.min(np.minimum(d_arc, ends), axis=1))

@@ -1,0 +1,132 @@
+"""From the optimum to a PBN procedure (jaxarrival/procedure; docs/procedures.md)."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from jaxarrival.procedure.fit import Criteria, Track, check, fit_legs, min_radius
+from jaxarrival.procedure.legs import distance_to_path, make_path, sample
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_fillet_geometry_is_tangent_and_of_the_right_length():
+    path = make_path([0.0, 0.0], [[10000.0, 0.0]], [10000.0, 10000.0], [2000.0])
+    assert path.valid and path.turns == 1
+    assert math.isclose(path.turn[0], math.pi / 2)                   # a left turn of 90 deg
+    np.testing.assert_allclose(path.arc_start[0], [8000.0, 0.0])      # r tan(45 deg) before W_1
+    np.testing.assert_allclose(path.arc_end[0], [10000.0, 2000.0])
+    np.testing.assert_allclose(path.centres[0], [8000.0, 2000.0])
+    assert math.isclose(path.total_length_m, 8000 + math.pi * 1000 + 8000)
+    xy, course, kappa = sample(path, np.array([8000.0 + math.pi * 500.0]))  # the arc's middle
+    assert math.isclose(np.hypot(*(xy[0] - path.centres[0])), 2000.0, rel_tol=1e-12)
+    assert math.isclose(course[0], math.pi / 4) and math.isclose(kappa[0], 1 / 2000.0)
+    # continuity at every leg end
+    b = np.cumsum(path.lengths)[:-1]
+    p1, _, _ = sample(path, b - 1e-6)
+    p2, _, _ = sample(path, b + 1e-6)
+    np.testing.assert_allclose(p1, p2, atol=1e-4)
+
+
+def test_distance_to_path_against_brute_force():
+    path = make_path([0.0, 0.0], [[10000.0, 0.0], [12000.0, 9000.0]], [2000.0, 15000.0], [1500.0, 2500.0])
+    dense, _, _ = sample(path, np.linspace(0.0, path.total_length_m, 200001))
+    pts = np.random.default_rng(0).uniform([-2000, -3000], [16000, 17000], size=(300, 2))
+    brute = np.hypot(pts[:, None, 0] - dense[None, :, 0], pts[:, None, 1] - dense[None, :, 1]).min(1)
+    np.testing.assert_allclose(distance_to_path(path, pts), brute, atol=0.2)
+
+
+def _track_of(path, v=120.0, bank_deg=25.0):
+    s = np.linspace(0.0, path.total_length_m, 1001)
+    xy, course, _ = sample(path, s)
+    return Track(xy, s, np.unwrap(course), np.full(s.shape, v), np.full(s.shape, math.radians(bank_deg)))
+
+
+CRIT = Criteria(tolerance_m=185.2, tailwind_ms=0.0, roll_time_s=5.0, max_turn_rad=math.radians(120), max_turns=4)
+
+
+def test_a_path_of_legs_is_found_again_within_the_tolerance():
+    """A track that is itself two TF/RF turns: the fit needs no more than two turns and every
+    criterion holds (the radii at least the bank limit's at 120 m/s: 3 149 m)."""
+    truth = make_path([0.0, 0.0], [[20000.0, 0.0], [26000.0, 14000.0]], [40000.0, 20000.0], [5000.0, 4000.0])
+    fit = fit_legs(_track_of(truth), CRIT)
+    assert fit.path.turns <= 2
+    dev, checks = check(fit.path, _track_of(truth), CRIT)
+    assert dev <= 185.2 and all(v[2] for v in checks.values()), checks
+    assert np.all(fit.path.radii >= min_radius(120.0, math.radians(25.0), CRIT) * (1 - 1e-9))
+
+
+def test_a_turn_tighter_than_the_bank_limit_allows_is_not_copied():
+    """A 1 500 m radius at 120 m/s needs 49 deg of bank: the fit's arcs keep to 25 deg, so the
+    closest path it keeps is wider and says which criterion is not met."""
+    truth = make_path([0.0, 0.0], [[20000.0, 0.0]], [20000.0, 20000.0], [1500.0])
+    fit = fit_legs(_track_of(truth), CRIT._replace(max_turns=2))
+    rmin = min_radius(120.0, math.radians(25.0), CRIT)
+    assert np.all(fit.path.radii >= rmin * 0.99)
+    assert fit.checks["deviation_m"][0] > 185.2 or fit.checks["rf_radius_m"][2]
+
+
+def test_a_fixed_final_course_is_kept():
+    truth = make_path([-40000.0, 12000.0], [[-20000.0, 0.0]], [0.0, 0.0], [5000.0])
+    fit = fit_legs(_track_of(truth), CRIT, course1=0.0)
+    assert abs(fit.path.courses[-1]) < 1e-4
+    assert fit.checks["last_course_deg"][2]
+
+
+@pytest.fixture(scope="module")
+def case1_run(tmp_path_factory):
+    """A run directory holding the default case1 optimum (docs/results)."""
+    d = tmp_path_factory.mktemp("case1_run")
+    result = json.loads((ROOT / "docs/results/case1_result.json").read_text())
+    (d / "result.json").write_text(json.dumps(result))
+    (d / "config.json").write_text(json.dumps(result["config"]))
+    return d
+
+
+@pytest.mark.slow
+def test_the_procedure_command_on_the_case1_optimum(case1_run):
+    out = subprocess.run([sys.executable, "-m", "jaxarrival.procedure", str(case1_run)],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    d = case1_run / "procedure"
+    summary = json.loads((d / "procedure.json").read_text())
+    assert summary["legs"] <= 12 and summary["criteria_met"]
+    assert summary["deviation_nm"] <= 0.1
+    # the re-flown numbers are the model's: recompute the optimum's and compare
+    result = json.loads((case1_run / "result.json").read_text())
+    assert math.isclose(summary["optimum"]["awakenings"], result["awakenings"], rel_tol=1e-9)
+    assert abs(summary["awakenings_change"]) < 0.01
+    rows = (d / "waypoints.csv").read_text().splitlines()
+    assert rows[0].startswith("name,leg,x_m,y_m") and len(rows) == summary["fix_count"] + 1 == len(summary["fixes"]) + 1
+    assert rows[1].split(",")[1] == "IF" and rows[-1].split(",")[1] == "TF"
+    traj = (d / "trajectory.csv").read_text().splitlines()
+    assert len(traj) == result["config"]["parameterization"]["nodes"] + 1
+    assert (d / "procedure.png").stat().st_size > 10000
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["pbn.tolerance_nm=0"], "pbn.tolerance_nm"),
+    (["pbn.vertical=smooth"], "pbn.vertical"),
+    (["population=case2"], "only pbn.KEY=VALUE"),
+])
+def test_bad_settings_are_one_line(case1_run, tmp_path, args, needle):
+    run = tmp_path / "run"
+    shutil.copytree(case1_run, run, ignore=shutil.ignore_patterns("procedure"))
+    out = subprocess.run([sys.executable, "-m", "jaxarrival.procedure", str(run), *args],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and needle in out.stderr and len(out.stderr.strip().splitlines()) == 1, out.stderr
+    assert not (run / "procedure").exists()
+
+
+def test_not_a_run_directory_is_one_line(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "jaxarrival.procedure", str(tmp_path)],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and "config.json" in out.stderr and len(out.stderr.strip().splitlines()) == 1
