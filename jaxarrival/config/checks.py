@@ -158,8 +158,8 @@ def check_pbn(pbn) -> None:
     if pbn.bank_max_deg is not None:
         require(is_finite_number(pbn.bank_max_deg) and 0 < pbn.bank_max_deg < 90, "pbn.bank_max_deg",
                 pbn.bank_max_deg, "must be in (0, 90) degrees or null (the model's)")
-    require(pbn.vertical in ("constraints", "optimum"), "pbn.vertical", pbn.vertical,
-            "must be constraints or optimum")
+    require(pbn.vertical in ("flyable", "optimum", "constraints"), "pbn.vertical", pbn.vertical,
+            "must be flyable, optimum or constraints")
     require(isinstance(pbn.name_prefix, str) and pbn.name_prefix.isalnum() and 1 <= len(pbn.name_prefix) <= 3,
             "pbn.name_prefix", pbn.name_prefix, "must be 1 to 3 letters or digits (fix names have five)")
 

@@ -339,7 +339,7 @@ class PBNCfg:
     max_turn_deg: float = MISSING   # the largest turn at one waypoint
     altitude_window_ft: float = MISSING  # half-width of an intermediate fix's altitude window
     speed_step_kt: float = MISSING  # speed constraints rounded up to this
-    vertical: str = MISSING         # constraints or optimum: the re-flown profile
+    vertical: str = MISSING         # flyable, optimum or constraints: the re-flown profile
     name_prefix: str = MISSING      # fix names
 
 

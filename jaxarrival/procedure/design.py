@@ -20,6 +20,7 @@ from jaxarrival.model.feasibility import worst_by_kind
 from jaxarrival.procedure.fit import Criteria, Fit, fit_legs
 from jaxarrival.procedure.fly import Fix, Optimum, fixes_of, optimum_of, reflown
 from jaxarrival.procedure.legs import distance_to_path
+from jaxarrival.procedure.profile import solve_flyable
 from jaxarrival.units import FT_TO_M, KT_TO_MS, NM_TO_M
 
 
@@ -84,13 +85,23 @@ def design_procedure(control_points_m, model, nodes: int, observers, pbn, *,
     fit = fit_legs(opt.track, criteria_of(pbn), course0, course1)
     t_fit = time.perf_counter() - t0
     fixes = fixes_of(fit.path, opt, str(pbn.name_prefix), float(pbn.altitude_window_ft), float(pbn.speed_step_kt))
-    r, r1, r2 = reflown(fit.path, opt, fixes, str(pbn.vertical))
+    vertical = str(pbn.vertical)
+    solved = None
+    if vertical == "flyable":
+        solved = solve_flyable(fit.path, opt, fixes, model, nodes)
+        r, r1, r2 = solved.r, solved.r1, solved.r2
+    else:
+        r, r1, r2 = reflown(fit.path, opt, fixes, vertical)
     if path_evaluator is None:
         path_evaluator = make_trajectory_evaluator(2, nodes, observers, model, of_path=True)
     rep = evaluate_path(r, r1, r2, None, model, evaluator=path_evaluator)
     if optimum_report is None:
         optimum_report = evaluate_trajectory(cp, observers, model, nodes=nodes)
     summary = _summary(fit, fixes, opt, rep, optimum_report, pbn, course0, course1)
+    if solved is not None:
+        summary["flyable_profile"] = {"iterations": solved.iterations, "worst_violation": solved.worst,
+                                      "largest_height_change_m": solved.moved_m,
+                                      "largest_shift_along_legs": solved.shifted}
     summary["time_s"] = {"fit": round(t_fit, 3), "total": round(time.perf_counter() - t0, 3)}
     return Procedure(fit, fixes, opt, rep, optimum_report, summary)
 

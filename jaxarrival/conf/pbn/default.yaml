@@ -20,8 +20,10 @@ altitude_window_ft: 300.0  # each intermediate fix: a WINDOW from the optimum's 
                        # (rounded down to 100 ft) to it plus this (rounded up); 0: AT the
                        # optimum's height to the nearest 100 ft
 speed_step_kt: 5.0     # speed constraints AT OR BELOW the optimum's speed rounded up to this
-vertical: optimum      # the re-flown profile: optimum (its height and speed at the same fraction of
-                       # the way, the legs' length against the optimum's) or constraints (height
-                       # and speed PCHIP in ground distance through the fixes' values alone; may
-                       # fail where the cubic's slope vanishes: one line, exit 2)
+vertical: flyable      # the re-flown height and speed: flyable (the optimum's at the same fraction of
+                       # the way, changed as little as makes every node flyable and keeps every
+                       # fix's window and speed limit), optimum (the optimum's unchanged: what the
+                       # legs alone cost, often a little below idle thrust) or constraints (PCHIP
+                       # through the fixes' values alone; may fail where the cubic's slope
+                       # vanishes: one line, exit 2)
 name_prefix: JA        # fix names: JA00, JA01, ... (five characters, as ICAO names fixes)
