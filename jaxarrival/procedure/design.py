@@ -14,8 +14,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from jaxarrival.evaluate import evaluate_trajectory
 from jaxarrival.evaluate.single import TrajectoryReport, evaluate_path, make_trajectory_evaluator
+from jaxarrival.model.bernstein import basis_matrices
 from jaxarrival.model.feasibility import worst_by_kind
 from jaxarrival.procedure.fit import Criteria, Fit, fit_legs
 from jaxarrival.procedure.fly import Fix, Optimum, fixes_of, optimum_of, reflown
@@ -95,8 +95,10 @@ def design_procedure(control_points_m, model, nodes: int, observers, pbn, *,
     if path_evaluator is None:
         path_evaluator = make_trajectory_evaluator(2, nodes, observers, model, of_path=True)
     rep = evaluate_path(r, r1, r2, None, model, evaluator=path_evaluator)
-    if optimum_report is None:
-        optimum_report = evaluate_trajectory(cp, observers, model, nodes=nodes)
+    if optimum_report is None:  # the optimum through the same compiled evaluator: its path at the nodes
+        _, b0, b1, b2 = basis_matrices(cp.shape[1] - 1, nodes)
+        optimum_report = evaluate_path(cp @ b0.T, cp @ b1.T, cp @ b2.T, None, model, evaluator=path_evaluator)
+        optimum_report = optimum_report._replace(control_points_m=cp)
     summary = _summary(fit, fixes, opt, rep, optimum_report, pbn, course0, course1)
     if solved is not None:
         summary["flyable_profile"] = {"iterations": solved.iterations, "worst_violation": solved.worst,

@@ -29,6 +29,10 @@ from scipy.optimize import minimize
 from jaxarrival.procedure.legs import Path, distance_to_path, make_path, sample
 
 
+TRIALS = 2
+"""Stage-one starts per number of turns (the equal-turning one and perturbed ones)."""
+
+
 class Track(NamedTuple):
     """The optimum's ground track, sampled densely by tau."""
 
@@ -116,16 +120,18 @@ def check(path: Path, track: Track, c: Criteria, course0=None, course1=None) -> 
 
 
 def _polyline_distance(line: np.ndarray, pts: np.ndarray) -> np.ndarray:
-    """Shortest distance from each point (P, 2) to a polyline (M, 2)."""
-    a, b = line[:-1], line[1:]
-    ab = b - a
-    L2 = np.maximum((ab * ab).sum(1), 1e-12)
+    """Shortest distance from each point (P, 2) to a polyline (M, 2): exact on the two segments
+    beside the nearest vertex (a smooth track's nearest segment is one of them)."""
+    from scipy.spatial import cKDTree
+    _, i = cKDTree(line).query(pts)
     out = np.full(pts.shape[0], np.inf)
-    for lo in range(0, pts.shape[0], 200):  # bounded memory: 200 x M at a time
-        p = pts[lo:lo + 200]
-        t = np.clip(((p[:, None] - a[None]) * ab[None]).sum(-1) / L2[None], 0.0, 1.0)
-        q = a[None] + t[..., None] * ab[None]
-        out[lo:lo + 200] = np.hypot(p[:, None, 0] - q[..., 0], p[:, None, 1] - q[..., 1]).min(1)
+    for lo, hi in ((i - 1, i), (i, i + 1)):
+        lo, hi = np.clip(lo, 0, line.shape[0] - 1), np.clip(hi, 0, line.shape[0] - 1)
+        a, b = line[lo], line[hi]
+        ab = b - a
+        t = np.clip(np.sum((pts - a) * ab, 1) / np.maximum(np.sum(ab * ab, 1), 1e-12), 0.0, 1.0)
+        q = a + t[:, None] * ab
+        out = np.minimum(out, np.hypot(pts[:, 0] - q[:, 0], pts[:, 1] - q[:, 1]))
     return out
 
 
@@ -255,45 +261,84 @@ def _minimise(f, z0, iters):
     return res.x, float(res.fun)
 
 
+def _polish(prob: "_Problem", path: Path, iters: int) -> Path:
+    """Stage two from ``path``: every waypoint free (the first and last on fixed courses)."""
+    z, _ = _minimise(lambda z: prob.score(prob.free_path(z)), prob.free_start(path), iters)
+    p2 = prob.free_path(z)
+    return p2 if p2 is not None and prob.score(p2) < prob.score(path) else path
+
+
 def fit_legs(track: Track, c: Criteria, course0=None, course1=None, iters: int = 1000) -> Fit:
     """The fewest-turn path within the tolerance and the criteria (module docstring).
+
+    The chains of :func:`jaxarrival.procedure.tangents.best_chains` give, for every number of
+    turns, the best path of legs on the optimum's tangent lines; the fewest turns whose chain
+    meets everything is kept, then fewer turns are tried from their chains with every waypoint
+    free (stage two), as long as that still meets everything. Where no chain does, stage one
+    searches each number of turns itself.
 
     Args:
         course0, course1: the first and last legs' fixed courses, rad (a departure's runway
             course; an arrival's final approach course where it must be established), or None:
             free, as the model leaves them.
     """
+    from jaxarrival.procedure.tangents import best_chains
     m = track.xy.shape[0]
     fit_xy = track.xy[:: max(1, m // 200)]
-    tried, best = [], None
-    for k in range(0, c.max_turns + 1):
-        prob = _Problem(track, c, k, fit_xy, course0, course1)
-        if k == 0:
-            path = make_path(track.xy[0], np.zeros((0, 2)), track.xy[-1], np.zeros(0))
-        else:
-            z0 = prob.tangent_start(k)
-            cands = []
-            for trial in range(2):
-                zs = z0 if trial == 0 else z0 + np.random.default_rng(trial + 7 * k).normal(0, 0.3, z0.shape)
-                z, val = _minimise(lambda z: prob.score(prob.tangent_path(z)), zs, iters)
-                p1 = prob.tangent_path(z)
-                if p1 is not None:
-                    cands.append((val, p1))
-            if not cands:
-                tried.append({"turns": k, "deviation_m": None, "criteria_met": False})
-                continue
-            path = min(cands, key=lambda t: t[0])[1]
-            z2, _ = _minimise(lambda z: prob.score(prob.free_path(z)), prob.free_start(path), iters * 2)
-            p2 = prob.free_path(z2)
-            if p2 is not None and prob.score(p2) < prob.score(path):
-                path = p2
-        if path is None:
-            tried.append({"turns": k, "deviation_m": None, "criteria_met": False})
-            continue
+    tried = []
+
+    def judge(k, path, how):
         dev, checks = check(path, track, c, course0, course1)
         ok = path.valid and all(v[2] for v in checks.values())
-        tried.append({"turns": k, "deviation_m": dev, "criteria_met": ok,
+        tried.append({"turns": k, "how": how, "deviation_m": dev, "criteria_met": ok,
                       "failed": [n for n, v in checks.items() if not v[2]]})
+        return ok, dev, checks
+
+    straight = make_path(track.xy[0], np.zeros((0, 2)), track.xy[-1], np.zeros(0))
+    ok, dev, checks = judge(0, straight, "straight")
+    if ok:
+        return Fit(straight, dev, checks, tried, "a straight leg keeps within the tolerance")
+    chains = best_chains(track, c, min_radius, course0, course1, max_turns=c.max_turns)
+    found = None
+    for k in range(1, c.max_turns + 1):
+        if chains.paths[k] is None:
+            continue
+        ok, dev, checks = judge(k, chains.paths[k], "tangent lines")
+        if ok:
+            found = (k, chains.paths[k], dev, checks)
+            break
+    if found is not None:
+        k = found[0]
+        while k > 1:  # fewer turns from their own chains, every waypoint free
+            k -= 1
+            if chains.paths[k] is None:
+                break
+            prob = _Problem(track, c, k, fit_xy, course0, course1)
+            path = _polish(prob, chains.paths[k], iters)
+            ok, dev, checks = judge(k, path, "waypoints free")
+            if not ok:
+                break
+            found = (k, path, dev, checks)
+        k, path, dev, checks = found
+        return Fit(path, dev, checks, tried, f"{k} turns keep the deviation within "
+                   f"{c.tolerance_m:.0f} m and meet every criterion")
+    best = None
+    for k in range(1, c.max_turns + 1):  # no chain meets everything: stage one, then two
+        prob = _Problem(track, c, k, fit_xy, course0, course1)
+        z0 = prob.tangent_start(k)
+        cands = []
+        for trial in range(TRIALS):
+            zs = z0 if trial == 0 else z0 + np.random.default_rng(trial + 7 * k).normal(0, 0.3, z0.shape)
+            z, val = _minimise(lambda z: prob.score(prob.tangent_path(z)), zs, iters)
+            p1 = prob.tangent_path(z)
+            if p1 is not None:
+                cands.append((val, p1))
+        if chains.paths[k] is not None:
+            cands.append((prob.score(chains.paths[k]), chains.paths[k]))
+        if not cands:
+            continue
+        path = _polish(prob, min(cands, key=lambda t: t[0])[1], iters * 2)
+        ok, dev, checks = judge(k, path, "searched")
         if best is None or (ok, -dev) > (best[2], -best[1]):
             best = (path, dev, ok, checks)
         if ok:

@@ -35,6 +35,13 @@ from jaxarrival.procedure.fly import FINE, Fix, Optimum
 from jaxarrival.procedure.legs import Path
 from jaxarrival.units import FT_TO_M, KT_TO_MS
 
+HEIGHTS_FIRST = 200
+"""Iterations of the heights-only stage before the speeds may move along the legs too."""
+
+RESTARTS = 12
+"""Stages after the first at most, alternately with and without the speeds' shift (a line
+search that a node crossing a leg end stops starts again from where it got)."""
+
 KINDS = ("alpha", "thrust", "bank", "gamma")
 """The node-wise violation kinds the solver drives below zero."""
 
@@ -79,7 +86,7 @@ def _sample(legs, s):
     return jnp.stack([x, y], axis=1), c, kk
 
 
-def solve_flyable(path: Path, opt: Optimum, fixes: list[Fix], model, nodes: int, order: int = 16,
+def solve_flyable(path: Path, opt: Optimum, fixes: list[Fix], model, nodes: int, order: int = 24,
                   margin: float = 1e-4, height_scale_m: float = 100.0, iters: int = 1500) -> Solved:
     """The flyable profile nearest the optimum's (module docstring)."""
     with jax.enable_x64(True):
@@ -87,7 +94,6 @@ def solve_flyable(path: Path, opt: Optimum, fixes: list[Fix], model, nodes: int,
 
 
 def _solve(path, opt, fixes, model, nodes, order, margin, height_scale_m, iters):
-    shift = False
     f64 = jnp.float64
     k = make_kernel(model, 2, nodes, f64)
     node = slice(0, None, FINE)
@@ -109,8 +115,8 @@ def _solve(path, opt, fixes, model, nodes, order, margin, height_scale_m, iters)
                         for f in fixes[1:-1]])
     window = jnp.maximum(hi - lo, 30.0)
 
-    def build(z):
-        a, c = (z[:n] if shift else jnp.zeros(n)), z[n:] * height_scale_m
+    def build(z, shift):
+        a, c = z[:n] * shift, z[n:] * height_scale_m  # shift: 0 (heights only) or 1
         p, p1, p2 = L_p * (f0 + B0 @ a), L_p * (f1 + B1 @ a), L_p * (f2 + B2 @ a)
         xy, psi, kap = _sample(legs, p)
         cs, sn = jnp.cos(psi), jnp.sin(psi)
@@ -120,45 +126,62 @@ def _solve(path, opt, fixes, model, nodes, order, margin, height_scale_m, iters)
         r2 = jnp.stack([cs * p2 - sn * kap * p1 ** 2, sn * p2 + cs * kap * p1 ** 2, h2 + B2 @ c])
         return r, r1, r2, p, p1
 
-    def parts(z):
-        r, r1, r2, p, p1 = build(z)
+    def parts(z, shift):
+        r, r1, r2, p, p1 = build(z, shift)
         st = path_states(r, r1, r2, k.grid, k.model.aircraft, k.model.atmosphere)
         viol = violations(st, k.grid, k.model.aircraft, k.model.constraints, k.model.atmosphere)
         worst = jnp.max(jnp.stack([jnp.max(getattr(viol, kind)) for kind in KINDS]))
-        pen = sum(jnp.sum(jnp.maximum(getattr(viol, kind) + margin, 0.0) ** 2) for kind in KINDS)
+        # a smooth hinge: its slope does not vanish as a violation nears zero (a squared hinge's
+        # does, and the search then crawls)
+        beta = 10.0 / margin
+        nodes_pen = sum(jnp.sum(jax.nn.softplus(beta * (getattr(viol, kind) + margin))) for kind in KINDS) / beta
+        pen = 0.0
         h_fix = jnp.interp(fix_s, p, r[2])
         v_fix = jnp.interp(fix_s, p, v_i)
         pen += jnp.sum(jnp.maximum(lo - h_fix + 1.0, 0.0) ** 2 / window ** 2)
         pen += jnp.sum(jnp.maximum(h_fix - hi + 1.0, 0.0) ** 2 / window ** 2)
         pen += jnp.sum(jnp.where(jnp.isfinite(vmax), jnp.maximum(v_fix - vmax + 0.1, 0.0) ** 2, 0.0)) / 25.0
         pen += jnp.sum(jnp.maximum(-p1, 0.0) ** 2)  # p must grow with tau
-        return 1e4 * pen + 1e-6 * jnp.sum(z ** 2), worst
+        return 1e2 * nodes_pen + 1e4 * pen + 1e-6 * jnp.sum(z ** 2), (worst, r, r1, r2, p)
 
-    def stage(z0, shifting):
-        nonlocal shift
-        shift = shifting
-        value_grad = jax.jit(jax.value_and_grad(lambda z: parts(z)[0]))
+    value_grad = jax.jit(jax.value_and_grad(parts, has_aux=True))  # one compilation for both stages
+    seen = {}
+
+    def stage(z0, shifting, most=iters):
+        shift = jnp.asarray(1.0 if shifting else 0.0)
 
         def fun(z):
-            v, g = value_grad(jnp.asarray(z))
+            (v, aux), g = value_grad(jnp.asarray(z), shift)
+            seen[np.asarray(z).tobytes()] = aux
             return float(v), np.asarray(g, np.float64)
 
-        res = minimize(fun, z0, jac=True, method="L-BFGS-B",
-                       options=dict(maxiter=iters, ftol=1e-16, gtol=1e-14))
-        return res.x, int(res.nit), float(jax.jit(lambda z: parts(z)[1])(jnp.asarray(res.x)))
+        def flyable(intermediate_result):  # stop once every node is flyable with half the margin
+            aux = seen.get(np.asarray(intermediate_result.x).tobytes())
+            if aux is not None and float(aux[0]) <= -0.5 * margin:
+                raise StopIteration
+
+        res = minimize(fun, z0, jac=True, method="L-BFGS-B", callback=flyable,
+                       options=dict(maxiter=most, ftol=1e-16, gtol=1e-14))
+        fun(res.x)
+        return res.x, int(res.nit), seen[np.asarray(res.x).tobytes()]
 
     # heights first (smooth: no node crosses a leg end); then, if still unflyable, where along
     # the legs each speed is flown too (a node crossing a leg end makes the penalty jump, so
     # this stage may stop early; it keeps what it gains)
-    z, nit, worst = stage(np.zeros(2 * n), False)
-    shifted_too = False
-    if worst > 0:
-        z2, nit2, worst2 = stage(z, True)
+    z, nit, aux = stage(np.zeros(2 * n), False, HEIGHTS_FIRST)
+    stale, shifting = 0, True
+    for _ in range(RESTARTS):  # then the speeds along the legs too, alternating with heights only
+        if float(aux[0]) <= -0.5 * margin or nit >= iters or stale >= 2:
+            break
+        z2, nit2, aux2 = stage(z, shifting, iters - nit)
         nit += nit2
-        if worst2 < worst:
-            z, worst, shifted_too = z2, worst2, True
-    shift = shifted_too
-    r, r1, r2, p, _ = (np.asarray(a) for a in jax.jit(build)(jnp.asarray(z)))
+        if float(aux2[0]) < float(aux[0]):
+            z, aux, stale = z2, aux2, 0
+        else:
+            stale += 1
+        shifting = not shifting
+    worst = float(aux[0])
+    r, r1, r2, p = (np.asarray(a) for a in aux[1:])
     return Solved(r, r1, r2, nit, worst,
                   float(np.max(np.abs(r[2] - np.asarray(h0)))),
                   float(np.max(np.abs(p / L_p - np.asarray(f0)))))
