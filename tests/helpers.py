@@ -102,7 +102,7 @@ def hold_lock(folder: Path) -> subprocess.Popen:
 
 
 SMALL = ["optimizer=small", "optimizer.generations=8", "optimizer.polish.enabled=false",
-         "figures=false", "population=file", "population.path=grid.csv"]
+         "figures=false", "population=file", "population.path=grid.csv", "pbn.enabled=false"]
 
 
 RUN_FILES = ("checkpoint.npz", "config.json", "result.json", "convergence.csv", "trajectory.csv",

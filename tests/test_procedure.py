@@ -100,6 +100,7 @@ def test_the_procedure_command_on_the_case1_optimum(case1_run):
     summary = json.loads((d / "procedure.json").read_text())
     assert summary["legs"] <= 12 and summary["criteria_met"]
     assert summary["deviation_nm"] <= 0.1
+    assert summary["procedure"]["feasible"] and summary["flyable_profile"]["worst_violation"] <= 0
     # the re-flown numbers are the model's: recompute the optimum's and compare
     result = json.loads((case1_run / "result.json").read_text())
     assert math.isclose(summary["optimum"]["awakenings"], result["awakenings"], rel_tol=1e-9)
@@ -130,3 +131,22 @@ def test_not_a_run_directory_is_one_line(tmp_path):
     out = subprocess.run([sys.executable, "-m", "jaxarrival.procedure", str(tmp_path)],
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and "config.json" in out.stderr and len(out.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.slow
+def test_every_optimisation_writes_its_procedure(tmp_path):
+    """pbn.enabled (the default): the run directory holds procedure/ and result.json its summary."""
+    sys.path.insert(0, str(Path(__file__).parent))
+    from helpers import SMALL, run_main, write_small_grid
+    write_small_grid(tmp_path / "grid.csv")
+    run = tmp_path / "run"
+    argv = [a for a in SMALL if not a.startswith("pbn.")] + [f"hydra.run.dir={run}"]
+    code, err = run_main(argv, tmp_path)
+    assert code == 0, err
+    result = json.loads((run / "result.json").read_text())
+    summary = result["procedure"]
+    assert "error" not in summary, summary
+    assert 1 <= summary["legs"] <= 2 * summary["turns"] + 1
+    assert math.isclose(summary["optimum"]["awakenings"], result["awakenings"], rel_tol=1e-9)
+    for name in ("waypoints.csv", "procedure.json", "trajectory.csv"):
+        assert (run / "procedure" / name).is_file(), name

@@ -100,6 +100,31 @@ def procedure_of_run(run_dir, overrides=(), *, figures: bool = True):
     return proc, written
 
 
+def write_run_procedure(out_dir, typed, model, pop, rep, *, figures: bool) -> dict:
+    """An optimisation's ``procedure/`` (``pbn.enabled``): the summary result.json keeps, or
+    {"error": why} where no procedure could be made (the run itself stands)."""
+    import jax
+
+    from jaxarrival.evaluate import as_observers
+    from jaxarrival.procedure.design import design_procedure
+    from jaxarrival.procedure.export import write_procedure
+    with jax.enable_x64(True):
+        try:
+            proc = design_procedure(rep.control_points_m, model, int(typed.parameterization.nodes),
+                                    as_observers(pop, jax.numpy.float64), typed.pbn, optimum_report=rep)
+        except ValueError as err:
+            log.warning("no procedure: %s", err)
+            return {"error": str(err)}
+        written = write_procedure(out_dir, proc, model,
+                                  observers={"x_m": pop.x_m, "y_m": pop.y_m, "residents": pop.residents},
+                                  figures=figures, map_html=bool(typed.geo_outputs.map_html))
+    s = proc.summary
+    log.info("procedure: %d legs, deviation %.3f NM, re-flown %.1f awakenings (optimum %.1f), feasible %s; wrote %s",
+             s["legs"], s["deviation_nm"], s["procedure"]["awakenings"], s["optimum"]["awakenings"],
+             s["procedure"]["feasible"], ", ".join(written))
+    return {k: v for k, v in s.items() if k != "tried"}
+
+
 def main(argv: list[str]) -> int:
     if not argv or argv[0] in ("-h", "--help"):
         print(HELP)

@@ -331,6 +331,7 @@ class EvaluateConfig(ModelConfig):
 class PBNCfg:
     """pbn: the optimum as a PBN procedure of TF and RF legs (conf/pbn, docs/procedures.md)."""
 
+    enabled: bool = MISSING         # write procedure/ into every optimisation's run directory
     tolerance_nm: float = MISSING   # largest cross-track deviation from the optimum, NM
     max_turns: int = MISSING        # the most RF legs tried
     bank_max_deg: Optional[float] = None  # the RF radius's bank limit; None: the model's

@@ -4,7 +4,8 @@
   RF), runway-frame x, y (m) and, in a runway scenario, latitude and longitude (WGS 84), the
   course (deg: true in a runway scenario, else from the frame's +x toward +y), the leg's length
   (NM), an RF leg's centre and radius (NM) and turn direction, the altitude constraint (kind,
-  lower and upper bound in ft above the threshold) and the speed constraint (kind, kt IAS);
+  lower and upper bound in ft: above mean sea level in a runway scenario, as published; above
+  the threshold in the paper's frame) and the speed constraint (kind, kt IAS);
 - ``procedure.json``: the summary (legs, deviation, criteria, the re-flown evaluation beside
   the optimum's, the settings) and the same fixes;
 - ``trajectory.csv``: the re-flown path's node columns (as a run's ``trajectory.csv``);
@@ -25,7 +26,7 @@ import numpy as np
 from jaxarrival.io.atomic import atomic_write_json, atomic_write_text
 from jaxarrival.io.report import TRAJECTORY_COLUMNS, trajectory_columns
 from jaxarrival.procedure.legs import sample
-from jaxarrival.units import NM_TO_M
+from jaxarrival.units import FT_TO_M, NM_TO_M
 
 DIR = "procedure"
 WAYPOINT_COLUMNS = (
@@ -43,16 +44,23 @@ def _course_deg(course_rad: float, frame) -> float:
     return round((float(frame.course_true_deg) - math.degrees(course_rad)) % 360.0, 3)
 
 
+def _up(ft, by):
+    return None if ft is None else round(ft + by, 1)
+
+
 def waypoint_rows(proc, frame) -> list[dict]:
     """The fixes as rows of :data:`WAYPOINT_COLUMNS` (module docstring)."""
     path = proc.fit.path
     rows = []
+    # altitudes above mean sea level in a runway scenario (as published), else above the threshold
+    up_ft = 0.0 if frame is None else float(frame.elevation_m) / FT_TO_M
     for j, f in enumerate(proc.fixes):
         row = dict.fromkeys(WAYPOINT_COLUMNS, "")
         row.update(name=f.name, leg=f.leg, x_m=round(float(f.xy[0]), 2), y_m=round(float(f.xy[1]), 2),
                    course_deg=_course_deg(f.course_rad, frame),
                    leg_length_nm="" if j == 0 else round(float(path.lengths[j - 1]) / NM_TO_M, 4),
-                   altitude_constraint=f.alt_kind, altitude_min_ft=f.alt_lo_ft, altitude_max_ft=f.alt_hi_ft,
+                   altitude_constraint=f.alt_kind, altitude_min_ft=_up(f.alt_lo_ft, up_ft),
+                   altitude_max_ft=_up(f.alt_hi_ft, up_ft),
                    speed_constraint=f.speed_kind, speed_kt=f.speed_kt)
         if frame is not None:
             lon, lat = frame.to_lonlat(np.array([f.xy[0]]), np.array([f.xy[1]]))
@@ -173,6 +181,7 @@ def write_procedure(out_dir, proc, model, *, observers=None, figures: bool = Tru
                  f"{_fmt(s['procedure']['awakenings'])} re-flown against {_fmt(s['optimum']['awakenings'])}"
                  f"{'' if s['procedure']['feasible'] else ' (re-flown: infeasible)'}")
         save_procedure_figure(d / "procedure.png", trajectory_columns(proc.optimum_report, model), cols,
-                              leg_polylines(proc.fit.path), rows, title)
+                              leg_polylines(proc.fit.path), rows, title,
+                              None if frame is None else float(frame.elevation_m) / FT_TO_M)
         written.append("procedure.png")
     return [f"{DIR}/{w}" for w in written]

@@ -14,7 +14,8 @@ from jaxarrival.viz.style import FT_PER_M
 
 
 def procedure_figure(optimum: Mapping[str, np.ndarray], flown: Mapping[str, np.ndarray],
-                     legs: Sequence[np.ndarray], fixes: Sequence[Mapping], title: str = "") -> Figure:
+                     legs: Sequence[np.ndarray], fixes: Sequence[Mapping], title: str = "",
+                     elevation_ft: float | None = None) -> Figure:
     """The figure of one procedure.
 
     Args:
@@ -22,7 +23,11 @@ def procedure_figure(optimum: Mapping[str, np.ndarray], flown: Mapping[str, np.n
         legs: each leg as an (P, 2) polyline, m (TF and RF alternately, the first a TF).
         fixes: the waypoint rows (name, x_m, y_m, altitude_min_ft, altitude_max_ft).
         title: the figure's title.
+        elevation_ft: the threshold's elevation where the fixes' altitudes are above mean sea
+            level (a runway scenario): the profiles are drawn as altitudes; None: heights above
+            the threshold.
     """
+    up = 0.0 if elevation_ft is None else float(elevation_ft)
     fig = Figure(figsize=(13.0, 5.0))
     ax, prof = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
     ax.plot(np.asarray(optimum["x_m"]) / 1e3, np.asarray(optimum["y_m"]) / 1e3, color="0.5", lw=4,
@@ -44,8 +49,10 @@ def procedure_figure(optimum: Mapping[str, np.ndarray], flown: Mapping[str, np.n
         x, y = np.asarray(c["x_m"], float), np.asarray(c["y_m"], float)
         return np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))]) / 1852.0
 
-    prof.plot(dist(optimum), np.asarray(optimum["h_m"]) * FT_PER_M, color="0.5", lw=4, alpha=0.5, label="optimum")
-    prof.plot(dist(flown), np.asarray(flown["h_m"]) * FT_PER_M, color="#1f77b4", lw=1.6, label="procedure re-flown")
+    prof.plot(dist(optimum), np.asarray(optimum["h_m"]) * FT_PER_M + up, color="0.5", lw=4, alpha=0.5,
+              label="optimum")
+    prof.plot(dist(flown), np.asarray(flown["h_m"]) * FT_PER_M + up, color="#1f77b4", lw=1.6,
+              label="procedure re-flown")
     d = dist(flown)
     xs = np.asarray(flown["x_m"], float)
     ys = np.asarray(flown["y_m"], float)
@@ -55,7 +62,7 @@ def procedure_figure(optimum: Mapping[str, np.ndarray], flown: Mapping[str, np.n
         if lo not in (None, "") and hi not in (None, ""):
             prof.plot([d[k], d[k]], [float(lo), float(hi)], color="k", lw=2.5, solid_capstyle="butt")
     prof.set_xlabel("ground distance (NM)")
-    prof.set_ylabel("height above the threshold (ft)")
+    prof.set_ylabel("height above the threshold (ft)" if elevation_ft is None else "altitude (ft MSL)")
     prof.legend(loc="best", fontsize=8)
     prof.set_title("profile and altitude windows")
     if title:
@@ -64,9 +71,9 @@ def procedure_figure(optimum: Mapping[str, np.ndarray], flown: Mapping[str, np.n
     return fig
 
 
-def save_procedure_figure(path, optimum, flown, legs, fixes, title: str = "") -> None:
+def save_procedure_figure(path, optimum, flown, legs, fixes, title: str = "", elevation_ft=None) -> None:
     """Write :func:`procedure_figure` as a PNG, atomically."""
     import io
     buf = io.BytesIO()
-    procedure_figure(optimum, flown, legs, fixes, title).savefig(buf, format="png", dpi=110)
+    procedure_figure(optimum, flown, legs, fixes, title, elevation_ft).savefig(buf, format="png", dpi=110)
     atomic_write_bytes(Path(path), buf.getvalue())

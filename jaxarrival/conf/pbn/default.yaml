@@ -1,7 +1,9 @@
 # From the optimum to a PBN procedure (jaxarrival/procedure; docs/procedures.md): TF and RF legs
 # between fly-by waypoints, altitude and speed constraints at the fixes, the procedure re-flown
-# and evaluated with the same model: `python -m jaxarrival.procedure RUN_DIR [pbn.KEY=VALUE]`
-# writes RUN_DIR/procedure/ for any run directory (the run's model, these settings).
+# and evaluated with the same model. Every optimisation writes RUN_DIR/procedure/ (its summary
+# in result.json's "procedure") unless enabled is false; `python -m jaxarrival.procedure RUN_DIR
+# [pbn.KEY=VALUE]` writes it for any run directory later (the run's model, these settings).
+enabled: true
 tolerance_nm: 0.1      # the largest cross-track deviation from the optimum (1 NM = 1 852 m); the
                        # RNP 0.1-0.3 of RNP AR approaches bound the total system error, so 0.1 NM
                        # keeps the path definition error well inside the tightest
