@@ -82,17 +82,10 @@ def make_path(start, vertices, end, radii) -> Path:
     return Path(start, end, v, r, a, b, centres, turn, courses, tf, lengths)
 
 
-def sample(path: Path, s: np.ndarray):
-    """Position, course and curvature at arc lengths ``s`` (M,) m along the path.
-
-    Returns:
-        xy (M, 2) m, course (M,) rad, curvature (M,) 1/m (> 0 turning left); s is clipped to
-        [0, total length].
-    """
-    s = np.clip(np.asarray(s, float), 0.0, path.total_length_m)
-    bounds = np.concatenate([[0.0], np.cumsum(np.maximum(path.lengths, 0.0))])
-    leg = np.clip(np.searchsorted(bounds, s, side="right") - 1, 0, path.lengths.shape[0] - 1)
-    ds = s - bounds[leg]
+def leg_table(path: Path):
+    """(starts (L, 2) m, initial courses (L,) rad, curvatures (L,) 1/m, bounds (L+1,) m) of the
+    L = 2k+1 legs in flying order: where each begins, its course there, its curvature (0 on a
+    TF leg, +-1/r on an RF leg) and the ground distances where the legs begin and end."""
     k = path.turns
     starts = np.empty((2 * k + 1, 2))
     starts[0] = path.start
@@ -103,6 +96,21 @@ def sample(path: Path, s: np.ndarray):
     course0[1::2] = path.courses[:-1]
     kappa = np.zeros(2 * k + 1)
     kappa[1::2] = np.sign(path.turn) / path.radii
+    bounds = np.concatenate([[0.0], np.cumsum(np.maximum(path.lengths, 0.0))])
+    return starts, course0, kappa, bounds
+
+
+def sample(path: Path, s: np.ndarray):
+    """Position, course and curvature at arc lengths ``s`` (M,) m along the path.
+
+    Returns:
+        xy (M, 2) m, course (M,) rad, curvature (M,) 1/m (> 0 turning left); s is clipped to
+        [0, total length].
+    """
+    starts, course0, kappa, bounds = leg_table(path)
+    s = np.clip(np.asarray(s, float), 0.0, path.total_length_m)
+    leg = np.clip(np.searchsorted(bounds, s, side="right") - 1, 0, path.lengths.shape[0] - 1)
+    ds = s - bounds[leg]
     c = course0[leg] + kappa[leg] * ds
     xy = np.empty((s.shape[0], 2))
     straight = kappa[leg] == 0.0

@@ -32,7 +32,7 @@ from jaxarrival.evaluate.kernel import make_kernel
 from jaxarrival.model.bernstein import basis_matrices
 from jaxarrival.model.dynamics import path_states, violations
 from jaxarrival.procedure.fly import FINE, Fix, Optimum
-from jaxarrival.procedure.legs import Path
+from jaxarrival.procedure.legs import Path, leg_table
 from jaxarrival.units import FT_TO_M, KT_TO_MS
 
 HEIGHTS_FIRST = 200
@@ -57,18 +57,7 @@ class Solved(NamedTuple):
 
 
 def _legs_arrays(path: Path):
-    k = path.turns
-    starts = np.empty((2 * k + 1, 2))
-    starts[0] = path.start
-    starts[2::2] = path.arc_end
-    starts[1::2] = path.arc_start
-    course0 = np.empty(2 * k + 1)
-    course0[0::2] = path.courses
-    course0[1::2] = path.courses[:-1]
-    kappa = np.zeros(2 * k + 1)
-    kappa[1::2] = np.sign(path.turn) / path.radii
-    bounds = np.concatenate([[0.0], np.cumsum(np.maximum(path.lengths, 0.0))])
-    return (jnp.asarray(starts), jnp.asarray(course0), jnp.asarray(kappa), jnp.asarray(bounds))
+    return tuple(jnp.asarray(a) for a in leg_table(path))
 
 
 def _sample(legs, s):
