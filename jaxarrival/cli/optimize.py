@@ -159,10 +159,12 @@ def run_directory(typed, out_dir, config_dict, resume_dir, guard, saved) -> dict
             rundir.write_chosen_trajectories(out_dir, search, model)
         if model.frame is not None:
             write_geographic_outputs(out_dir, typed, model, pop, rep)
-        if typed.pbn.enabled:  # the best route as a PBN procedure (docs/procedures.md)
+        rundir.write_result(out_dir, result)
+        if typed.pbn.enabled:  # the best route as a PBN procedure (docs/procedures.md); the run is
+            # complete before it (an interrupt here loses only the procedure)
             from jaxarrival.cli.procedure import write_run_procedure
             result["procedure"] = write_run_procedure(out_dir, typed, model, pop, rep, figures=typed.figures)
-        rundir.write_result(out_dir, result)
+            rundir.write_result(out_dir, result)
         if typed.figures:
             save_run_figures(out_dir)
             if search.front is not None and search.front["chosen"]:
