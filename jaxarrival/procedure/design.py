@@ -12,6 +12,8 @@ import math
 import time
 from typing import Any, NamedTuple
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 
 from jaxarrival.evaluate.single import TrajectoryReport, evaluate_path, make_trajectory_evaluator
@@ -80,6 +82,9 @@ def design_procedure(control_points_m, model, nodes: int, observers, pbn, *,
     """
     t0 = time.perf_counter()
     cp = np.asarray(control_points_m, np.float64)
+    compiling = None
+    if path_evaluator is None:  # compile the evaluator beside the fit and the profile (2 cores)
+        compiling = _compile_beside(make_trajectory_evaluator(2, nodes, observers, model, of_path=True), nodes)
     opt = optimum_of(cp, model, nodes, bank_limit(model, pbn))
     course0, course1 = end_courses(model)
     fit = fit_legs(opt.track, criteria_of(pbn), course0, course1)
@@ -92,8 +97,8 @@ def design_procedure(control_points_m, model, nodes: int, observers, pbn, *,
         r, r1, r2 = solved.r, solved.r1, solved.r2
     else:
         r, r1, r2 = reflown(fit.path, opt, fixes, vertical)
-    if path_evaluator is None:
-        path_evaluator = make_trajectory_evaluator(2, nodes, observers, model, of_path=True)
+    if compiling is not None:
+        path_evaluator = compiling.result()
     rep = evaluate_path(r, r1, r2, None, model, evaluator=path_evaluator)
     if optimum_report is None:  # the optimum through the same compiled evaluator: its path at the nodes
         _, b0, b1, b2 = basis_matrices(cp.shape[1] - 1, nodes)
@@ -106,6 +111,34 @@ def design_procedure(control_points_m, model, nodes: int, observers, pbn, *,
                                       "largest_shift_along_legs": solved.shifted}
     summary["time_s"] = {"fit": round(t_fit, 3), "total": round(time.perf_counter() - t0, 3)}
     return Procedure(fit, fixes, opt, rep, optimum_report, summary)
+
+
+class _Compiled:
+    """An evaluator compiled ahead of time in a thread (XLA compiles without the GIL)."""
+
+    def __init__(self, fn, nodes: int):
+        import threading
+        self._fn, self._out, self._err = fn, None, None
+        self._thread = threading.Thread(target=self._work, args=(nodes,), daemon=True)
+        self._thread.start()
+
+    def _work(self, nodes):
+        try:
+            with jax.enable_x64(True):  # thread-local: the caller's precision
+                spec = jax.ShapeDtypeStruct((3, nodes), jnp.float64)
+                self._out = self._fn.lower(spec, spec, spec).compile()
+        except Exception as err:  # noqa: BLE001 - re-raised in the caller's thread
+            self._err = err
+
+    def result(self):
+        self._thread.join()
+        if self._err is not None:
+            raise self._err
+        return self._out
+
+
+def _compile_beside(fn, nodes: int) -> _Compiled:
+    return _Compiled(fn, nodes)
 
 
 def _met(rep: TrajectoryReport, fixes: list[Fix]) -> dict:
