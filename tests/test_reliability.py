@@ -107,7 +107,10 @@ def _kill(proc) -> bool:
     return alive
 
 
-def _check_csv(path: Path, text_columns=("configuration",)) -> int:
+WAYPOINT_TEXT = ("name", "leg", "turn", "altitude_constraint", "speed_constraint")
+
+
+def _check_csv(path: Path, text_columns=("configuration",), empty_ok: bool = False) -> int:
     text = path.read_text()
     assert text.endswith("\n"), f"{path.name}: no final line break (truncated)"
     rows = list(csv.reader(text.splitlines()))
@@ -116,7 +119,7 @@ def _check_csv(path: Path, text_columns=("configuration",)) -> int:
     for i, row in enumerate(body):
         assert len(row) == len(header), f"{path.name} row {i + 2}: {len(row)} fields, header {len(header)}"
         for name, field in zip(header, row):
-            if name not in text_columns:
+            if name not in text_columns and not (empty_ok and field == ""):
                 float(field)  # 'inf' and '-inf' included
     return len(body)
 
@@ -155,6 +158,8 @@ def check_run_dir(run_dir: Path, allow_temporaries: bool = True) -> set[str]:
             yaml.safe_load(path.read_text())
         elif name.endswith(".json"):
             assert isinstance(json.loads(path.read_text()), dict), rel
+        elif name == "waypoints.csv":  # procedure/: fix names and kinds; a leg's empty fields
+            _check_csv(path, WAYPOINT_TEXT, empty_ok=True)
         elif name.endswith(".csv"):
             _check_csv(path)
         elif name.endswith(".npz"):

@@ -122,7 +122,8 @@ def write_run_procedure(out_dir, typed, model, pop, rep, *, figures: bool) -> di
     log.info("procedure: %d legs, deviation %.3f NM, re-flown %.1f awakenings (optimum %.1f), feasible %s; wrote %s",
              s["legs"], s["deviation_nm"], s["procedure"]["awakenings"], s["optimum"]["awakenings"],
              s["procedure"]["feasible"], ", ".join(written))
-    return {k: v for k, v in s.items() if k != "tried"}
+    # result.json holds what the run's result determines: no timings (procedure.json has them)
+    return {k: v for k, v in s.items() if k not in ("tried", "time_s")}
 
 
 def main(argv: list[str]) -> int:
