@@ -84,7 +84,7 @@ def design_procedure(control_points_m, model, nodes: int, observers, pbn, *,
     cp = np.asarray(control_points_m, np.float64)
     compiling = None
     if path_evaluator is None:  # compile the evaluator beside the fit and the profile (2 cores)
-        compiling = _compile_beside(make_trajectory_evaluator(2, nodes, observers, model, of_path=True), nodes)
+        compiling = _Compiled(make_trajectory_evaluator(2, nodes, observers, model, of_path=True), nodes)
     opt = optimum_of(cp, model, nodes, bank_limit(model, pbn))
     course0, course1 = end_courses(model)
     fit = fit_legs(opt.track, criteria_of(pbn), course0, course1)
@@ -135,10 +135,6 @@ class _Compiled:
         if self._err is not None:
             raise self._err
         return self._out
-
-
-def _compile_beside(fn, nodes: int) -> _Compiled:
-    return _Compiled(fn, nodes)
 
 
 def _met(rep: TrajectoryReport, fixes: list[Fix]) -> dict:
