@@ -25,7 +25,7 @@ import numpy as np
 
 from jaxarrival.io.atomic import atomic_write_json, atomic_write_text
 from jaxarrival.io.report import TRAJECTORY_COLUMNS, trajectory_columns
-from jaxarrival.procedure.legs import sample
+from jaxarrival.procedure.legs import leg_table, sample
 from jaxarrival.units import FT_TO_M, NM_TO_M
 
 DIR = "procedure"
@@ -90,7 +90,7 @@ def _csv(rows, columns) -> str:
 
 def leg_polylines(path, per_km: float = 2.0) -> list[np.ndarray]:
     """Each leg as an (P, 2) polyline in the runway frame, m (arcs sampled ``per_km``, >= 8)."""
-    bounds = np.concatenate([[0.0], np.cumsum(np.maximum(path.lengths, 0.0))])
+    bounds = leg_table(path)[3]
     out = []
     for a, b in zip(bounds[:-1], bounds[1:]):
         n = max(8, int(math.ceil((b - a) / 1000.0 * per_km)) + 1)

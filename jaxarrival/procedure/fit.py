@@ -1,9 +1,8 @@
 """The fewest TF/RF legs that follow an optimum's ground track (docs/procedures.md section 2).
 
-For k = 0, 1, 2, ... turns the fit searches a path of :mod:`jaxarrival.procedure.legs` whose
-first leg leaves the start on the optimum's initial course and whose last leg reaches the end on
-its final course, and stops at the first k whose path keeps the cross-track deviation from the
-optimum within the tolerance and meets every design criterion:
+The fit looks for the fewest turns k whose path of :mod:`jaxarrival.procedure.legs` keeps the
+cross-track deviation from the optimum within the tolerance and meets every design criterion
+(the first and last legs on fixed courses where the model fixes them):
 
 - RF radius r >= (V_g + V_w)^2 / (g tan phi), V_g the optimum's largest ground speed over the
   turn, V_w a tailwind allowance, phi the bank limit (PANS-OPS vol. II part III section 3
@@ -13,10 +12,12 @@ optimum within the tolerance and meets every design criterion:
   turns beyond the turn anticipation distances r tan(A/2), here flown as the RF arcs);
 - every turn's deflection at most ``max_turn_deg`` (PANS-OPS: fly-by turns up to 120 deg).
 
-The search for one k has two stages: first each straight leg is the optimum's tangent line at
-a point of the track (k - 1 positions, the first and last legs fixed) and each arc's radius free,
-then every waypoint moves freely (the first and last along their fixed courses). Both minimise
-a smooth norm of the deviation plus penalties for the criteria with Nelder-Mead (SciPy).
+:func:`fit_legs` starts from the chains of tangent lines of :mod:`jaxarrival.procedure.tangents`
+(the best path of every k), keeps the fewest-turn chain that meets everything, then tries fewer
+turns from their chains with every waypoint free (stage two). Only where no chain meets
+everything does it search each k itself: stage one (each straight leg the optimum's tangent line
+at a point of the track, each radius free), then stage two. Both stages minimise a smooth norm of
+the deviation plus penalties for the criteria with Nelder-Mead (SciPy).
 """
 
 from __future__ import annotations

@@ -26,7 +26,7 @@ from scipy.interpolate import PchipInterpolator
 
 from jaxarrival.model.bernstein import basis_matrices
 from jaxarrival.procedure.fit import Track
-from jaxarrival.procedure.legs import Path, sample
+from jaxarrival.procedure.legs import Path, leg_table, sample
 from jaxarrival.units import FT_TO_M, KT_TO_MS
 
 FINE = 20
@@ -96,7 +96,7 @@ def fixes_of(path: Path, opt: Optimum, prefix: str, window_ft: float, speed_step
     the ends, else AT_OR_BELOW the optimum's speed rounded up to ``speed_step_kt``.
     """
     k = path.turns
-    bounds = np.concatenate([[0.0], np.cumsum(np.maximum(path.lengths, 0.0))])
+    bounds = leg_table(path)[3]
     ends = [(0.0, "IF")] + [(float(bounds[i + 1]), "TF" if i % 2 == 0 else "RF")
                             for i in range(2 * k + 1)]
     scale = opt.s[-1] / max(path.total_length_m, 1e-9)
