@@ -353,23 +353,23 @@ def test_coverage_shortfall_by_hand(small_csv):
     assert small_csv.extent_m == (-50000.0, -10000.0, -20000.0, 15000.0)
     # Shrunk by 5 km: x [-45, -15] km, y [-15, 10] km; the box is x [-75, 0] km, y [-25, 25] km.
     assert coverage_shortfall(small_csv, DEFAULT_BOX, 5000.0) == {
-        "west": 30000.0,
-        "east": 15000.0,
-        "south": 10000.0,
-        "north": 15000.0,
+        "x_min_m": 30000.0,
+        "x_max_m": 15000.0,
+        "y_min_m": 10000.0,
+        "y_max_m": 15000.0,
     }
-    assert list(coverage_shortfall(small_csv, DEFAULT_BOX, 0.0)) == ["west", "east", "south", "north"]
+    assert list(coverage_shortfall(small_csv, DEFAULT_BOX, 0.0)) == ["x_min_m", "x_max_m", "y_min_m", "y_max_m"]
     box = {"x_min_m": -48000.0, "x_max_m": -12000.0, "y_min_m": -19000.0, "y_max_m": 14000.0, "h_max_m": 0.0}
     assert coverage_shortfall(small_csv, box, 0.0) == {}
-    expected = {"west": 500.0, "east": 500.0, "south": 1500.0, "north": 1500.0}
+    expected = {"x_min_m": 500.0, "x_max_m": 500.0, "y_min_m": 1500.0, "y_max_m": 1500.0}
     assert coverage_shortfall(small_csv, box, 2500.0) == expected
 
 
 def test_coverage_shortfall_builtin_edges():
     pop = builtin_map("baseline")
     assert coverage_shortfall(pop, DEFAULT_BOX, 5000.0) == {}
-    assert coverage_shortfall(pop, DEFAULT_BOX, 6000.0) == {"west": 1000.0, "south": 1000.0, "north": 1000.0}
-    assert coverage_shortfall(pop, {**DEFAULT_BOX, "x_max_m": 7500.0}, 5000.0) == {"east": 2500.0}
+    assert coverage_shortfall(pop, DEFAULT_BOX, 6000.0) == {"x_min_m": 1000.0, "y_min_m": 1000.0, "y_max_m": 1000.0}
+    assert coverage_shortfall(pop, {**DEFAULT_BOX, "x_max_m": 7500.0}, 5000.0) == {"x_max_m": 2500.0}
 
 
 def test_coverage_shortfall_bad_box(small_csv):
@@ -388,14 +388,34 @@ def test_warn_if_box_uncovered(small_csv):
     assert len(messages) == 4
     assert messages[0] == (
         f"population {small_csv.name!r} does not cover the search box with the 5.0 km margin: "
-        "the box reaches 30.0 km beyond it on the west side; "
-        "the optimiser may route round the edge of the map (docs/model.md section 10)"
+        "the box (parameterization.box.x_min_m) reaches 30.0 km beyond the data before the threshold "
+        "(the side the approach comes from, x < 0); the optimiser may route round the edge of the data, "
+        "where nobody is counted (narrow the box or set population.clip_box=true; docs/model.md section 10)"
     )
-    for side, distance in zip(("east", "south", "north"), ("15.0 km", "10.0 km", "15.0 km")):
-        assert any(f"reaches {distance} beyond it on the {side} side" in m for m in messages)
+    for words, distance in (("beyond the threshold", "15.0 km"), ("right of the extended centreline", "10.0 km"),
+                            ("left of the extended centreline", "15.0 km")):
+        assert any(f"reaches {distance} beyond the data {words}" in m for m in messages)
+    assert not any(w in m for m in messages for w in ("west", "east", "north", "south"))  # no compass
     box = {**DEFAULT_BOX, "x_min_m": -45000.0, "x_max_m": -15000.0, "y_min_m": -15000.0, "y_max_m": 10012.5}
-    with pytest.warns(CoverageWarning, match=r"reaches 12\.5 m beyond it on the north side"):
+    with pytest.warns(CoverageWarning, match=r"y_max_m\) reaches 12\.5 m beyond the data left of"):
         warn_if_box_uncovered(small_csv, box, 5000.0)
+
+
+def test_coverage_words_on_a_runway_landing_south(small_csv):
+    # a runway landing 183 deg true: the approach comes from the north (003 deg), the aircraft's
+    # left is east (093 deg), its right west (273 deg), past the runway south (183 deg)
+    from jaxarrival.geo import RunwayFrame
+
+    frame = RunwayFrame(52.3627, 4.7119, -4.0, 183.0, "EHAM 18R")
+    with pytest.warns(CoverageWarning) as record:
+        warn_if_box_uncovered(small_csv, DEFAULT_BOX, 5000.0, frame)
+    messages = [str(w.message) for w in record]
+    expected = ("before the threshold (the side the approach comes from, x < 0), to the north (003 deg true) of EHAM 18R",
+                "beyond the threshold (past the runway, x > 0), to the south (183 deg true) of EHAM 18R",
+                "right of the extended centreline (as the aircraft lands, y < 0), to the west (273 deg true) of EHAM 18R",
+                "left of the extended centreline (as the aircraft lands, y > 0), to the east (093 deg true) of EHAM 18R")
+    for m, words in zip(messages, expected):
+        assert f"beyond the data {words};" in m
 
 
 def test_no_warning_when_covered():

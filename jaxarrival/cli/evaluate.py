@@ -187,7 +187,7 @@ def main(argv: list[str]) -> int:
     model = build_model(typed)
     pop = load_population(typed.population, model.frame)
     box = OmegaConf.to_container(OmegaConf.structured(typed.parameterization.box))
-    warn_if_box_uncovered(pop, box, typed.population.margin_m)
+    warn_if_box_uncovered(pop, box, typed.population.margin_m, model.frame)
     if typed.procedure is not None:
         return evaluate_procedure_cli(typed, model, pop, resolved)
     if cp is None:

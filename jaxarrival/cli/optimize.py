@@ -97,7 +97,7 @@ def read_inputs(typed):
     if before is not None and before != inputs:  # the digests must be of the content read
         raise InputError(f"population.path: {typed.population.path} changed while it was being read")
     box = {k: getattr(typed.parameterization.box, k) for k in ("x_min_m", "x_max_m", "y_min_m", "y_max_m")}
-    warn_if_box_uncovered(pop, box, typed.population.margin_m)
+    warn_if_box_uncovered(pop, box, typed.population.margin_m, model.frame)
     return model, pop, inputs
 
 
