@@ -374,7 +374,8 @@ def test_optimise_a_departure_end_to_end(tmp_path):
 @pytest.mark.slow
 def test_departure_front_from_a_real_runway_writes_the_geographic_files(tmp_path):
     (tmp_path / "pts.csv").write_text("lat,lon,pop\n51.47,-0.60,5000\n51.45,-0.70,3000\n51.50,-0.55,2000\n")
-    argv = DEP + ["scenario=runway", "scenario.initial.bearing_deg=281.7", "population=points",
+    argv = DEP + ["scenario=runway", "scenario.initial.bearing_deg=281.7",
+                  "scenario.initial.angle_off_centreline_deg=null", "population=points",
                   "population.path=pts.csv", "objectives=[awakenings,fuel_kg]", "pareto.slots=4",
                   "pareto.anchor_slots.awakenings=1", "pareto.anchor_slots.fuel_kg=1",
                   "pareto.evaluations_per_slot=256", "optimizer=cmaes", "optimizer.population_size=16",

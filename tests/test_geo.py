@@ -129,18 +129,47 @@ def test_runway_scenario_end_points():
     assert ends.final.x_m == pytest.approx(-(609.6 - 15.24) / math.tan(math.radians(3.0)), rel=1e-12)
     assert ends.final.x_m == pytest.approx(-11341.0, abs=0.1)
     assert (ends.final.y_m, ends.final.h_ft) == (0.0, 2000.0)
-    # the start: bearing 101.7 deg, 31.9 NM, altitude above the 77 ft threshold
+    # the start: 31.9 NM at 11.7 deg clockwise off the extended centreline (101.7 deg true for a
+    # runway landing 270 deg), 10 000 ft above the threshold
     lon, lat, _ = GEOD.fwd(f.longitude_deg, f.latitude_deg, 101.7, 31.9 * NM_TO_M)
     ex, ey = expected_xy(f, np.array([lon]), np.array([lat]))
     assert ends.initial.x_m == pytest.approx(float(ex[0]), abs=1e-3)
     assert ends.initial.y_m == pytest.approx(float(ey[0]), abs=1e-3)
     assert ends.initial.h_ft == pytest.approx(10000.0)
     # the start by a fix gives the same point
-    fix = load_config("evaluate", ["scenario=runway", "scenario.initial.bearing_deg=null",
+    fix = load_config("evaluate", ["scenario=runway", "scenario.initial.angle_off_centreline_deg=null",
                                    "scenario.initial.distance_nm=null", f"scenario.initial.latitude_deg={lat!r}",
                                    f"scenario.initial.longitude_deg={lon!r}"])[0]
     ini = scenario_end_points(fix.scenario).initial
     assert (ini.x_m, ini.y_m) == pytest.approx((ends.initial.x_m, ends.initial.y_m), abs=1e-6)
+
+
+def test_start_is_placed_relative_to_the_runway_read(runways_csv):
+    # the default start suits any runway: on KJFK 13L (121 deg true, 13 ft) it lies where it lies
+    # for EGLL 27L in the runway frame, 10 000 ft above that threshold, not 10 000 ft above EGLL's
+    egll = scenario_end_points(load_config("evaluate", ["scenario=runway"])[0].scenario)
+    kjfk = scenario_end_points(load_config("evaluate", [
+        "scenario=ourairports", f"scenario.runway.runways_csv={runways_csv}", "scenario.runway.airport=KJFK",
+        "scenario.runway.ident=13L"])[0].scenario)
+    assert (kjfk.initial.x_m, kjfk.initial.y_m) == pytest.approx((egll.initial.x_m, egll.initial.y_m), abs=1.0)
+    d, a = 31.9 * NM_TO_M, math.radians(11.7)  # azimuthal equidistant: exact polar coordinates
+    assert (kjfk.initial.x_m, kjfk.initial.y_m) == pytest.approx((-d * math.cos(a), d * math.sin(a)), abs=1e-6)
+    assert kjfk.initial.h_ft == 10000.0
+    # a true bearing, as before, places it by the compass: 101.7 deg from KJFK 13L is beside the runway
+    with pytest.raises(InputError, match=r"scenario.initial.distance_nm: puts the initial point .* km (left|right) "
+                                         r"of the extended centreline of KJFK 13L, outside the search box .*"
+                                         r"runs 301 deg true \(north-west\) .*bearing_deg is a true bearing"):
+        typed, _ = load_config("evaluate", [
+            "scenario=ourairports", f"scenario.runway.runways_csv={runways_csv}", "scenario.runway.airport=KJFK",
+            "scenario.runway.ident=13L", "scenario.initial.angle_off_centreline_deg=null",
+            "scenario.initial.bearing_deg=101.7"])
+        from jaxarrival.config.checks import check_model_config
+        check_model_config(typed)
+    # an altitude above mean sea level is taken from that runway's elevation
+    alt = scenario_end_points(load_config("evaluate", [
+        "scenario=ourairports", f"scenario.runway.runways_csv={runways_csv}", "scenario.runway.airport=KJFK",
+        "scenario.runway.ident=13L", "scenario.initial.h_ft=null", "scenario.initial.altitude_ft=10013"])[0].scenario)
+    assert alt.initial.h_ft == pytest.approx(10000.0)
 
 
 def test_runway_scenario_from_ourairports(runways_csv):
@@ -155,7 +184,13 @@ def test_runway_scenario_from_ourairports(runways_csv):
 @pytest.mark.parametrize("overrides, part", [
     (["+scenario.initial.x_m=-50000"], "scenario.initial.x_m: a runway scenario places"),
     (["scenario.initial.latitude_deg=51.4"], "not both"),
-    (["scenario.initial.distance_nm=80"], "scenario.initial.distance_nm: puts the initial point at x"),
+    (["scenario.initial.distance_nm=80"], "scenario.initial.distance_nm: puts the initial point 145.1 km "
+                                            "before the threshold and 30.0 km left of the extended centreline "
+                                            "of EGLL 27L, outside the search box .the box reaches 75.0 km before"),
+    (["scenario.initial.bearing_deg=101.7"], "true bearing or as angle_off_centreline_deg, not both"),
+    (["scenario.initial.altitude_ft=10077"], "h_ft.* or its altitude above mean sea level .altitude_ft., not both"),
+    (["scenario.initial.h_ft=null"], "scenario.initial.h_ft: give the start's height .* one of them"),
+    (["scenario.initial.angle_off_centreline_deg=180"], "must be in .-180, 180."),
     (["scenario.final.glide_path_deg=12"], "scenario.final.glide_path_deg: must be in"),
     (["scenario.final.intercept_height_ft=40"], "intercept_height_ft: must be above"),
     (["scenario.runway.latitude_deg=null"], "scenario.runway.latitude_deg: required"),

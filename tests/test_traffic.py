@@ -402,6 +402,7 @@ def test_a_night_of_arrivals_and_departures_at_a_real_runway(tmp_path):
                                             "population.path=pts.csv", "operation=departure",
                                             "aircraft=anp", "aircraft.anp_id=737800",
                                             "scenario.initial.bearing_deg=281.7",
+                                            "scenario.initial.angle_off_centreline_deg=null",
                                             "parameterization.order=4", "parameterization.nodes=41"])
         model = build_model(typed)
         from jaxarrival.operations.profile import evaluate_procedure

@@ -115,8 +115,10 @@ class EndPointCfg:
     h_ft: Optional[float] = None             # above the threshold
     v_kt: Optional[float] = MISSING          # indicated airspeed (both kinds of scenario); final:
                                              # null takes the aircraft's approach speed (ANP)
-    # a runway scenario, initial point: a bearing and distance from the threshold, or a fix
-    bearing_deg: Optional[float] = None      # true bearing from the threshold to the point
+    # a runway scenario, initial point: a direction and distance from the threshold, or a fix;
+    # its height h_ft above the threshold or altitude_ft above mean sea level
+    angle_off_centreline_deg: Optional[float] = None  # clockwise from the extended centreline
+    bearing_deg: Optional[float] = None      # or the true bearing from the threshold to the point
     distance_nm: Optional[float] = None      # geodesic distance from the threshold
     latitude_deg: Optional[float] = None     # or the point itself, WGS 84 degrees
     longitude_deg: Optional[float] = None

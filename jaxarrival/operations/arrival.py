@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 from jaxarrival.config.schemas import OperationBaseCfg
 from jaxarrival.errors import InputError, require
-from jaxarrival.geo.scenario import scenario_end_points
+from jaxarrival.geo.scenario import check_end_in_box, scenario_end_points
 from jaxarrival.model.build import build_arrival_model
 from jaxarrival.registry import register_kind
 from jaxarrival.units import FT_TO_M
@@ -36,17 +36,14 @@ def check_arrival(op, cfg) -> None:
         require(ac.brings_approach_speed, "scenario.final.v_kt", None,
                 "must be set (only an ANP aircraft brings its own approach speed)")
     for end, pt in zip(("initial", "final"), ends[:2]):
-        named = pt.setting
+        if ends.frame is not None:
+            check_end_in_box(end, pt, box, ends.frame, getattr(sc, end))
+            continue
         for ax, val, key in (("x", pt.x_m, "x_m"), ("y", pt.y_m, "y_m"), ("h", pt.h_ft * FT_TO_M, "h_ft")):
             lo, hi = getattr(box, f"{ax}_min_m"), getattr(box, f"{ax}_max_m")
-            if ends.frame is None:
-                require(lo <= val <= hi, f"scenario.{end}.{key}", getattr(pt, key),
-                        (f"in metres ({val:.1f} m) " if ax == "h" else "")
-                        + f"must lie inside the search box [{lo}, {hi}] m")
-            else:
-                require(lo <= val <= hi, named[ax], getattr(getattr(sc, end), named[ax].rsplit(".", 1)[1]),
-                        f"puts the {end} point at {ax} = {val:.1f} m in the runway frame, outside the "
-                        f"search box [{lo}, {hi}] m (widen parameterization.box.{ax}_min_m / {ax}_max_m)")
+            require(lo <= val <= hi, f"scenario.{end}.{key}", getattr(pt, key),
+                    (f"in metres ({val:.1f} m) " if ax == "h" else "")
+                    + f"must lie inside the search box [{lo}, {hi}] m")
     if sc.final.v_kt is not None:
         require(sc.final.v_kt < sc.initial.v_kt, "scenario.final.v_kt", sc.final.v_kt,
                 f"must be below scenario.initial.v_kt = {sc.initial.v_kt} (an arrival decelerates)")

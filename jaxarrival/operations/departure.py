@@ -47,7 +47,7 @@ import numpy as np
 
 from jaxarrival.config.schemas import OperationBaseCfg
 from jaxarrival.errors import InputError, require
-from jaxarrival.geo.scenario import scenario_end_points
+from jaxarrival.geo.scenario import check_end_in_box, scenario_end_points
 from jaxarrival.model.aircraft import Aircraft, rating_corrected_lbf
 from jaxarrival.model.anp import ANP_SOURCE, LB_TO_KG, idle_thrust, npd_tables, openap_names, wing_area
 from jaxarrival.model.anp_departure import departure_profile, load_departure_type, stage_weight_lb
@@ -125,6 +125,9 @@ def check_departure(op, cfg) -> None:
     require(exit_.h_ft > 0, named["h"], getattr(sc.initial, named["h"].rsplit(".", 1)[1]),
             f"puts the exit {exit_.h_ft:.0f} ft above the runway: a departure's exit must be above it")
     box = cfg.parameterization.box
+    if ends.frame is not None:
+        check_end_in_box("initial", exit_, box, ends.frame, sc.initial, what="exit")
+        return
     for ax, val in (("x", exit_.x_m), ("y", exit_.y_m), ("h", exit_.h_ft * FT_TO_M)):
         lo, hi = getattr(box, f"{ax}_min_m"), getattr(box, f"{ax}_max_m")
         require(lo <= val <= hi, named[ax], getattr(sc.initial, named[ax].rsplit(".", 1)[1]),

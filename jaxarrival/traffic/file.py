@@ -23,7 +23,8 @@ CSV (one row per movement line; a route's rows repeat its operation and point)::
     east,arrival,-57869,12000,737800,9,23
 
 The point's keys are those of ``scenario.initial`` (x_m, y_m, h_ft, v_kt in the paper's frame;
-bearing_deg, distance_nm or latitude_deg, longitude_deg, altitude_ft, v_kt in a runway scenario).
+angle_off_centreline_deg or bearing_deg and distance_nm, or latitude_deg and longitude_deg; h_ft or
+altitude_ft; v_kt in a runway scenario).
 Every problem is one :class:`InputError` line naming the file, the route and the key.
 """
 
@@ -40,8 +41,8 @@ import yaml
 from jaxarrival.errors import InputError
 from jaxarrival.parsing import read_text
 
-POINT_KEYS = ("x_m", "y_m", "h_ft", "v_kt", "bearing_deg", "distance_nm", "latitude_deg",
-              "longitude_deg", "altitude_ft")
+POINT_KEYS = ("x_m", "y_m", "h_ft", "v_kt", "bearing_deg", "angle_off_centreline_deg", "distance_nm",
+              "latitude_deg", "longitude_deg", "altitude_ft")
 """The keys a route's point may give: those of ``scenario.initial`` (config.schemas.EndPointCfg)."""
 ROUTE_KEYS = ("name", "operation", "point", "procedure", "movements")
 MOVEMENT_KEYS = ("aircraft", "count", "hour")

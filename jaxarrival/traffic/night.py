@@ -130,14 +130,21 @@ def aircraft_overrides(aircraft: str) -> list[str]:
 
 
 def point_overrides(route: Route) -> list[str]:
-    """``scenario.initial.*`` overrides of a route's point (a fix clears a bearing, and back)."""
+    """``scenario.initial.*`` overrides of a route's point: the keys it gives, and null for the
+    scenario's alternatives to them (a fix clears a bearing or angle, and back; a height above
+    the threshold clears an altitude, and back)."""
     keys = dict(route.point)
     out = [f"scenario.initial.{k}={v!r}" for k, v in keys.items()]
-    if "latitude_deg" in keys:
-        out += ["scenario.initial.bearing_deg=null", "scenario.initial.distance_nm=null"]
+    clears = []
+    if "latitude_deg" in keys or "longitude_deg" in keys:
+        clears = ["bearing_deg", "angle_off_centreline_deg", "distance_nm"]
     elif "bearing_deg" in keys:
-        out += ["scenario.initial.latitude_deg=null", "scenario.initial.longitude_deg=null"]
-    return out
+        clears = ["angle_off_centreline_deg", "latitude_deg", "longitude_deg"]
+    elif "angle_off_centreline_deg" in keys:
+        clears = ["bearing_deg", "latitude_deg", "longitude_deg"]
+    if "h_ft" in keys or "altitude_ft" in keys:
+        clears.append("altitude_ft" if "h_ft" in keys else "h_ft")
+    return out + [f"scenario.initial.{k}=null" for k in clears if k not in keys]
 
 
 def check_base_overrides(overrides) -> list[str]:
@@ -236,7 +243,8 @@ def make_layout(flights: list[Flight], order: int, track: str = "shared") -> Lay
 def kernel_groups(flights: list[Flight]) -> list[list[int]]:
     """Flights whose models differ only in where the route starts (the same type, operation and
     point keys other than the position), in order: each group runs one kernel over its routes."""
-    position = {"x_m", "y_m", "bearing_deg", "distance_nm", "latitude_deg", "longitude_deg"}
+    position = {"x_m", "y_m", "bearing_deg", "angle_off_centreline_deg", "distance_nm", "latitude_deg",
+                "longitude_deg"}
     groups: dict[tuple, list[int]] = {}
     for i, f in enumerate(flights):
         rest = tuple((k, v) for k, v in f.route.point if k not in position)

@@ -1,8 +1,9 @@
 # An arrival to a runway end read from an OurAirports-format runways.csv (ourairports.com/data,
 # public domain: le_*/he_* ends with latitude, longitude, elevation, true heading, displaced
-# threshold). Everything else as scenario=runway; set the start point for your airport, e.g.
-#   scenario=ourairports scenario.runway.runways_csv=runways.csv scenario.runway.airport=EGLL
-#   scenario.runway.ident=27L scenario.initial.bearing_deg=101.7 scenario.initial.distance_nm=31.9
+# threshold). Everything else as scenario=runway: the start is placed relative to the runway read
+# (scenario.initial.angle_off_centreline_deg, distance_nm, h_ft above its threshold), e.g.
+#   scenario=ourairports scenario.runway.runways_csv=runways.csv scenario.runway.airport=EHAM
+#   scenario.runway.ident=18R scenario.initial.angle_off_centreline_deg=-20
 defaults:
   - runway
   - _self_

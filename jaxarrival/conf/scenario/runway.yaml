@@ -14,16 +14,21 @@ runway:
   airport: null
   ident: null
   name: EGLL 27L
-# Start: a true bearing and geodesic distance from the threshold (or latitude_deg and
-# longitude_deg of a fix instead), altitude above mean sea level, indicated airspeed.
-# 31.9 NM at 101.7 deg true (east-south-east of a runway landing west): 57.9 km before the
-# threshold and 12 km left of the extended centreline, the paper's start; 10 000 ft above the threshold.
+# Start: a distance from the threshold in a direction relative to the runway read, and a height
+# above its threshold, so that it suits any runway: angle_off_centreline_deg is measured at the
+# threshold, clockwise seen from above, from the extended centreline on the approach side (the
+# landing aircraft's left is positive). 31.9 NM at 11.7 deg: 57.9 km before the threshold and 12 km
+# left of the extended centreline, 10 000 ft above the threshold: the paper's start (for EGLL 27L
+# 101.7 deg true). Instead of the angle a true bearing_deg, or a fix (latitude_deg, longitude_deg,
+# then angle_off_centreline_deg and distance_nm null); instead of h_ft an altitude_ft above MSL.
 initial:
-  bearing_deg: 101.7
+  angle_off_centreline_deg: 11.7
+  bearing_deg: null
   distance_nm: 31.9
-  latitude_deg: null     # or a fix: latitude_deg and longitude_deg (then bearing_deg, distance_nm null)
+  latitude_deg: null
   longitude_deg: null
-  altitude_ft: 10077.0
+  h_ft: 10000.0
+  altitude_ft: null
   v_kt: 250.0
 # End: the glide-slope intercept on the extended centreline, where a glide path of glide_path_deg
 # through threshold_crossing_height_ft over the threshold (ICAO Annex 10: the ILS reference datum,
