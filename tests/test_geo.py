@@ -405,3 +405,32 @@ def test_points_and_crs_settings_errors(tmp_path):
 def test_geo_outputs_settings(override, part):
     with pytest.raises(InputError, match=part):
         load_config("config", ["scenario=runway", override])
+
+
+def test_the_runway_read_is_recorded(runways_csv):
+    from jaxarrival.geo.scenario import runway_report
+    from jaxarrival.io.rundir import file_sha256
+
+    typed, _ = load_config("evaluate", ["scenario=ourairports", f"scenario.runway.runways_csv={runways_csv}",
+                                        "scenario.runway.airport=kjfk", "scenario.runway.ident=13l"])
+    ends = scenario_end_points(typed.scenario)
+    pts = np.array([[ends.initial.x_m, ends.final.x_m], [ends.initial.y_m, ends.final.y_m],
+                    [ends.initial.h_ft * FT_TO_M, ends.final.h_ft * FT_TO_M]])
+    rec = runway_report(ends.frame, pts)
+    assert (rec["name"], rec["airport"], rec["ident"]) == ("KJFK 13L", "KJFK", "13L")
+    assert (rec["elevation_ft"], rec["course_true_deg"], rec["displaced_threshold_ft"]) == (13.0, 121.0, 905.0)
+    # the landing threshold: 905 ft beyond the runway's end along the course
+    lon, lat, _ = GEOD.fwd(-73.790199, 40.657799, 121.0, 905 * FT_TO_M)
+    assert (rec["longitude_deg"], rec["latitude_deg"]) == pytest.approx((lon, lat), abs=1e-12)
+    assert file_sha256(runways_csv, "x") in rec["source"] and str(runways_csv) in rec["source"]
+    ini = rec["points"]["initial"]
+    assert (ini["distance_nm"], ini["angle_off_centreline_deg"], ini["height_ft"]) == pytest.approx((31.9, 11.7, 10000.0))
+    assert ini["bearing_true_deg"] == pytest.approx((121.0 + 180.0 + 11.7) % 360.0)
+    assert ini["altitude_ft"] == pytest.approx(10013.0)
+    # the frame back from the record is the frame
+    back = RunwayFrame.from_record(rec)
+    assert back.from_lonlat(ini["longitude_deg"], ini["latitude_deg"]) == pytest.approx(
+        (ends.initial.x_m, ends.initial.y_m), abs=1e-6)
+    # a departure from that end: the end's course as read, the frame's x axis turned round
+    dep = scenario_end_points(typed.scenario, reverse_course=True).frame.record()
+    assert (dep["course_true_deg"], dep["frame_x_true_deg"]) == (121.0, 301.0)

@@ -41,6 +41,7 @@ from jaxarrival.cli.common import one_line_warnings, run_cli
 from jaxarrival.config import EvaluateConfig, check_model_config, compose_config, typed_config
 from jaxarrival.errors import InputError
 from jaxarrival.evaluate import as_observers, evaluate_trajectory, straight_line_control_points
+from jaxarrival.geo.scenario import runway_report
 from jaxarrival.io.atomic import atomic_write_json
 from jaxarrival.io.report import trajectory_columns
 from jaxarrival.io.rundir import input_digests
@@ -131,6 +132,7 @@ def report_dict(report, population, model, config: dict, inputs: dict | None = N
         "observers": np.stack([population.x_m, population.y_m, population.residents], 1).tolist(),
         "node_histories": histories,
         "inputs": inputs or {},
+        **({"runway": runway_report(model.frame, model.end_points_m)} if model.frame is not None else {}),
         "aircraft": dict(model.aircraft_info),
         **({"operation": dict(model.operation_info)} if model.operation_info else {}),
         "config": config,

@@ -107,7 +107,8 @@ def run_directory(typed, out_dir, config_dict, resume_dir, guard, saved) -> dict
     model, pop, inputs = read_inputs(typed)
     rundir.check_writable(out_dir)
     ckpt_path = out_dir / rundir.CHECKPOINT
-    cfg = rundir.run_config(config_dict, typed.population.path, inputs)
+    cfg = rundir.run_config(config_dict, typed.population.path, inputs,
+                            None if model.frame is None else model.frame.record())
     digest = rundir.config_sha256(cfg)
     plan = plan_search(typed, pop, model)
     name, state_type = plan.strategy.name, plan.strategy.state_type

@@ -45,6 +45,7 @@ def run_config(run_dir: Path, overrides: list[str]):
     from omegaconf.errors import OmegaConfBaseException
     saved = _read_json(run_dir / "config.json", "config.json and result.json")
     saved.pop("inputs", None)
+    saved.pop("runway", None)  # the threshold read (a record, not a setting)
     for o in overrides:
         key = o.split("=", 1)[0]
         if "=" not in o or not key.startswith("pbn."):

@@ -27,6 +27,7 @@ import numpy as np
 import pyproj
 
 from jaxarrival.errors import InputError
+from jaxarrival.units import FT_TO_M
 
 WGS84_GEOGRAPHIC = "EPSG:4326"  # latitude, longitude in degrees; always_xy: (lon, lat)
 
@@ -57,6 +58,12 @@ class RunwayFrame:
         elevation_m: the threshold's elevation above mean sea level, metres (h = 0 there).
         course_true_deg: the landing direction, degrees clockwise from true north, in [0, 360).
         name: for messages and map labels (e.g. 'EGLL 27L').
+        airport, ident: the OurAirports ``airport_ident`` and runway end it was read as, or None
+            (the threshold given in the settings).
+        displaced_threshold_ft: how far the landing threshold lies beyond the runway's end.
+        source: where the threshold came from (the file and its SHA-256, or the settings).
+        reversed: the frame turned round (x along the reverse of the runway end's course), as a
+            departure from that end takes it.
     """
 
     latitude_deg: float
@@ -64,6 +71,11 @@ class RunwayFrame:
     elevation_m: float
     course_true_deg: float
     name: str = "runway"
+    airport: str | None = None
+    ident: str | None = None
+    displaced_threshold_ft: float = 0.0
+    source: str = "scenario.runway settings"
+    reversed: bool = False
 
     def __post_init__(self):
         for key in ("latitude_deg", "longitude_deg", "elevation_m", "course_true_deg"):
@@ -75,6 +87,25 @@ class RunwayFrame:
         if not -180.0 <= self.longitude_deg <= 180.0:
             raise InputError(f"scenario.runway.longitude_deg: must be in [-180, 180], got {self.longitude_deg!r}")
         object.__setattr__(self, "course_true_deg", float(self.course_true_deg) % 360.0)
+
+    def record(self) -> dict:
+        """What was read, for result.json and config.json: the threshold (WGS 84 degrees,
+        elevation in ft and m), the runway end's true course (the direction of landing, or of
+        take-off for a departure from it), the frame's x axis, the end's name and the source."""
+        end_course = (self.course_true_deg - 180.0) % 360.0 if self.reversed else self.course_true_deg
+        return {"name": self.name, "airport": self.airport, "ident": self.ident,
+                "latitude_deg": self.latitude_deg, "longitude_deg": self.longitude_deg,
+                "elevation_ft": self.elevation_m / FT_TO_M, "elevation_m": self.elevation_m,
+                "course_true_deg": end_course, "frame_x_true_deg": self.course_true_deg,
+                "displaced_threshold_ft": self.displaced_threshold_ft, "source": self.source}
+
+    @classmethod
+    def from_record(cls, record: dict) -> "RunwayFrame":
+        """The frame of a :meth:`record` (result.json's ``runway``): x along ``frame_x_true_deg``."""
+        return cls(latitude_deg=float(record["latitude_deg"]), longitude_deg=float(record["longitude_deg"]),
+                   elevation_m=float(record["elevation_m"]),
+                   course_true_deg=float(record.get("frame_x_true_deg", record["course_true_deg"])),
+                   name=str(record.get("name") or "runway"))
 
     @property
     def proj(self) -> str:

@@ -8,6 +8,7 @@ the same for the ``he_`` end (WGS 84 degrees, feet, true degrees).
 from __future__ import annotations
 
 import csv
+import hashlib
 import math
 import os
 from typing import Any
@@ -32,6 +33,14 @@ def _float(text: str) -> float | None:
     except ValueError:
         return None
     return v if math.isfinite(v) else None
+
+
+def _sha256(path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
 
 
 def read_runway(path: str | os.PathLike, airport: str, ident: str) -> RunwayFrame:
@@ -93,9 +102,13 @@ def read_runway(path: str | os.PathLike, airport: str, ident: str) -> RunwayFram
             displaced_ft = _float(row[f"{end}_displaced_threshold_ft"]) or 0.0
             if displaced_ft > 0.0:
                 lon, lat, _ = geod.fwd(lon, lat, course, displaced_ft * FT_TO_M)
+            end_ident = row[f"{end}_ident"].strip()
             return RunwayFrame(latitude_deg=float(lat), longitude_deg=float(lon),
                                elevation_m=elevation_ft * FT_TO_M, course_true_deg=float(course),
-                               name=f"{airport.strip().upper()} {row[f'{end}_ident'].strip()}")
+                               name=f"{airport.strip().upper()} {end_ident}", airport=airport.strip().upper(),
+                               ident=end_ident, displaced_threshold_ft=float(displaced_ft),
+                               source=f"scenario.runway.runways_csv {os.path.abspath(shown)} (sha256 "
+                                      f"{_sha256(path)})")
     ends = sorted({(r.get(f"{e}_ident") or "").strip() for r in rows for e in ("le", "he")} - {""})
     raise InputError(f"scenario.runway.ident: airport {airport} has no runway end {ident!r} in {shown} "
                      f"(it has: {', '.join(ends)})")

@@ -94,7 +94,7 @@ def scenario_end_points(sc, *, reverse_course: bool = False) -> ScenarioEnds:
 
     frame = runway_frame_from_config(sc.runway)
     if reverse_course:
-        frame = dataclasses.replace(frame, course_true_deg=frame.course_true_deg + 180.0)
+        frame = dataclasses.replace(frame, course_true_deg=frame.course_true_deg + 180.0, reversed=True)
     elevation_ft = frame.elevation_m / FT_TO_M
     ini, fin = sc.initial, sc.final
     for end, pt, allowed in (("initial", ini, _RUNWAY_INITIAL_KEYS), ("final", fin, _RUNWAY_FINAL_KEYS)):
@@ -205,3 +205,32 @@ def check_end_in_box(end: str, pt: EndPoint, box, frame, sc_end, what: str = "po
             f"{key}: puts the {end} {what} {where}, outside the search box ({reach}: "
             f"parameterization.box.{bound} = {limit}){hint}, "
             f"got {getattr(sc_end, key.rsplit('.', 1)[1])!r}")
+
+
+def runway_report(frame, end_points_m) -> dict:
+    """The runway a run used and where its end points lie on the Earth (result.json ``runway``).
+
+    Args:
+        frame: the model's :class:`jaxarrival.geo.RunwayFrame` (a departure's is reversed).
+        end_points_m: (3, 2) x, y, h of the initial and final point, runway frame, metres.
+
+    Returns:
+        :meth:`RunwayFrame.record` with ``points``: for ``initial`` and ``final`` the latitude,
+        longitude, height above the threshold and altitude above MSL (ft), the geodesic distance
+        (NM) and true bearing from the threshold and the angle off the extended centreline.
+    """
+    import pyproj
+
+    rec = frame.record()
+    geod = pyproj.Geod(ellps="WGS84")
+    points = {}
+    for name, col in (("initial", 0), ("final", 1)):
+        x, y, h = (float(v) for v in end_points_m[:, col])
+        lon, lat = (float(v) for v in frame.to_lonlat(x, y))
+        az, _, d = geod.inv(frame.longitude_deg, frame.latitude_deg, lon, lat)
+        off = (az - (frame.course_true_deg + 180.0) + 180.0) % 360.0 - 180.0
+        points[name] = {"latitude_deg": lat, "longitude_deg": lon, "height_ft": h / FT_TO_M,
+                        "altitude_ft": (h + frame.elevation_m) / FT_TO_M, "distance_nm": d / NM_TO_M,
+                        "bearing_true_deg": az % 360.0, "angle_off_centreline_deg": off}
+    rec["points"] = points
+    return rec

@@ -52,6 +52,7 @@ import numpy as np
 
 import jaxarrival
 from jaxarrival.errors import InputError
+from jaxarrival.geo.scenario import runway_report
 from jaxarrival.geo.export import contours_geojson, route_kml, trajectory_geojson
 from jaxarrival.geo.webmap import make_map
 from jaxarrival.io.atomic import (
@@ -200,18 +201,21 @@ def input_digests(typed) -> dict[str, dict[str, str]]:
 
 
 def run_config(config_dict: dict, population_path: str | None,
-               inputs: dict[str, dict[str, str]] | None = None) -> dict:
+               inputs: dict[str, dict[str, str]] | None = None, runway: dict | None = None) -> dict:
     """What ``config.json`` records and ``resume`` compares: the config less hydra and resume.
 
     The population file is recorded by its absolute path, not the path as given: a resume from
     another working directory with the same relative path must not read another file unnoticed.
-    ``inputs`` (:func:`input_digests`) pins every input file by its content.
+    ``inputs`` (:func:`input_digests`) pins every input file by its content; ``runway``
+    (:meth:`jaxarrival.geo.RunwayFrame.record`) records the threshold that was read.
     """
     cfg = config_for_compare(config_dict)
     if population_path is not None and isinstance(cfg.get("population"), dict):
         cfg["population"]["path"] = str(population_path)
     if inputs is not None:
         cfg["inputs"] = inputs
+    if runway is not None:
+        cfg["runway"] = runway
     return cfg
 
 
@@ -479,6 +483,7 @@ def result_dict(record: RunRecord) -> dict:
             "initial": dict(zip(("x_m", "y_m", "h_m"), model.end_points_m[:, 0].tolist())),
             "final": dict(zip(("x_m", "y_m", "h_m"), model.end_points_m[:, 1].tolist())),
         },
+        **({"runway": runway_report(model.frame, model.end_points_m)} if model.frame is not None else {}),
         "configuration_names": list(model.configuration_names),
         "aircraft": dict(model.aircraft_info),
         **({"operation": dict(model.operation_info)} if model.operation_info else {}),

@@ -43,6 +43,7 @@ from jaxarrival.traffic.night import (
     evaluate_flights,
     make_layout,
     make_night_evaluator,
+    night_frame,
     night_hours,
     night_params,
     night_report,
@@ -181,7 +182,8 @@ def optimize_night(typed, out_dir: Path, config_dict: dict, base_overrides, *, r
     seeds = straight_night(flights, layout)[None] if opt.seed_straight_line else None
     inputs = rundir.input_digests(typed)
     rundir.check_writable(out_dir)
-    cfg = rundir.run_config(config_dict, typed.population.path, inputs)
+    frame = night_frame(flights)
+    cfg = rundir.run_config(config_dict, typed.population.path, inputs, None if frame is None else frame.record())
     digest = rundir.config_sha256(cfg)
     ckpt = out_dir / rundir.CHECKPOINT
     log.info("night: %d routes, %d flights (route x type), %d movements, %d free parameters, "
@@ -512,6 +514,7 @@ def night_result(rep: NightReport, traffic, flights, typed, pop, params, config_
         },
         "population": {"name": pop.name, "path": typed.population.path,
                        "observers": int(len(pop.x_m)), "residents": float(np.sum(pop.residents))},
+        **({"runway": night_frame(flights).record()} if night_frame(flights) is not None else {}),
         "order": int(typed.parameterization.order), "nodes": int(typed.parameterization.nodes),
         "versions": {"jaxarrival": jaxarrival.__version__, "jax": jax.__version__,
                      "backend": jax.default_backend(), "devices": len(jax.devices())},
