@@ -258,3 +258,40 @@ def test_runway_run_writes_geographic_files(tmp_path):
     names = res["configuration_names"]
     dom = rendered_dom(run / "map.html", tmp_path)
     check_map_dom(dom, int(np.count_nonzero(values)), configurations=[names.index(n) for n in idx])
+
+
+# --------------------------------------------------------------------------------------------
+# The contour grid at the report's precision; warnings once
+
+
+def test_contour_grid_is_float64_without_warnings(model_for):
+    import warnings
+
+    import jax
+
+    from jaxarrival.cli.optimize import contour_levels
+    from jaxarrival.evaluate import evaluate_trajectory, straight_line_control_points
+
+    typed, model = model_for("scenario=runway", "parameterization.nodes=21")
+    cp = straight_line_control_points(model, 6)
+    with jax.enable_x64(False), warnings.catch_warnings(record=True) as caught:  # as a command runs
+        warnings.simplefilter("always")
+        gx, gy, sel, lamax = contour_levels(typed.parameterization.box, 20000.0, cp, model, 21)
+    assert not caught, [str(w.message) for w in caught]
+    assert sel.dtype == np.float64 and lamax.dtype == np.float64 and sel.shape == (gy.size, gx.size)
+    xx, yy = np.meshgrid(gx, gy)
+    ref = evaluate_trajectory(cp, np.column_stack([xx.ravel(), yy.ravel(), np.ones(xx.size)]), model,
+                              nodes=21, dtype=np.float64)
+    assert np.array_equal(sel.ravel(), ref.sel_db) and np.array_equal(lamax.ravel(), ref.lamax_db)
+
+
+def test_a_warning_prints_once():
+    code = ("import warnings\n"
+            "from jaxarrival.cli.common import one_line_warnings\n"
+            "with one_line_warnings():\n"
+            "    warnings.simplefilter('always')\n"
+            "    for i in range(8):\n"
+            "        warnings.warn('float64 requested, float32 given', UserWarning)\n"
+            "    warnings.warn('another', UserWarning)\n")
+    err = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120).stderr
+    assert err.count("warning: float64 requested, float32 given") == 1 and err.count("warning: another") == 1, err

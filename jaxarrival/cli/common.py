@@ -14,19 +14,30 @@ from jaxarrival.errors import InputError
 
 @contextlib.contextmanager
 def one_line_warnings() -> Iterator[None]:
-    """While a command runs: warnings print as ``warning: <message>`` and JAX logs only warnings.
+    """While a command runs: warnings print as ``warning: <message>``, each message once (a
+    warning raised from several places, or in a loop, does not repeat), and JAX logs only
+    warnings.
 
     Both are put back as they were when the command returns (in-process callers, tests and
     notebooks keep their own settings).
     """
     jax_log = logging.getLogger("jax")
-    level, fmt = jax_log.level, warnings.formatwarning
+    level, fmt, show = jax_log.level, warnings.formatwarning, warnings.showwarning
+    seen: set[str] = set()
+
+    def show_once(message, category, filename, lineno, file=None, line=None):
+        text = f"{category.__name__}: {message}"
+        if text not in seen:
+            seen.add(text)
+            show(message, category, filename, lineno, file, line)
+
     jax_log.setLevel(logging.WARNING)
     warnings.formatwarning = lambda message, category, *args, **kwargs: f"warning: {message}\n"
+    warnings.showwarning = show_once
     try:
         yield
     finally:
-        warnings.formatwarning = fmt
+        warnings.formatwarning, warnings.showwarning = fmt, show
         jax_log.setLevel(level)
 
 

@@ -26,6 +26,8 @@ import time
 from pathlib import Path
 
 import hydra
+import jax
+import jax.numpy as jnp
 import numpy as np
 from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
@@ -37,7 +39,7 @@ from jaxarrival.cli.interrupt import InterruptGuard, Interrupted
 from jaxarrival.cli.precheck import precheck
 from jaxarrival.config import CONF_PATH, OptimizeConfig, check_config, typed_config
 from jaxarrival.errors import InputError
-from jaxarrival.evaluate import evaluate_trajectory
+from jaxarrival.evaluate import as_observers, evaluate_trajectory
 from jaxarrival.geo.export import contour_grid
 from jaxarrival.io import rundir
 from jaxarrival.io.atomic import atomic_write_text
@@ -192,22 +194,38 @@ def interrupted_line(err: Interrupted, command: str | None) -> str:
             f"{err.generation}; resume with: {command}")
 
 
+def contour_levels(box, step_m: float, control_points_m, model, nodes: int):
+    """The route's outdoor SEL and LAmax on the contour grid, in float64 (the report's precision).
+
+    Args:
+        box: ``parameterization.box`` (the grid covers it plus 5 km, :func:`contour_grid`).
+        step_m: grid spacing, metres. control_points_m: (3, n+1) the route, metres.
+        model: the model. nodes: K.
+
+    Returns:
+        (gx (nx,), gy (ny,), sel_db (ny, nx), lamax_db (ny, nx)), float64, dB(A).
+    """
+    gx, gy = contour_grid(box, float(step_m))
+    grid_x, grid_y = np.meshgrid(gx, gy)
+    with jax.enable_x64(True):  # thread-local: the search's float32 elsewhere is untouched
+        observers = as_observers(np.column_stack([grid_x.ravel(), grid_y.ravel(), np.ones(grid_x.size)]),
+                                 jnp.float64)
+        grid = evaluate_trajectory(control_points_m, observers, model, nodes=nodes, dtype=jnp.float64)
+    return gx, gy, grid.sel_db.reshape(grid_x.shape), grid.lamax_db.reshape(grid_x.shape)
+
+
 def write_geographic_outputs(out_dir: Path, cfg, model, pop, rep) -> list[str]:
     """A runway scenario's geographic files (:func:`jaxarrival.io.rundir.write_geographic`).
 
-    The contours come from the best trajectory re-evaluated, in the report's precision, on a
-    grid of observers (``geo_outputs.contour_step_m``) over the search box plus 5 km.
+    The contours come from the best trajectory re-evaluated in float64 (:func:`contour_levels`)
+    on a grid of observers (``geo_outputs.contour_step_m``) over the search box plus 5 km.
     """
-    gx, gy = contour_grid(cfg.parameterization.box, float(cfg.geo_outputs.contour_step_m))
-    grid_x, grid_y = np.meshgrid(gx, gy)
-    observers = np.column_stack([grid_x.ravel(), grid_y.ravel(), np.ones(grid_x.size)])
-    grid = evaluate_trajectory(rep.control_points_m, observers, model, nodes=cfg.parameterization.nodes,
-                               dtype=rep.sel_db.dtype.type)
+    gx, gy, sel, lamax = contour_levels(cfg.parameterization.box, cfg.geo_outputs.contour_step_m,
+                                        rep.control_points_m, model, cfg.parameterization.nodes)
     props = {"awakenings": rep.awakenings, "flight_time_s": rep.flight_time_s, "feasible": rep.feasible,
              "max_violation": rep.max_violation}
     written = rundir.write_geographic(out_dir, model.frame, trajectory_columns(rep, model), pop, gx, gy,
-                                      grid.sel_db.reshape(grid_x.shape), grid.lamax_db.reshape(grid_x.shape),
-                                      cfg.geo_outputs, props)
+                                      sel, lamax, cfg.geo_outputs, props)
     log.info("wrote %s", ", ".join(written))
     return written
 
