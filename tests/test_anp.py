@@ -345,13 +345,14 @@ def test_paper_aircraft_fuel_uses_openap_b744(model_for):
 
 def test_evaluate_json_report_has_fuel_and_null_alpha(report_737800, few_observers):
     import json
-    from types import SimpleNamespace
 
     from jaxarrival.cli.evaluate import report_dict, summary_lines
+    from jaxarrival.populations import Population
 
     m, rep = report_737800
     obs = few_observers[::8]
-    pop = SimpleNamespace(x_m=obs[:, 0], y_m=obs[:, 1], residents=obs[:, 2])
+    pop = Population(obs[:, 0], obs[:, 1], obs[:, 2], (obs[:, 0].min(), obs[:, 0].max(), obs[:, 1].min(),
+                                                       obs[:, 1].max()), "few observers", None)
     out = json.loads(json.dumps(report_dict(rep, pop, m, {})))  # plain JSON, no NaN
     assert out["fuel_kg"] == rep.fuel_kg and out["fuel_note"] is None
     assert out["node_histories"]["alpha_deg"] == [None] * 21

@@ -42,6 +42,8 @@ from jaxarrival.config import EvaluateConfig, check_model_config, compose_config
 from jaxarrival.errors import InputError
 from jaxarrival.evaluate import as_observers, evaluate_trajectory, straight_line_control_points
 from jaxarrival.geo.scenario import runway_report
+from jaxarrival.populations.base import population_label
+from jaxarrival.populations.extent import footprint, outside_data, warn_if_outside
 from jaxarrival.io.atomic import atomic_write_json
 from jaxarrival.io.report import trajectory_columns
 from jaxarrival.io.rundir import input_digests
@@ -127,6 +129,8 @@ def report_dict(report, population, model, config: dict, inputs: dict | None = N
         "control_points_m": {k: report.control_points_m[i].tolist()
                              for i, k in enumerate(("x_m", "y_m", "h_m"))},
         "residents": float(np.sum(population.residents)),
+        "population_footprint_m": footprint(population).tolist(),
+        "outside_population_data": outside_data(population, st.t_s, st.x_m, st.y_m),
         "sel_db": report.sel_db.tolist(),
         "lamax_db": report.lamax_db.tolist(),
         "observers": np.stack([population.x_m, population.y_m, population.residents], 1).tolist(),
@@ -201,8 +205,9 @@ def main(argv: list[str]) -> int:
     dtype = jnp.float64 if typed.precision == "float64" else jnp.float32
     rep = evaluate_trajectory(cp, as_observers(pop, dtype), model,
                               nodes=typed.parameterization.nodes, dtype=dtype)
+    warn_if_outside(pop, outside_data(pop, rep.states.t_s, rep.states.x_m, rep.states.y_m))
     print(SUMMARY_HEADER)
-    print(summary_lines(pop.name, rep))
+    print(summary_lines(population_label(pop.name), rep))
     if typed.output:
         atomic_write_json(typed.output, report_dict(rep, pop, model, resolved, input_digests(typed)))
         print(f"wrote {typed.output}")
@@ -219,8 +224,9 @@ def evaluate_procedure_cli(typed, model, pop, resolved: dict) -> int:
     from jaxarrival.operations.profile import evaluate_procedure, profile_table
 
     rep, segs = evaluate_procedure(typed, model, typed.procedure, as_observers(pop, jnp.float64))
+    warn_if_outside(pop, outside_data(pop, rep.states.t_s, rep.states.x_m, rep.states.y_m))
     print(SUMMARY_HEADER)
-    print(summary_lines(pop.name, rep))
+    print(summary_lines(population_label(pop.name), rep))
     if typed.output:
         out = report_dict(rep, pop, model, resolved, input_digests(typed))
         for key in ("order", "control_points_m"):

@@ -46,6 +46,7 @@ from jaxarrival.io.atomic import atomic_write_text
 from jaxarrival.io.report import trajectory_columns
 from jaxarrival.model import build_model
 from jaxarrival.populations import load_population, warn_if_box_uncovered
+from jaxarrival.populations.extent import clip_box, warn_if_outside
 from jaxarrival.search.assemble import plan_search, run_plan
 from jaxarrival.search.driver import Carry, generations_done
 from jaxarrival.viz import save_front_figures, save_run_figures
@@ -84,7 +85,9 @@ def optimize(typed, out_dir: Path, config_dict: dict, resume_dir: Path | None = 
 
 
 def read_inputs(typed):
-    """(model, population, input digests): the inputs read once, their digests of what was read.
+    """(typed, model, population, input digests): the inputs read once, their digests of what
+    was read; with ``population.clip_box`` the config and model of the search box clipped to
+    the population data (:func:`jaxarrival.populations.extent.clip_box`).
 
     Raises:
         InputError: bad input, or a population file that changed while it was being read.
@@ -98,15 +101,32 @@ def read_inputs(typed):
     inputs = rundir.input_digests(typed)
     if before is not None and before != inputs:  # the digests must be of the content read
         raise InputError(f"population.path: {typed.population.path} changed while it was being read")
+    if typed.population.clip_box:
+        typed, model = clipped_to_data(typed, model, pop)
     box = {k: getattr(typed.parameterization.box, k) for k in ("x_min_m", "x_max_m", "y_min_m", "y_max_m")}
     warn_if_box_uncovered(pop, box, typed.population.margin_m, model.frame)
-    return model, pop, inputs
+    return typed, model, pop, inputs
+
+
+def clipped_to_data(typed, model, pop):
+    """(typed, model) with the search box shrunk to lie inside the population data with
+    ``population.margin_m`` to spare (``population.clip_box``), checked and rebuilt."""
+    par = typed.parameterization
+    box = dataclasses.asdict(par.box)
+    clipped = clip_box(pop, box, float(typed.population.margin_m), model.end_points_m[:2])
+    typed = dataclasses.replace(typed, parameterization=dataclasses.replace(
+        par, box=dataclasses.replace(par.box, **{k: clipped[k] for k in ("x_min_m", "x_max_m", "y_min_m", "y_max_m")})))
+    check_config(typed)
+    log.info("population.clip_box: search box x [%.1f, %.1f] km, y [%.1f, %.1f] km (inside the data, "
+             "%.1f km margin)", *(clipped[k] / 1000 for k in ("x_min_m", "x_max_m", "y_min_m", "y_max_m")),
+             typed.population.margin_m / 1000)
+    return typed, build_model(typed)
 
 
 def run_directory(typed, out_dir, config_dict, resume_dir, guard, saved) -> dict:
     """:func:`optimize`'s work: inputs, lock, checkpoints, search, finalisation, output files."""
     t_start = time.perf_counter()
-    model, pop, inputs = read_inputs(typed)
+    typed, model, pop, inputs = read_inputs(typed)
     rundir.check_writable(out_dir)
     ckpt_path = out_dir / rundir.CHECKPOINT
     cfg = rundir.run_config(config_dict, typed.population.path, inputs,
@@ -155,6 +175,7 @@ def run_directory(typed, out_dir, config_dict, resume_dir, guard, saved) -> dict
                                   inputs=inputs, config=config_dict, wall_time_s=wall)
         result = rundir.result_dict(record)
         rep = search.finalists[search.best_restart]["report"]
+        warn_if_outside(pop, result["outside_population_data"])
         rundir.write_trajectory_csv(out_dir / rundir.TRAJECTORY_CSV, rep, model)
         rundir.write_observers_csv(out_dir / rundir.OBSERVERS_CSV, rep, pop, model)
         if search.front is not None:

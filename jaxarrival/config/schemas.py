@@ -271,6 +271,7 @@ class PopulationCfg:
     runway_heading_deg: Optional[float] = None  # raster only: landing direction from grid north
     crs: Optional[str] = None  # raster in a runway scenario: its coordinate system if the file lacks one
     margin_m: float = 5000.0
+    clip_box: bool = False     # shrink the search box to lie inside the data, margin_m to spare
 
 
 @dataclass

@@ -49,6 +49,15 @@ def crs_string(crs: Any, setting: str) -> str:
         raise InputError(f"{setting}: not a coordinate system PROJ knows ({crs!r}: {str(err).splitlines()[0]})") from None
 
 
+_COMPASS: tuple[str, ...] = ("north", "north-east", "east", "south-east", "south", "south-west", "west",
+                             "north-west")
+
+
+def compass_word(bearing_true_deg: float) -> str:
+    """The nearest of the eight compass points of a true bearing: 'north', 'north-east', ..."""
+    return _COMPASS[int(((float(bearing_true_deg) % 360.0) + 22.5) // 45.0) % 8]
+
+
 @dataclass(frozen=True)
 class RunwayFrame:
     """A runway threshold and its true course: the runway frame on the Earth.

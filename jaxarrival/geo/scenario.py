@@ -13,6 +13,7 @@ from typing import Any, NamedTuple, Optional
 
 from jaxarrival.errors import InputError, require
 from jaxarrival.geo.approach import glide_slope_intercept_x_m
+from jaxarrival.geo.frame import compass_word
 from jaxarrival.geo.runway import runway_frame_from_config
 from jaxarrival.parsing import is_finite_number
 from jaxarrival.units import FT_TO_M, NM_TO_M
@@ -174,8 +175,6 @@ def check_end_in_box(end: str, pt: EndPoint, box, frame, sc_end, what: str = "po
             threshold, left or right of the extended centreline), the box's bound it crosses, and
             the direction the route's side of the runway faces.
     """
-    from jaxarrival.populations.coverage import compass_word  # (geometry words; no cycle at import)
-
     words = {"x_min_m": "before the threshold", "x_max_m": "beyond the threshold",
              "y_min_m": "right of the extended centreline", "y_max_m": "left of the extended centreline"}
     for ax, val in (("x", pt.x_m), ("y", pt.y_m), ("h", pt.h_ft * FT_TO_M)):

@@ -53,6 +53,7 @@ import numpy as np
 import jaxarrival
 from jaxarrival.errors import InputError
 from jaxarrival.geo.scenario import runway_report
+from jaxarrival.populations.extent import footprint, outside_data
 from jaxarrival.geo.export import contours_geojson, route_kml, trajectory_geojson
 from jaxarrival.geo.webmap import make_map
 from jaxarrival.io.atomic import (
@@ -478,7 +479,10 @@ def result_dict(record: RunRecord) -> dict:
             "cell_dx_m": getattr(record.population_settings, "cell_dx_m", None),
             "cell_dy_m": getattr(record.population_settings, "cell_dy_m", None),
             "extent_m": list(pop.extent_m),
+            "footprint_m": footprint(pop).tolist(),
         },
+        "search_box_m": search_box_dict(model),
+        "outside_population_data": outside_data(pop, rep.states.t_s, rep.states.x_m, rep.states.y_m),
         "scenario": {
             "initial": dict(zip(("x_m", "y_m", "h_m"), model.end_points_m[:, 0].tolist())),
             "final": dict(zip(("x_m", "y_m", "h_m"), model.end_points_m[:, 1].tolist())),
@@ -501,6 +505,12 @@ def result_dict(record: RunRecord) -> dict:
         out["point"] = "knee of the front" if search.finalists and search.front["values"].size else None
         out["pareto"] = front_dict(search, model)
     return out
+
+
+def search_box_dict(model) -> dict:
+    """The search box the model searched in (after ``population.clip_box``), metres."""
+    lo, hi = np.asarray(model.box.lo, float), np.asarray(model.box.hi, float)
+    return {f"{a}_{end}_m": float(v[i]) for i, a in enumerate("xyh") for end, v in (("min", lo), ("max", hi))}
 
 
 def write_result(out_dir: Path, result: dict) -> None:

@@ -26,6 +26,9 @@ class Population(NamedTuple):
         name: where it came from: the built-in map's name or the file path.
         grid_shape: (rows, cols) for a map, with the observers in row-major order, first row
             northernmost; None for a CSV and for a raster.
+        footprint_m: (M, 2) closed ring (first point repeated last) of x, y in the runway frame,
+            metres: where the data ends (a raster's outline, densified where it was reprojected;
+            a latitude/longitude CSV's bounding box in degrees); None: the ``extent_m`` rectangle.
     """
 
     x_m: np.ndarray  # (N,) metres, float64
@@ -34,6 +37,7 @@ class Population(NamedTuple):
     extent_m: tuple[float, float, float, float]  # (x_min, x_max, y_min, y_max), metres
     name: str
     grid_shape: tuple[int, int] | None  # (rows, cols) for maps, None for CSV and rasters
+    footprint_m: np.ndarray | None = None  # (M, 2) closed ring, metres; None: extent_m
 
 
 # --------------------------------------------------------------------------------------------
@@ -82,6 +86,12 @@ def finite_fields(fields: list[str], index: dict[str, int], names, where: str, l
             raise InputError(f"{where} line {line}, column {name}: {field!r} is not finite")
         values.append(value)
     return values
+
+
+def population_label(name: str) -> str:
+    """A short label of a population for titles and tables: a file's base name
+    ('worldpop_ams_1km.tif'), a built-in map's name as it is ('case1')."""
+    return os.path.basename(str(name).rstrip("/\\")) or str(name)
 
 
 def km(distance_m: float) -> str:

@@ -7,6 +7,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from jaxarrival.errors import InputError
+from jaxarrival.geo.frame import compass_word
 from jaxarrival.populations.base import Population, km, finite_number
 
 _BOX_KEYS: tuple[str, ...] = ("x_min_m", "x_max_m", "y_min_m", "y_max_m")
@@ -19,8 +20,7 @@ _SIDE_WORDS: dict[str, str] = {
 }
 # the side's outward direction in the runway frame, degrees clockwise from the landing course
 _SIDE_TURN_DEG: dict[str, float] = {"x_min_m": 180.0, "x_max_m": 0.0, "y_min_m": 90.0, "y_max_m": -90.0}
-_COMPASS: tuple[str, ...] = ("north", "north-east", "east", "south-east", "south", "south-west", "west",
-                             "north-west")
+
 _SHORTFALL_TOL_M = 1e-6  # below this a shortfall is round-off, not a gap in the map
 
 
@@ -78,11 +78,6 @@ def coverage_shortfall(pop: Population, box: Mapping[str, float], margin_m: floa
         "y_max_m": bounds["y_max_m"] - (y_max - margin),
     }
     return {side: float(reach[side]) for side in _SIDES if reach[side] > _SHORTFALL_TOL_M}
-
-
-def compass_word(bearing_true_deg: float) -> str:
-    """The nearest of the eight compass points of a true bearing: 'north', 'north-east', ..."""
-    return _COMPASS[int(((float(bearing_true_deg) % 360.0) + 22.5) // 45.0) % 8]
 
 
 def side_words(side: str, frame: Any = None) -> str:

@@ -88,9 +88,18 @@ def read_lonlat_csv(path: str | os.PathLike, frame, *, name: str | None = None) 
     x_m, y_m = np.asarray(x_m, np.float64), np.asarray(y_m, np.float64)
     if not (np.all(np.isfinite(x_m)) and np.all(np.isfinite(y_m))):
         raise InputError(f"{shown}: a point cannot be placed in the runway frame")
+    # where the data ends: the points' longitude/latitude bounding box, its edges densified
+    lo, hi = data[:, :2].min(axis=0), data[:, :2].max(axis=0)
+    t = np.linspace(0.0, 1.0, 33)
+    lon_ring = np.concatenate([lo[0] + (hi[0] - lo[0]) * t, np.full(32, hi[0]), hi[0] - (hi[0] - lo[0]) * t[1:],
+                               np.full(32, lo[0])])
+    lat_ring = np.concatenate([np.full(33, hi[1]), hi[1] - (hi[1] - lo[1]) * t[1:], np.full(32, lo[1]),
+                               lo[1] + (hi[1] - lo[1]) * t[1:]])
+    ring = np.column_stack(frame.from_lonlat(lon_ring, lat_ring))
     return Population(x_m=x_m, y_m=y_m, residents=residents,
                       extent_m=(float(x_m.min()), float(x_m.max()), float(y_m.min()), float(y_m.max())),
-                      name=shown, grid_shape=None)
+                      name=shown, grid_shape=None,
+                      footprint_m=ring if np.all(np.isfinite(ring)) else None)
 
 
 def _read_config(req: PopulationRequest) -> Population:

@@ -111,13 +111,15 @@ def raster_population(
         def to_frame(east, north):
             return runway_frame(east, north, **frame)
 
-        corner_col = np.array([0.0, cols, 0.0, cols])
-        corner_row = np.array([0.0, 0.0, rows, rows])
+        along_c, along_r = np.array([0.0, cols]), np.array([0.0, rows])
     else:  # the outline, 4 samples a cell along each edge
         along_c = np.linspace(0.0, cols, 4 * cols + 1)
         along_r = np.linspace(0.0, rows, 4 * rows + 1)
-        corner_col = np.concatenate([along_c, along_c, np.zeros_like(along_r), np.full_like(along_r, cols)])
-        corner_row = np.concatenate([np.zeros_like(along_c), np.full_like(along_c, rows), along_r, along_r])
+    # the outline as one ring: top edge, right edge, bottom edge back, left edge back (closed)
+    corner_col = np.concatenate([along_c, np.full_like(along_r[1:], cols), along_c[::-1][1:],
+                                 np.zeros_like(along_r[1:])])
+    corner_row = np.concatenate([np.zeros_like(along_c), along_r[1:], np.full_like(along_c[1:], rows),
+                                 along_r[::-1][1:]])
     x_m, y_m = to_frame(c + a * centre_col + b * centre_row, f + d * centre_col + e * centre_row)
     corner_x, corner_y = to_frame(c + a * corner_col + b * corner_row, f + d * corner_col + e * corner_row)
     bad = ~(np.isfinite(x_m) & np.isfinite(y_m))
@@ -137,6 +139,7 @@ def raster_population(
         ),
         name=name,
         grid_shape=None,
+        footprint_m=np.column_stack([corner_x, corner_y]) if ok.all() else None,
     )
 
 

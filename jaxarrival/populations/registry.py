@@ -26,7 +26,7 @@ GEOMETRY_KEYS: tuple[str, ...] = ("x_min_m", "y_max_m", "cell_dx_m", "cell_dy_m"
 RUNWAY_KEYS: tuple[str, ...] = ("threshold_x_m", "threshold_y_m", "runway_heading_deg")
 """The settings that place a raster in map coordinates (:func:`jaxarrival.populations.read_raster`)."""
 
-COMMON_KEYS: tuple[str, ...] = ("kind", "margin_m")
+COMMON_KEYS: tuple[str, ...] = ("kind", "margin_m", "clip_box")
 """Settings of every kind (``margin_m``: the coverage check's, not a reader's)."""
 
 

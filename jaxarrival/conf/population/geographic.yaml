@@ -10,3 +10,4 @@ kind: raster
 path: ???
 crs: null         # e.g. EPSG:4326 or EPSG:32630; null: the file's own (GeoTIFF CRS or .prj)
 margin_m: 5000.0  # warn when the search box comes closer than this to the raster's edge
+clip_box: false    # true: shrink the search box to lie inside the data, margin_m to spare

@@ -8,3 +8,4 @@ cell_dx_m: 2500.0
 cell_dy_m: 1250.0
 symbols: {".": 3000.0, "#": 6000.0, "o": 0.0}
 margin_m: 5000.0
+clip_box: false    # true: shrink the search box to lie inside the data, margin_m to spare

@@ -5,3 +5,4 @@
 kind: points
 path: ???
 margin_m: 5000.0
+clip_box: false    # true: shrink the search box to lie inside the data, margin_m to spare

@@ -13,3 +13,4 @@ threshold_x_m: ???        # the runway threshold's easting in the raster's coord
 threshold_y_m: ???        # the runway threshold's northing in the raster's coordinates, metres
 runway_heading_deg: ???   # landing direction, degrees clockwise from grid north (not magnetic)
 margin_m: 5000.0          # warn when the search box comes closer than this to the raster's edge
+clip_box: false    # true: shrink the search box to lie inside the data, margin_m to spare
