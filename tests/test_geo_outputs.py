@@ -210,6 +210,11 @@ def test_map_html_needs_no_network_for_its_layers(map_page):
     text = map_page[0].read_text()
     assert not re.findall(r"<script[^>]+src=|<link[^>]+href=", text)  # nothing fetched but tiles
     assert "tile.openstreetmap.org" in text
+    # nor by a stylesheet (a font, an import) or a tile layer
+    fetched = re.findall(r"""url\(\s*['"]?(https?://[^'")\s]+)|@import\s+['"]?(https?://[^'";\s]+)""", text)
+    assert not fetched, fetched[:3]
+    tiles = re.findall(r"L\.tileLayer\(\s*\"([^\"]+)\"", text)
+    assert tiles == ["https://tile.openstreetmap.org/{z}/{x}/{y}.png"]
 
 
 def test_map_html_in_headless_chromium(map_page, tmp_path):

@@ -65,6 +65,7 @@ def make_map(frame: RunwayFrame, route, observers: Mapping[str, np.ndarray],
     m = folium.Map(location=[frame.latitude_deg, frame.longitude_deg], zoom_start=10, tiles=None,
                    control_scale=True)
     m.default_js, m.default_css = [], []  # Leaflet is inlined below, nothing else is needed
+    m.glyphicons_css = ""  # folium >= 1.0 inlines a marker font sheet that fetches from a CDN: no markers here
     folium.TileLayer("OpenStreetMap", name="OpenStreetMap (needs a network)").add_to(m)
 
     pop = folium.FeatureGroup(name=LAYER_NAMES["population"], show=True)
