@@ -178,30 +178,48 @@ def rendered_dom(html_path, tmp_path):
     return out.stdout
 
 
-def check_map_dom(dom, n_observers, configurations):
-    from jaxarrival.geo.webmap import CONFIGURATION_COLOURS, LAYER_NAMES
+def check_map_dom(dom, n_observers, configurations, extent=False):
+    from jaxarrival.geo.webmap import CONFIGURATION_COLOURS, EXTENT_DASH, KEY_ID, LAYER_NAMES
 
     assert "leaflet-container" in dom  # Leaflet ran
-    for name in ("population", "route", "sel_db"):
+    for name in ("population", "route", "sel_db") + (("extent",) if extent else ()):
         assert f"<span> {LAYER_NAMES[name]}</span>" in dom, name  # in the layer control
     # the route: one drawn path per flap configuration, in its colour
     for i in configurations:
         assert f'stroke="{CONFIGURATION_COLOURS[i]}"' in dom, i
     assert dom.count('fill="#555555"') == n_observers  # one circle per observer
     assert 'class="leaflet-interactive"' in dom
+    # the key: the same colours, the population's shades, the contour levels
+    assert f'id="{KEY_ID}"' in dom
+    for i in configurations:
+        assert f'data-index="{i}"' in dom and f'data-colour="{CONFIGURATION_COLOURS[i]}"' in dom, i
+    assert 'data-key="population"' in dom and 'data-key="contour" data-metric="sel_db"' in dom
+    if extent:
+        assert f'stroke-dasharray="{EXTENT_DASH}"' in dom and 'data-key="extent"' in dom
+
+
+EXTENT = [(-1.1, 51.15), (0.3, 51.15), (0.3, 51.75), (-1.1, 51.75), (-1.1, 51.15)]
+"""A closed lon/lat ring around the map's observers: where the test's population data ends."""
+
+
+def map_inputs():
+    x, y, level, _ = radial_grid()
+    contours = contours_geojson(FRAME, x, y, {"sel_db": (level, [70.0, 80.0, 150.0]),
+                                              "lamax_db": (level - 10, [65.0])})  # SEL 150 dB: never reached
+    gx, gy = np.meshgrid(np.linspace(-60000, 5000, 8), np.linspace(-20000, 20000, 6))
+    residents = np.arange(1.0, gx.size + 1) ** 1.5
+    residents[[3, 17]] = 0.0  # nobody there: not drawn
+    return contours, {"x_m": gx.ravel(), "y_m": gy.ravel(), "residents": residents}
 
 
 @pytest.fixture
 def map_page(tmp_path):
     from jaxarrival.geo.webmap import make_map
 
-    x, y, level, _ = radial_grid()
-    contours = contours_geojson(FRAME, x, y, {"sel_db": (level, [70.0, 80.0]), "lamax_db": (level - 10, [65.0])})
-    gx, gy = np.meshgrid(np.linspace(-60000, 5000, 8), np.linspace(-20000, 20000, 6))
-    obs = {"x_m": gx.ravel(), "y_m": gy.ravel(), "residents": np.arange(1.0, gx.size + 1)}
+    contours, obs = map_inputs()
     page = tmp_path / "map.html"
-    page.write_text(make_map(FRAME, columns(), obs, contours, title="test"))
-    return page, gx.size
+    page.write_text(make_map(FRAME, columns(), obs, contours, title="test", extent_lonlat=EXTENT))
+    return page, int(np.count_nonzero(obs["residents"]))
 
 
 def test_map_html_needs_no_network_for_its_layers(map_page):
@@ -210,16 +228,149 @@ def test_map_html_needs_no_network_for_its_layers(map_page):
     text = map_page[0].read_text()
     assert not re.findall(r"<script[^>]+src=|<link[^>]+href=", text)  # nothing fetched but tiles
     assert "tile.openstreetmap.org" in text
-    # nor by a stylesheet (a font, an import) or a tile layer
+    # nor by a stylesheet (a font, an import) or a tile layer: the key and its swatches included
     fetched = re.findall(r"""url\(\s*['"]?(https?://[^'")\s]+)|@import\s+['"]?(https?://[^'";\s]+)""", text)
     assert not fetched, fetched[:3]
     tiles = re.findall(r"L\.tileLayer\(\s*\"([^\"]+)\"", text)
     assert tiles == ["https://tile.openstreetmap.org/{z}/{x}/{y}.png"]
+    assert len(map_key(text)) > 5 and "d3.js" not in text and "d3.min.js" not in text  # no branca key
 
 
 def test_map_html_in_headless_chromium(map_page, tmp_path):
     page, n = map_page
-    check_map_dom(rendered_dom(page, tmp_path), n, configurations=(0, 1, 2))
+    check_map_dom(rendered_dom(page, tmp_path), n, configurations=(0, 1, 2), extent=True)
+
+
+# map.html read as text (no browser): what the layers draw, and what the key says they are
+
+
+def map_key(text):
+    """The key's rows: [(data-key, {attribute: value}, text)] of each element with a data-key."""
+    from html.parser import HTMLParser
+
+    class Key(HTMLParser):
+        def __init__(self):
+            super().__init__()
+            self.rows, self.open_ = [], []  # open_: each open element's row, None if not a key row
+
+        def handle_starttag(self, tag, attrs):
+            a = dict(attrs)
+            self.open_.append(len(self.rows) if "data-key" in a else None)
+            if "data-key" in a:
+                self.rows.append([a["data-key"], a, ""])
+
+        def handle_endtag(self, tag):
+            if self.open_:
+                self.open_.pop()
+
+        def handle_data(self, data):
+            for i in self.open_:
+                if i is not None:
+                    self.rows[i][2] += data
+
+    k = Key()
+    k.feed(text[text.index("<body>"):text.index("<script", text.index("<body>"))])
+    return [(kind, a, t.strip()) for kind, a, t in k.rows]
+
+
+def drawn_layers(text):
+    """What the page's script draws, read from folium's output: [{kind, layer (its name in the
+    layer control), latlngs, options, tooltip}] of each circle marker and polyline, and
+    [{layer, style, features}] of each GeoJSON layer."""
+    import re
+
+    names = dict((v, k) for k, v in re.findall(r'"([^"]+)" : (feature_group_\w+),', text))
+    tips = dict(re.findall(r"(\w+)\.bindTooltip\(\s*`<div>\s*(.*?)\s*</div>`", text, re.S))
+    marks = []
+    for var, kind, latlngs, options, group in re.findall(
+            r"var (\w+) = L\.(circleMarker|polyline)\(\s*(\[.*?\]),\s*(\{.*?\})\s*\)\.addTo\((\w+)\)", text, re.S):
+        marks.append({"kind": kind, "layer": names.get(group), "latlngs": json.loads(latlngs),
+                      "options": json.loads(options), "tooltip": tips.get(var)})
+    styles = dict(re.findall(r"function (geo_json_\w+)_styler\(feature\).*?return (\{.*?\});", text, re.S))
+    data = dict(re.findall(r"(geo_json_\w+)_add\((\{.*?\})\);\n", text))
+    groups = dict(re.findall(r"(geo_json_\w+)\.addTo\((feature_group_\w+)\)", text))
+    shapes = [{"layer": names.get(groups[v]), "style": json.loads(styles[v]),
+               "features": json.loads(data[v])["features"]} for v in styles]
+    return marks, shapes
+
+
+def test_map_key_lists_each_configuration_flown_in_its_colour():
+    from jaxarrival.geo.webmap import make_map
+
+    contours, obs = map_inputs()
+    late = columns()  # a second route of a night: clean, flaps 5, then flaps 30 (index 3)
+    late["configuration"] = np.array(["clean"] * 10 + ["flaps 5"] * 10 + ["flaps 30"] * 10)
+    late["configuration_index"] = np.array([0] * 10 + [1] * 10 + [3] * 10)
+    for route, flown in ((columns(), ["clean", "flaps 5", "flaps 20"]),
+                         ([("early", columns()), ("late", late)], ["clean", "flaps 5", "flaps 20", "flaps 30"])):
+        text = make_map(FRAME, route, obs, contours)
+        marks, _ = drawn_layers(text)
+        drawn = {(m["tooltip"].split(" m to ")[0].rsplit(": ", 1)[0].split(": ")[-1], m["options"]["color"])
+                 for m in marks if m["kind"] == "polyline" and "(by flap configuration)" in (m["layer"] or "")}
+        key = [(a["data-name"], a["data-colour"], t) for kind, a, t in map_key(text) if kind == "configuration"]
+        assert [n for n, _, _ in key] == flown  # once each, clean first
+        assert {(n, c) for n, c, _ in key} == drawn  # the colour each was drawn in
+        assert all(t == n for n, _, t in key)  # the name shown
+
+
+def test_map_key_states_each_contour_level_in_its_colour(map_page):
+    text = map_page[0].read_text()
+    _, shapes = drawn_layers(text)
+    drawn = {(f["properties"]["metric"], f["properties"]["level_db"], s["style"]["color"])
+             for s in shapes for f in s["features"]}
+    assert {(m, lv) for m, lv, _ in drawn} == {("sel_db", 70.0), ("sel_db", 80.0), ("lamax_db", 65.0)}
+    key = {(a["data-metric"], float(a["data-level"]), a["data-colour"]): t
+           for kind, a, t in map_key(text) if kind == "contour"}
+    contours, _ = map_inputs()
+    assert {(m, lv) for m, lv, _ in key} == {(f["properties"]["metric"], f["properties"]["level_db"])
+                                             for f in contours["features"]}  # each level given, once
+    assert drawn <= set(key)  # in the colour its layer draws
+    assert key[next(k for k in key if k[:2] == ("sel_db", 70.0))] == "70 dB(A)"
+    assert key[next(k for k in key if k[:2] == ("sel_db", 150.0))] == "150 dB(A) (not reached)"
+    assert len({c for m, _, c in key if m == "sel_db"}) == 3  # one colour per level
+
+
+def test_map_key_population_scale_is_the_circles_shading(map_page):
+    text = map_page[0].read_text()
+    _, obs = map_inputs()
+    marks, _ = drawn_layers(text)
+    circles = [m for m in marks if m["kind"] == "circleMarker" and m["layer"] == "Population"]
+    opacity = np.array([m["options"]["fillOpacity"] for m in circles])
+    res = obs["residents"][obs["residents"] > 0]  # drawn in order, those with nobody left out
+    assert len(circles) == res.size
+    key = [(float(a["data-residents"]), float(a["data-opacity"]), t)
+           for kind, a, t in map_key(text) if kind == "population"]
+    values = np.array([v for v, _, _ in key])
+    assert values[0] == res.min() and values[-1] == res.max() and np.all(np.diff(values) > 0)
+    order = np.argsort(res)
+    # each shade in the key is the one a circle of that many residents is drawn in
+    assert np.allclose([o for _, o, _ in key], np.interp(values, res[order], opacity[order]), rtol=0, atol=1e-12)
+    assert key[-1][1] == opacity.max() and key[0][1] == opacity.min()
+    assert key[-1][2] == f"{res.max():,.0f}"  # the number shown
+    assert "residents per observer/cell" in text
+
+
+def test_map_draws_the_population_data_extent(map_page):
+    from jaxarrival.geo.webmap import LAYER_NAMES, make_map
+
+    text = map_page[0].read_text()
+    marks, _ = drawn_layers(text)
+    ring = [m for m in marks if m["layer"] == LAYER_NAMES["extent"]]
+    assert len(ring) == 1 and ring[0]["kind"] == "polyline" and ring[0]["options"]["dashArray"]
+    assert not ring[0]["options"]["fill"]
+    assert [(lon, lat) for lat, lon in ring[0]["latlngs"]] == EXTENT  # the ring given, lon/lat swapped back
+    extent = [t for kind, _, t in map_key(text) if kind == "extent"]
+    assert extent == ["population data ends here: outside it nobody is counted"]
+    contours, obs = map_inputs()
+    note = "the route flies 4.2 NM, 95 s outside the population data"
+    text = make_map(FRAME, columns(), obs, contours, extent_lonlat=EXTENT[:-1], outside_note=note)
+    marks, _ = drawn_layers(text)
+    ring = [m for m in marks if m["layer"] == LAYER_NAMES["extent"]]
+    assert [(lon, lat) for lat, lon in ring[0]["latlngs"]] == EXTENT  # an open ring is closed
+    assert [t for kind, _, t in map_key(text) if kind == "outside-note"] == [note]
+    text = make_map(FRAME, columns(), obs, contours)  # no extent, no note: neither drawn nor keyed
+    assert LAYER_NAMES["extent"] not in text
+    assert not [k for k in map_key(text) if k[0] in ("extent", "outside-note")]
 
 
 # --------------------------------------------------------------------------------------------
