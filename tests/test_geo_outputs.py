@@ -373,6 +373,25 @@ def test_map_draws_the_population_data_extent(map_page):
     assert not [k for k in map_key(text) if k[0] in ("extent", "outside-note")]
 
 
+def test_write_geographic_passes_the_extent_to_the_map(tmp_path):
+    from types import SimpleNamespace
+
+    from jaxarrival.geo.webmap import LAYER_NAMES
+    from jaxarrival.io.rundir import write_geographic
+
+    x, y, level, _ = radial_grid()
+    _, obs = map_inputs()
+    pop = SimpleNamespace(x_m=obs["x_m"], y_m=obs["y_m"], residents=obs["residents"])
+    geo = SimpleNamespace(sel_levels_db=[70.0], lamax_levels_db=[65.0], map_html=True)
+    note = "the route flies 4.2 NM, 95 s outside the population data"
+    write_geographic(tmp_path, FRAME, columns(), pop, x, y, level, level - 10, geo, {"awakenings": 1.0},
+                     extent_lonlat=EXTENT, outside_note=note)
+    text = (tmp_path / "map.html").read_text()
+    ring = [m for m in drawn_layers(text)[0] if m["layer"] == LAYER_NAMES["extent"]]
+    assert [(lon, lat) for lat, lon in ring[0]["latlngs"]] == EXTENT
+    assert [t for kind, _, t in map_key(text) if kind == "outside-note"] == [note]
+
+
 # --------------------------------------------------------------------------------------------
 # End to end: a runway, a lon/lat raster, one command, the files
 

@@ -522,7 +522,8 @@ MAP_OBSERVERS_MAX = 20000
 
 
 def write_geographic(out_dir: Path, frame, columns: dict, pop, grid_x_m, grid_y_m, sel_grid, lamax_grid,
-                     geo_outputs, properties: dict) -> list[str]:
+                     geo_outputs, properties: dict, *, extent_lonlat=None,
+                     outside_note: str | None = None) -> list[str]:
     """Write ``trajectory.geojson``, ``contours.geojson``, ``route.kml`` and (if asked) ``map.html``.
 
     Args:
@@ -534,6 +535,9 @@ def write_geographic(out_dir: Path, frame, columns: dict, pop, grid_x_m, grid_y_
         sel_grid, lamax_grid: (ny, nx) outdoor SEL and LAmax on the grid, dB(A).
         geo_outputs: the ``geo_outputs`` settings (levels, map_html).
         properties: route properties (awakenings, flight time, feasible ...).
+        extent_lonlat: (M, 2) ring of (lon, lat): where the population data ends, drawn on the map;
+            None draws nothing.
+        outside_note: one sentence for the map's key (how far the route flies outside the data).
 
     Returns:
         The names of the files written.
@@ -551,7 +555,9 @@ def write_geographic(out_dir: Path, frame, columns: dict, pop, grid_x_m, grid_y_
         observers = {"x_m": np.asarray(pop.x_m)[keep], "y_m": np.asarray(pop.y_m)[keep], "residents": res[keep]}
         title = (f"{frame.name}: {properties.get('awakenings', float('nan')):.0f} awakenings, "
                  f"{properties.get('flight_time_s', float('nan')):.0f} s")
-        atomic_write_text(out_dir / MAP_HTML, make_map(frame, columns, observers, contours, title=title))
+        page = make_map(frame, columns, observers, contours, title=title, extent_lonlat=extent_lonlat,
+                        outside_note=outside_note)
+        atomic_write_text(out_dir / MAP_HTML, page)
         written.append(MAP_HTML)
     return written
 
