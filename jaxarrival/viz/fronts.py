@@ -11,10 +11,12 @@ from jaxarrival.viz.style import (
     as_observers,
     as_result,
     draw_end_points,
+    draw_footprint,
     draw_runway,
     end_points_km,
     map_grid,
     map_axes,
+    map_view,
     population_meta,
     residents_layer,
     run_title,
@@ -86,30 +88,34 @@ def pareto_front(result) -> Figure:
 
 
 def chosen_tracks(trajs: Sequence[Mapping], labels: Sequence[str], observers=None,
-                  result=None) -> Figure:
+                  result=None, view: str = "auto") -> Figure:
     """The chosen front points' ground tracks over the residents, one colour each.
 
     Args:
         trajs: trajectory dicts (x_m, y_m at least), one per chosen point.
         labels: their legend labels.
         observers: observers dict / path / Population, optional.
-        result: result.json dict or path (population geometry, end points, title), optional.
+        result: result.json dict or path (population geometry, end points, title, the runway
+            of a runway scenario), optional.
+        view: "auto", "geographic" or "runway", as in
+            :func:`jaxarrival.viz.maps.ground_track_map`.
     """
     result = as_result(result)
+    mv = map_view(result, view)
     fig = Figure(figsize=(10, 6.5), layout="constrained")
     ax = fig.subplots()
     if observers is not None:
         obs = as_observers(observers)
         grid = map_grid(obs, population_meta(obs, result)) if "residents" in obs else None
         if grid is not None:
-            residents_layer(fig, ax, obs, grid)
+            residents_layer(fig, ax, obs, grid, mv)
     for k, (t, lab) in enumerate(zip(trajs, labels)):
-        ax.plot(np.asarray(t["x_m"], float) / 1e3, np.asarray(t["y_m"], float) / 1e3,
-                color=f"C{k}", linewidth=2.2, label=lab)
+        ax.plot(*mv.xy(t["x_m"], t["y_m"]), color=f"C{k}", linewidth=2.2, label=lab)
     start, end = end_points_km(trajs[0] if trajs else None, result)[:2]
-    draw_runway(ax, 0.0)
-    draw_end_points(ax, start, end)
-    map_axes(ax, "Ground tracks along the front")
+    draw_runway(ax, 0.0, mv)
+    draw_end_points(ax, start, end, mv)
+    draw_footprint(ax, result, mv)
+    map_axes(ax, "Ground tracks along the front", mv)
     ax.legend(loc="best", fontsize=8)
     fig.suptitle(run_title("Chosen points of the front", result))
     return fig

@@ -19,7 +19,10 @@ from jaxarrival.viz.style import (
     FT_PER_M,
     as_observers,
     configuration_handles,
+    draw_footprint,
     finite_extent_km,
+    footprint_ring_m,
+    map_view,
     plot_by_configuration,
     run_title,
     runs,
@@ -31,65 +34,85 @@ from jaxarrival.viz.style import (
 # Run figures
 
 
-def trajectory_3d(traj, observers=None, result=None) -> Figure:
+def trajectory_3d(traj, observers=None, result=None, view: str = "auto") -> Figure:
     """The optimal path in 3-D as in the paper's figures 6-8.
 
     The path (x km, y km, h ft) is coloured by flap configuration, its ground track drawn on the
     ground plane in the same colours, start a blue star, end a red star, the runway a black square
     at the origin with the extended centreline dashed. x and y share one scale (the box aspect
-    follows their ranges), so the ground track is true to shape.
+    follows their ranges), so the ground track is true to shape. For a runway scenario the
+    horizontal axes are longitude and latitude (north toward the back right), their box aspect
+    scaled by cos(latitude) for the same truth to shape.
 
     Args:
         traj: dict of (K,) arrays with x_m, y_m, h_m and configuration_index or configuration,
             or the path of a trajectory.csv.
         observers: optional observers (dict, path or Population); their extent widens the ground
             plane and the residents appear as grey dots.
-        result: optional result.json dict or path: configuration names, title numbers.
+        result: optional result.json dict or path: configuration names, title numbers, the
+            runway of a runway scenario.
+        view: "auto", "geographic" or "runway", as in
+            :func:`jaxarrival.viz.maps.ground_track_map` (the horizontal axes).
 
     Returns:
         The Figure (one 3-D Axes).
     """
     traj, result, idx, names = traj_setup(traj, result)
-    x = np.asarray(traj["x_m"], float) / 1e3
-    y = np.asarray(traj["y_m"], float) / 1e3
+    mv = map_view(result, view)
+    x, y = mv.xy(traj["x_m"], traj["y_m"])
     h = np.asarray(traj["h_m"], float) * FT_PER_M
     fig = Figure(figsize=(11, 7.5), layout="constrained")
     ax = fig.add_subplot(projection="3d")
+    x_west_m = float(np.nanmin(traj["x_m"]))
+    tx, ty = (float(v) for v in mv.xy(0.0, 0.0))
     if observers is not None:
         obs = as_observers(observers)
-        ox, oy = np.asarray(obs["x_m"], float) / 1e3, np.asarray(obs["y_m"], float) / 1e3
+        ox, oy = mv.xy(obs["x_m"], obs["y_m"])
         res = np.asarray(obs.get("residents", np.ones_like(ox)), float)
         keep = res > 0
         ax.scatter(ox[keep], oy[keep], np.zeros(int(keep.sum())), s=2, color="0.75", depthshade=False)
-        xmin, xmax, ymin, ymax = finite_extent_km((x, y), (ox, oy))
+        parts = [(x, y), (ox, oy)]
+        x_west_m = min(x_west_m, float(np.nanmin(obs["x_m"])))
     else:
-        xmin, xmax, ymin, ymax = finite_extent_km((x, y))
-    pad_x = 0.05 * max(xmax - xmin, 1.0)
-    pad_y = 0.05 * max(ymax - ymin, 1.0)
+        parts = [(x, y)]
+    ring = footprint_ring_m(result)
+    if ring is not None:
+        parts.append(mv.xy(ring[:, 0], ring[:, 1]))
+    xmin, xmax, ymin, ymax = finite_extent_km(*parts, ([tx], [ty]), with_origin=False)
+    unit = 1.0 if not mv.geographic else 1.0 / 111.0  # pad at least 50 m (a degree of latitude: 111 km)
+    pad_x = 0.05 * max(xmax - xmin, unit * mv.aspect)
+    pad_y = 0.05 * max(ymax - ymin, unit)
     xmin, xmax, ymin, ymax = xmin - pad_x, xmax + pad_x, ymin - pad_y, ymax + pad_y
     plot_by_configuration(ax, x, y, idx, z=h, linewidth=2.5)
     plot_by_configuration(ax, x, y, idx, z=np.zeros_like(h), linewidth=1.2, alpha=0.55)
     for xi, yi, hi in ((x[0], y[0], h[0]), (x[-1], y[-1], h[-1])):  # drop lines to the ground track
         ax.plot([xi, xi], [yi, yi], [0.0, hi], color="0.5", linestyle=":", linewidth=0.8)
-    ax.plot([xmin, 0.0], [0.0, 0.0], [0.0, 0.0], **CENTRELINE_STYLE)
-    ax.plot([0.0], [0.0], [0.0], **RUNWAY_STYLE)
+    if mv.geographic:
+        cx, cy = mv.polyline([min(x_west_m, 0.0), 0.0], [0.0, 0.0])
+    else:
+        cx, cy = np.array([xmin, 0.0]), np.array([0.0, 0.0])
+    ax.plot(cx, cy, np.zeros_like(cx), **CENTRELINE_STYLE)
+    ax.plot([tx], [ty], [0.0], **RUNWAY_STYLE)
     ax.plot([x[0]], [y[0]], [h[0]], **START_STYLE)
     ax.plot([x[-1]], [y[-1]], [h[-1]], **END_STYLE)
+    footprint = draw_footprint(ax, result, mv, z=0.0)
     ax.set_xlim(xmin, xmax)
     ax.set_ylim(ymin, ymax)
     h_top = max(float(np.nanmax(h)) if h.size else 0.0, 1.0) * 1.05
     ax.set_zlim(0.0, h_top)
-    span = max(xmax - xmin, ymax - ymin)
-    ax.set_box_aspect((xmax - xmin, ymax - ymin, 0.35 * span))  # x:y true, height exaggerated
-    ax.set_xlabel("x, along the runway (km)")
-    ax.set_ylabel("y, to the left (km)")
+    wx, wy = (xmax - xmin) / mv.aspect, ymax - ymin  # equal distances: a degree of longitude is shorter
+    span = max(wx, wy)
+    ax.set_box_aspect((wx, wy, 0.35 * span))  # x:y true, height exaggerated
+    xlabel, ylabel = mv.labels
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
     ax.set_zlabel("altitude (ft)")
     ax.view_init(elev=22, azim=-60)
     ax.set_title(run_title("Trajectory and ground track", result))
     handles = configuration_handles(names) + [
         Line2D([], [], **START_STYLE, label="start"), Line2D([], [], **END_STYLE, label="end"),
-        Line2D([], [], **RUNWAY_STYLE, label="runway"),
-    ]
+        Line2D([], [], **RUNWAY_STYLE, label="runway" if mv.frame is None else f"runway {mv.frame.name}"),
+    ] + footprint
     ax.legend(handles=handles, loc="upper left", fontsize=8, title="flap configuration")
     return fig
 

@@ -23,7 +23,7 @@ from jaxarrival.viz.convergence import convergence, restarts_summary
 from jaxarrival.viz.fronts import chosen_profiles, chosen_tracks, pareto_front
 from jaxarrival.viz.maps import ground_track_map, noise_maps
 from jaxarrival.viz.profiles import limits_from_config, profiles, trajectory_3d
-from jaxarrival.viz.style import as_observers, as_result, as_traj
+from jaxarrival.viz.style import as_observers, as_result, as_traj, check_view
 
 RUN_FIGURES: tuple[str, ...] = (
     "trajectory_3d.png", "ground_track.png", "profiles.png", "noise_maps.png", "convergence.png",
@@ -46,7 +46,7 @@ def _save_png(fig: Figure, path: Path, dpi: float) -> Path:
 
 def save_run_figures(run_dir: str | os.PathLike, traj=None, observers=None, result=None, conv=None,
                      limits: Mapping[str, Any] | None = None, dpi: float = 110,
-                     out_dir: str | os.PathLike | None = None) -> list[Path]:
+                     out_dir: str | os.PathLike | None = None, view: str = "auto") -> list[Path]:
     """Read a run directory and write its figures as PNGs.
 
     Writes trajectory_3d.png, ground_track.png, profiles.png, noise_maps.png, convergence.png and
@@ -61,10 +61,15 @@ def save_run_figures(run_dir: str | os.PathLike, traj=None, observers=None, resu
             (:func:`limits_from_config`).
         dpi: PNG resolution.
         out_dir: where to write the PNGs (default: run_dir).
+        view: the maps' view (trajectory_3d.png, ground_track.png, noise_maps.png): "auto"
+            (north up on longitude and latitude when result.json has a runway, else the runway
+            frame), "geographic" or "runway" (the runway frame in km; config
+            ``geo_outputs.figure_view``).
 
     Returns:
         The paths written, in the order above.
     """
+    check_view(view)  # a wrong view fails before any figure is drawn
     run_dir = Path(run_dir)
     out = Path(out_dir) if out_dir is not None else run_dir
     out.mkdir(parents=True, exist_ok=True)
@@ -79,12 +84,12 @@ def save_run_figures(run_dir: str | os.PathLike, traj=None, observers=None, resu
     if limits is None:
         limits = limits_from_config(result.get("config"))
     jobs: list[tuple[str, Callable[[], Figure]]] = [
-        ("trajectory_3d.png", lambda: trajectory_3d(traj, observers, result)),
-        ("ground_track.png", lambda: ground_track_map(traj, observers, result)),
+        ("trajectory_3d.png", lambda: trajectory_3d(traj, observers, result, view)),
+        ("ground_track.png", lambda: ground_track_map(traj, observers, result, view)),
         ("profiles.png", lambda: profiles(traj, result, limits)),
     ]
     if observers is not None and "sel_db" in observers:
-        jobs.append(("noise_maps.png", lambda: noise_maps(observers, result, traj)))
+        jobs.append(("noise_maps.png", lambda: noise_maps(observers, result, traj, view)))
     if conv is not None and "pareto" not in result:
         # (a front run's per-slot columns hold each slot's own scalar objective, not awakenings)
         jobs.append(("convergence.png", lambda: convergence(conv, result)))
@@ -98,21 +103,23 @@ FRONT_FIGURES: tuple[str, ...] = ("pareto.png", "pareto_tracks.png", "pareto_pro
 
 
 def save_front_figures(run_dir: str | os.PathLike, dpi: float = 110,
-                       out_dir: str | os.PathLike | None = None) -> list[Path]:
+                       out_dir: str | os.PathLike | None = None, view: str = "auto") -> list[Path]:
     """A front run's figures: pareto.png (the front, knee, ends, straight line),
     pareto_tracks.png and pareto_profiles.png (the chosen points of ``pareto/``).
 
     Args:
         run_dir: a front run's directory (result.json with a ``pareto`` entry, pareto/).
         dpi: PNG resolution. out_dir: where to write (default: run_dir).
+        view: pareto_tracks.png's view, as in :func:`save_run_figures`.
     """
+    check_view(view)
     run_dir = Path(run_dir)
     out = Path(out_dir) if out_dir is not None else run_dir
     routes = front_routes(run_dir)
     result, trajs, labels, observers = (routes[k] for k in ("result", "trajs", "labels", "observers"))
     jobs = [("pareto.png", lambda: pareto_front(result))]
     if trajs:
-        jobs += [("pareto_tracks.png", lambda: chosen_tracks(trajs, labels, observers, result)),
+        jobs += [("pareto_tracks.png", lambda: chosen_tracks(trajs, labels, observers, result, view)),
                  ("pareto_profiles.png", lambda: chosen_profiles(trajs, labels, result))]
     return [_save_png(make(), out / name, dpi) for name, make in jobs]
 
