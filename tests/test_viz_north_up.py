@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -12,6 +13,7 @@ from matplotlib.collections import PathCollection, QuadMesh
 
 from jaxarrival.geo.frame import RunwayFrame
 from jaxarrival.viz import chosen_tracks, ground_track_map, noise_maps, population_map, trajectory_3d
+from jaxarrival.viz.procedure import procedure_figure
 from jaxarrival.viz.run import save_run_figures
 from jaxarrival.viz.style import frame_of, population_label, run_title
 
@@ -185,6 +187,38 @@ def test_trajectory_3d_horizontal_axes_are_geographic():
     assert bx / by == pytest.approx((x1 - x0) * cos / (y1 - y0), rel=1e-6)
     runway = trajectory_3d(trajectory(), observers(), result(), view="runway").axes[0]
     assert runway.get_xlabel() == "x, along the runway (km)"
+
+
+def test_procedure_figure_north_up_with_a_frame():
+    traj = trajectory()
+    legs = [np.column_stack([traj["x_m"][:5], traj["y_m"][:5]]),
+            np.column_stack([traj["x_m"][4:], traj["y_m"][4:]])]
+    fixes = [{"name": "FIX1", "x_m": traj["x_m"][0], "y_m": traj["y_m"][0]}]
+    fig = procedure_figure(traj, traj, legs, fixes, frame=FRAME, footprint_m=RING)
+    ax = fig.axes[0]
+    assert ax.get_xlabel() == "longitude [deg E]"
+    lon, lat = FRAME.to_lonlat(legs[0][:, 0], legs[0][:, 1])
+    tf = [line for line in ax.get_lines() if line.get_label() == "TF legs"][0]
+    np.testing.assert_allclose(plotted(tf), (lon, lat), atol=1e-9)
+    assert any(line.get_label() == "population data ends here" for line in ax.get_lines())
+    assert procedure_figure(traj, traj, legs, fixes, frame=FRAME, view="runway").axes[0].get_xlabel() == "x (km)"
+
+
+def test_night_figure_north_up_with_a_frame():
+    pytest.importorskip("jax")
+    gx, gy = np.meshgrid(np.linspace(-20000.0, 0.0, 5), np.linspace(-8000.0, 8000.0, 5))
+    pop = SimpleNamespace(x_m=gx.ravel(), y_m=gy.ravel(), residents=np.full(25, 10.0))
+    traj = trajectory()
+    states = SimpleNamespace(**{k: traj[k] for k in ("x_m", "y_m", "h_m")})
+    fr = SimpleNamespace(route="west", aircraft="A320", count=3, report=SimpleNamespace(states=states))
+    rep = SimpleNamespace(flights=[fr], l_night_db=40.0 + 10.0 * np.exp(-np.hypot(gx, gy).ravel() / 8e3))
+    flights = [SimpleNamespace(model=SimpleNamespace(frame=FRAME))]
+    from jaxarrival.viz.night import night_figure
+    ax = night_figure(rep, flights, pop, footprint_m=RING).axes[0]
+    assert ax.get_xlabel() == "longitude [deg E]"
+    route = [line for line in ax.get_lines() if line.get_label() == "west"][0]
+    np.testing.assert_allclose(plotted(route), FRAME.to_lonlat(traj["x_m"], traj["y_m"]), atol=1e-9)
+    assert night_figure(rep, flights, pop, view="runway").axes[0].get_xlabel().startswith("x (km")
 
 
 def test_save_run_figures_takes_the_view(tmp_path):

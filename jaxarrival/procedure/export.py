@@ -182,6 +182,7 @@ def write_procedure(out_dir, proc, model, *, observers=None, figures: bool = Tru
                  f"{'' if s['procedure']['feasible'] else ' (re-flown: infeasible)'}")
         save_procedure_figure(d / "procedure.png", trajectory_columns(proc.optimum_report, model), cols,
                               leg_polylines(proc.fit.path), rows, title,
-                              None if frame is None else float(frame.elevation_m) / FT_TO_M)
+                              None if frame is None else float(frame.elevation_m) / FT_TO_M,
+                              frame=frame)
         written.append("procedure.png")
     return [f"{DIR}/{w}" for w in written]
