@@ -7,7 +7,7 @@ import pytest
 
 from jaxarrival.errors import InputError
 from jaxarrival.populations import builtin_map
-from jaxarrival.populations.base import Population, population_label
+from jaxarrival.populations.base import Population
 from jaxarrival.populations.extent import clip_box, footprint, inside, outside_data, outside_words
 from jaxarrival.units import NM_TO_M
 
@@ -80,6 +80,25 @@ def test_clip_box_inside_a_turned_footprint():
     assert b["y_max_m"] - b["y_min_m"] > 40000.0  # not shrunk to nothing
 
 
-def test_population_label():
-    assert population_label("/data/census/worldpop_ams_1km.tif") == "worldpop_ams_1km.tif"
-    assert population_label("case1") == "case1"
+def test_detour_against_the_straight_line():
+    from types import SimpleNamespace
+
+    from jaxarrival.io.rundir import detour_dict, detour_words
+
+    def rep(xs, ys, t, fuel, awakenings, feasible=True):
+        return SimpleNamespace(states=SimpleNamespace(x_m=np.asarray(xs, float), y_m=np.asarray(ys, float)),
+                               flight_time_s=t, fuel_kg=fuel, awakenings=awakenings, feasible=feasible)
+
+    # a dog-leg of 3 + 4 km against the 5 km straight line
+    route = rep([0.0, 3000.0, 3000.0], [0.0, 0.0, 4000.0], 834.0, 900.0, 4000.0)
+    line = rep([0.0, 3000.0], [0.0, 4000.0], 208.0, 400.0, 9000.0, feasible=False)
+    d = detour_dict(route, line)
+    assert d["route"]["track_nm"] == pytest.approx(7000.0 / NM_TO_M)
+    assert d["straight_line"]["track_nm"] == pytest.approx(5000.0 / NM_TO_M)
+    assert d["extra"] == pytest.approx({"flight_time_s": 626.0, "track_nm": 2000.0 / NM_TO_M, "fuel_kg": 500.0})
+    assert d["awakenings_saved"] == 5000.0 and d["straight_line"]["feasible"] is False
+    words = detour_words(d)
+    assert "834 s (+626 s), 3.8 NM (+1.1 NM), 900 kg fuel (+500 kg)" in words and "5000 fewer awakenings" in words
+    assert "constraints.flight_time_max_s" in words
+    no_fuel = detour_dict(rep([0, 1], [0, 0], 10.0, None, 1.0), rep([0, 1], [0, 0], 9.0, None, 2.0))
+    assert no_fuel["extra"]["fuel_kg"] is None and "kg" not in detour_words(no_fuel)

@@ -210,6 +210,16 @@ def test_run_search_resumes_bit_identically(problem, name):
     best = full.finalists[full.best_restart]
     assert best["report"].sel_db.dtype == np.float64
     assert best["awakenings"] == pytest.approx(full.search_objective, rel=1e-4)
+    # the straight line, re-evaluated in the same float64 pass, is the straight line's report;
+    # the finalists are what they are without it
+    from jaxarrival.evaluate import evaluate_trajectory, straight_line_control_points
+    from jaxarrival.search.finalise import reevaluate_float64
+    line = evaluate_trajectory(straight_line_control_points(model, typed.parameterization.order), pop, model,
+                               nodes=typed.parameterization.nodes, dtype=np.float64)
+    assert full.reference["awakenings"] == pytest.approx(line.awakenings, rel=1e-12)
+    assert full.reference["flight_time_s"] == pytest.approx(line.flight_time_s, rel=1e-12)
+    alone = reevaluate_float64(full.points, typed.parameterization.order, typed.parameterization.nodes, pop, model)
+    assert [f["awakenings"] for f in alone] == [f["awakenings"] for f in full.finalists]
 
 
 @pytest.mark.slow

@@ -46,7 +46,7 @@ from jaxarrival.io.atomic import atomic_write_text
 from jaxarrival.io.report import trajectory_columns
 from jaxarrival.model import build_model
 from jaxarrival.populations import load_population, warn_if_box_uncovered
-from jaxarrival.populations.extent import clip_box, warn_if_outside
+from jaxarrival.populations.extent import clip_box, footprint, outside_data, outside_words, warn_if_outside
 from jaxarrival.search.assemble import plan_search, run_plan
 from jaxarrival.search.driver import Carry, generations_done
 from jaxarrival.viz import save_front_figures, save_run_figures
@@ -190,11 +190,13 @@ def run_directory(typed, out_dir, config_dict, resume_dir, guard, saved) -> dict
             result["procedure"] = write_run_procedure(out_dir, typed, model, pop, rep, figures=typed.figures)
             rundir.write_result(out_dir, result)
         if typed.figures:
-            save_run_figures(out_dir)
+            save_run_figures(out_dir, view=typed.geo_outputs.figure_view)
             if search.front is not None and search.front["chosen"]:
-                save_front_figures(out_dir)
+                save_front_figures(out_dir, view=typed.geo_outputs.figure_view)
     log.info("best: %.1f awakenings, %.1f s, feasible %s (restart %d); wrote %s",
              rep.awakenings, rep.flight_time_s, rep.feasible, search.best_restart, out_dir)
+    if "detour" in result:
+        log.info("%s", rundir.detour_words(result["detour"]))
     return result
 
 
@@ -245,8 +247,12 @@ def write_geographic_outputs(out_dir: Path, cfg, model, pop, rep) -> list[str]:
                                         rep.control_points_m, model, cfg.parameterization.nodes)
     props = {"awakenings": rep.awakenings, "flight_time_s": rep.flight_time_s, "feasible": rep.feasible,
              "max_violation": rep.max_violation}
+    ring = footprint(pop)
+    note = outside_words(outside_data(pop, rep.states.t_s, rep.states.x_m, rep.states.y_m))
     written = rundir.write_geographic(out_dir, model.frame, trajectory_columns(rep, model), pop, gx, gy,
-                                      sel, lamax, cfg.geo_outputs, props)
+                                      sel, lamax, cfg.geo_outputs, props,
+                                      extent_lonlat=np.column_stack(model.frame.to_lonlat(ring[:, 0], ring[:, 1])),
+                                      outside_note=(note[0].upper() + note[1:] + ".") if note else None)
     log.info("wrote %s", ", ".join(written))
     return written
 

@@ -52,6 +52,7 @@ import numpy as np
 
 import jaxarrival
 from jaxarrival.errors import InputError
+from jaxarrival.units import NM_TO_M
 from jaxarrival.geo.scenario import runway_report
 from jaxarrival.populations.extent import footprint, outside_data
 from jaxarrival.geo.export import contours_geojson, route_kml, trajectory_geojson
@@ -497,6 +498,8 @@ def result_dict(record: RunRecord) -> dict:
         "inputs": record.inputs,
         "config": record.config,
     }
+    if getattr(search, "reference", None) is not None:
+        out["detour"] = detour_dict(rep, search.reference["report"])
     if getattr(search, "refinement", None) is not None:
         out["refinement"] = search.refinement
     if getattr(search, "front", None) is not None:
@@ -505,6 +508,44 @@ def result_dict(record: RunRecord) -> dict:
         out["point"] = "knee of the front" if search.finalists and search.front["values"].size else None
         out["pareto"] = front_dict(search, model)
     return out
+
+
+def track_length_m(states) -> float:
+    """The ground track's length, metres (the node path's horizontal segments summed)."""
+    return float(np.sum(np.hypot(np.diff(np.asarray(states.x_m, float)), np.diff(np.asarray(states.y_m, float)))))
+
+
+def detour_dict(rep, straight) -> dict:
+    """What the route costs against the straight line between the end points: flight time,
+    track miles and fuel (``detour`` of result.json).
+
+    Args:
+        rep: the route's float64 report. straight: the straight line's (a TrajectoryReport).
+    """
+    def row(r):
+        return {"flight_time_s": r.flight_time_s, "track_nm": track_length_m(r.states) / NM_TO_M,
+                "fuel_kg": r.fuel_kg, "awakenings": r.awakenings}
+
+    route, line = row(rep), row(straight)
+    extra = {k: (None if route[k] is None or line[k] is None else route[k] - line[k])
+             for k in ("flight_time_s", "track_nm", "fuel_kg")}
+    return {"reference": "the straight line between the scenario's end points, flown with the model's "
+                         "speed law (the search's seed; flyable: " + str(bool(straight.feasible)).lower() + ")",
+            "route": route, "straight_line": {**line, "feasible": bool(straight.feasible)},
+            "extra": extra, "awakenings_saved": line["awakenings"] - route["awakenings"],
+            "bound_it": "constraints.flight_time_max_s=SECONDS (a constraint on the flight time)",
+            "trade_it": "objectives=[awakenings,flight_time_s] or [awakenings,fuel_kg] (a Pareto front)"}
+
+
+def detour_words(detour: dict) -> str:
+    """One line: the detour's cost in time, track miles and fuel against the straight line."""
+    r, e = detour["route"], detour["extra"]
+    fuel = "" if e["fuel_kg"] is None else f", {r['fuel_kg']:.0f} kg fuel ({e['fuel_kg']:+.0f} kg)"
+    saved = detour["awakenings_saved"]
+    return (f"the route takes {r['flight_time_s']:.0f} s ({e['flight_time_s']:+.0f} s), {r['track_nm']:.1f} NM "
+            f"({e['track_nm']:+.1f} NM){fuel} against the straight line, for {abs(saved):.0f} "
+            f"{'fewer' if saved >= 0 else 'more'} awakenings; bound it with constraints.flight_time_max_s "
+            "or trade it with objectives=[awakenings,flight_time_s]")
 
 
 def search_box_dict(model) -> dict:

@@ -175,10 +175,12 @@ def plan_search(cfg, pop, model) -> SearchPlan:
         stage = lambda carry: stage_text(carry.state, orders)  # noqa: E731
         levels = partial(levels_of, orders=orders,
                          per_generation=strategy.restarts * strategy.population_size)
+    straight = np.clip(normalised_from_control_points(straight_line_control_points(model, order), model),
+                       0.0, 1.0)
     return SearchPlan(
         evaluate=ev.evaluate, rule=stop_rule(opt), monitor=single_objective_monitor(stage),
         **common, finalise=lambda run: finalise(run, strategy, reevaluate, polish=polish,
-                                                fuel=ev.fuel, levels=levels))
+                                                fuel=ev.fuel, levels=levels, reference=straight))
 
 
 def run_plan(plan: SearchPlan, *, carry=None, convergence=None,

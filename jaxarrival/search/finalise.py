@@ -47,6 +47,8 @@ class SearchResult(NamedTuple):
     search_fuel_kg: Optional[float] = None  # float32 fuel of the best restart's point (None: no model)
     front: Optional[dict] = None  # a front run's front (jaxarrival.search.front); None: one objective
     refinement: Optional[dict] = None  # a multilevel search's levels (search.refine); None: one order
+    reference: Optional[dict] = None  # the straight line between the end points, re-evaluated in
+                                      # float64 beside the finalists (a finalist dict); None: not asked
 
 
 class Polish(NamedTuple):
@@ -81,7 +83,7 @@ def rank_finalists(finalists: list[dict]) -> list[int]:
 
 def finalise(run: SearchRun, strategy: Strategy, reevaluate: Callable, *,
              polish: Optional[Polish] = None, fuel: Optional[Callable] = None,
-             levels: Optional[Callable] = None) -> SearchResult:
+             levels: Optional[Callable] = None, reference: Optional[np.ndarray] = None) -> SearchResult:
     """A one-objective run's result: each restart's best, polished, in float64, ranked.
 
     Args:
@@ -94,6 +96,8 @@ def finalise(run: SearchRun, strategy: Strategy, reevaluate: Callable, *,
             best point's fuel (None: no fuel model).
         levels: final state -> :class:`jaxarrival.search.refine.Levels` of a multilevel search
             (None: one order); their best routes are re-evaluated in float64 with the finalists.
+        reference: (D,) the straight line's normalised point, re-evaluated in the same float64
+            pass (the reference a detour is measured against); None: none.
     """
     elite = strategy.best(run.carry.state)
     points = np.asarray(elite.x)                                            # (R, D)
@@ -104,11 +108,16 @@ def finalise(run: SearchRun, strategy: Strategy, reevaluate: Callable, *,
         polish_evals = len(points) * polish.steps
         log.info("polish gained %s awakenings per restart", np.round(gain, 2).tolist())
     stages = None if levels is None else levels(run.carry.state)
-    if stages is None:
-        finalists = reevaluate(points)
-    else:  # one float64 pass for the finalists and each level's best
-        both = reevaluate(np.concatenate([points, stages.points]))
-        finalists, level_finalists = both[:len(points)], both[len(points):]
+    extra = [] if reference is None else [np.asarray(reference, np.float64)[None]]
+    if stages is not None:
+        extra.append(np.asarray(stages.points))
+    # one float64 pass for the finalists, the reference and each level's best
+    every = reevaluate(np.concatenate([points, *extra])) if extra else reevaluate(points)
+    finalists, rest = every[:len(points)], every[len(points):]
+    ref = None
+    if reference is not None:
+        ref, rest = rest[0], rest[1:]
+    level_finalists = rest
     best_r = rank_finalists(finalists)[0]
     refinement = None if stages is None else stages.summary(level_finalists, best_r)
     fuel32 = None if fuel is None else float(np.asarray(fuel(points[best_r:best_r + 1]))[0])
@@ -119,4 +128,4 @@ def finalise(run: SearchRun, strategy: Strategy, reevaluate: Callable, *,
         search_seconds=run.search_seconds, generations_here=run.generations_here,
         per_generation=run.per_generation, carry=run.carry, convergence=run.convergence,
         stop_reason=run.stop_reason, strategy=run.strategy, search_fuel_kg=fuel32,
-        refinement=refinement)
+        refinement=refinement, reference=ref)
