@@ -10,6 +10,7 @@ import os
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -418,6 +419,16 @@ def test_runway_run_writes_geographic_files(tmp_path):
     assert out.returncode == 0, out.stderr[-3000:]
     res = read_result(run)
     assert res["population"]["residents"] == float(values.sum())  # counts kept
+    # the runway read, the data's outline (the raster's corners among its points), the detour
+    assert res["runway"]["name"] == "EGLL 27L" and res["runway"]["course_true_deg"] == 270.0
+    assert json.loads((run / "config.json").read_text())["runway"]["latitude_deg"] == 51.464957
+    ring = np.asarray(res["population"]["footprint_m"])
+    lon, lat = FRAME.to_lonlat(ring[:, 0], ring[:, 1])
+    assert (lon.min(), lon.max(), lat.min(), lat.max()) == pytest.approx((-0.75, 1.35, 51.05, 51.85), abs=1e-9)
+    assert res["outside_population_data"]["segments"] == 0  # the raster covers the whole box
+    d = res["detour"]
+    assert d["route"]["flight_time_s"] == res["flight_time_s"]
+    assert d["extra"]["flight_time_s"] == pytest.approx(res["flight_time_s"] - d["straight_line"]["flight_time_s"])
     assert "established" in res["constraint_report"] and res["constraint_report"]["established"] is not None
     traj = read_geojson(run / "trajectory.geojson")
     check_feature_collection(traj)
@@ -470,3 +481,49 @@ def test_a_warning_prints_once():
             "    warnings.warn('another', UserWarning)\n")
     err = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120).stderr
     assert err.count("warning: float64 requested, float32 given") == 1 and err.count("warning: another") == 1, err
+
+
+# --------------------------------------------------------------------------------------------
+# The walkthrough of docs/howto/real-airport.md: a runway landing south, a census raster in its
+# own coordinate system that stops short of the box (the shipped synthetic example)
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "jaxarrival" / "data" / "examples"
+
+
+def walkthrough_run(tmp_path, name, *extra):
+    cmd = [sys.executable, "-m", "jaxarrival.optimize", "scenario=ourairports",
+           f"scenario.runway.runways_csv={EXAMPLES / 'runways_sample.csv'}", "scenario.runway.airport=EHAM",
+           "scenario.runway.ident=18R", "population=geographic",
+           f"population.path={EXAMPLES / 'ams_synthetic_rd_1km.asc'}", "optimizer=small",
+           "optimizer.generations=2", "optimizer.polish.enabled=false", "pbn.enabled=false",
+           "geo_outputs.contour_step_m=4000", f"hydra.run.dir={tmp_path / name}", *extra]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-3000:]
+    return out.stdout + out.stderr, read_result_json(tmp_path / name)
+
+
+def read_result_json(run):
+    return json.loads((run / "result.json").read_text())
+
+
+@pytest.mark.slow
+def test_the_real_airport_walkthrough(tmp_path):
+    log, res = walkthrough_run(tmp_path, "plain")
+    # a runway landing 183 deg true: the side before the threshold is geographic north
+    assert ("reaches 7.6 km beyond the data before the threshold (the side the approach comes from, x < 0), "
+            "to the north (003 deg true) of EHAM 18R") in log
+    assert "west side" not in log and "Explicitly requested dtype" not in log
+    assert res["runway"]["name"] == "EHAM 18R" and res["runway"]["elevation_ft"] == -13.0
+    start = res["runway"]["points"]["initial"]
+    assert start["height_ft"] == pytest.approx(10000.0) and start["altitude_ft"] == pytest.approx(9987.0)
+    assert start["angle_off_centreline_deg"] == pytest.approx(11.7)
+    assert "against the straight line" in log and res["detour"]["straight_line"]["flight_time_s"] > 0
+    # the figures are north up (longitude, latitude) with the file's name in the title
+    assert (tmp_path / "plain" / "ground_track.png").is_file()
+    page = (tmp_path / "plain" / "map.html").read_text()
+    assert "population data ends here" in page
+    # clipped to the data: the box's approach side moves in, and the warning goes
+    log2, clipped = walkthrough_run(tmp_path, "clipped", "population.clip_box=true")
+    assert "does not cover the search box" not in log2
+    assert clipped["search_box_m"]["x_min_m"] > -75000.0 + 7000.0
+    assert clipped["outside_population_data"]["segments"] == 0

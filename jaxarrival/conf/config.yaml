@@ -49,6 +49,8 @@ geo_outputs:
   sel_levels_db: [75.0, 80.0, 85.0, 90.0, 95.0]
   lamax_levels_db: [65.0, 70.0, 75.0, 80.0, 85.0]
   map_html: true   # needs folium (pip install 'jaxarrival[map]')
+  figure_view: auto  # the PNG maps: auto (north up on longitude/latitude for a runway scenario,
+                     # else the runway frame), geographic, or runway (landing direction to the right)
 
 hydra:
   callbacks:

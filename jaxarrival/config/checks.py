@@ -142,6 +142,8 @@ def check_geo_outputs(geo: GeoOutputsCfg) -> None:
         levels = list(getattr(geo, key))
         require(all(is_finite_number(v) for v in levels) and increasing(levels), f"geo_outputs.{key}",
                 levels, "must be finite levels in increasing order (may be empty)")
+    require(geo.figure_view in ("auto", "geographic", "runway"), "geo_outputs.figure_view", geo.figure_view,
+            "must be auto, geographic or runway")
 
 
 def check_pbn(pbn) -> None:

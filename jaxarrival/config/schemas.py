@@ -355,6 +355,7 @@ class GeoOutputsCfg:
     sel_levels_db: List[float] = MISSING     # SEL contour levels, outdoor, dB(A)
     lamax_levels_db: List[float] = MISSING   # LAmax contour levels, outdoor, dB(A)
     map_html: bool = True                    # map.html (needs folium: pip install 'jaxarrival[map]')
+    figure_view: str = "auto"                # the PNGs: auto (north up on a real runway), geographic, runway
 
 
 @dataclass

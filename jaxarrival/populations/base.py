@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -88,10 +89,22 @@ def finite_fields(fields: list[str], index: dict[str, int], names, where: str, l
     return values
 
 
-def population_label(name: str) -> str:
-    """A short label of a population for titles and tables: a file's base name
-    ('worldpop_ams_1km.tif'), a built-in map's name as it is ('case1')."""
-    return os.path.basename(str(name).rstrip("/\\")) or str(name)
+def population_label(name_or_path) -> str:
+    """A population's short name for titles and tables: a file's base name, else the name itself.
+
+    ``"/data/census/worldpop_ams_1km.tif"`` -> ``"worldpop_ams_1km.tif"``; a built-in map's name
+    (``"case1"``) is returned as it is; None -> ``""``. Both separators count, so a Windows path
+    read on Linux is shortened too.
+
+    Args:
+        name_or_path: result.json's ``population.name`` (a built-in map's name or a file path),
+            or a path object.
+    """
+    if name_or_path is None:
+        return ""
+    text = os.fspath(name_or_path) if isinstance(name_or_path, os.PathLike) else str(name_or_path)
+    base = re.split(r"[\\/]", text.rstrip("/\\"))[-1]
+    return base or text
 
 
 def km(distance_m: float) -> str:

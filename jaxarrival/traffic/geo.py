@@ -56,6 +56,10 @@ def write_night_geographic(out_dir: Path, frame, rep, flights, pop, grid, typed,
         t = result["night"]
         title = (f"{frame.name}: {t['hsd']:.0f} highly sleep disturbed, {t['awakenings']:.0f} "
                  "expected awakenings")
-        atomic_write_text(out_dir / MAP_HTML, make_map(frame, routes, observers, contours, title=title))
+        from jaxarrival.populations.extent import footprint
+        ring = footprint(pop)
+        extent = np.column_stack(frame.to_lonlat(ring[:, 0], ring[:, 1]))
+        atomic_write_text(out_dir / MAP_HTML, make_map(frame, routes, observers, contours, title=title,
+                                                       extent_lonlat=extent))
         written.append(MAP_HTML)
     return written

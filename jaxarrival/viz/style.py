@@ -18,7 +18,6 @@ from __future__ import annotations
 import logging
 import math
 import os
-import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -31,6 +30,7 @@ from matplotlib.lines import Line2D
 from mpl_toolkits.mplot3d import Axes3D  # noqa: F401
 
 from jaxarrival.geo.frame import RunwayFrame
+from jaxarrival.populations.base import population_label  # noqa: F401  (the figures' titles; re-exported)
 from jaxarrival.io.readers import (
     CONVERGENCE_REQUIRED,
     TRAJECTORY_REQUIRED,
@@ -117,24 +117,6 @@ VIEWS: tuple[str, ...] = ("auto", "geographic", "runway")
 geographic (north up, longitude and latitude), runway (the runway frame in km)."""
 
 
-def population_label(name_or_path) -> str:
-    """A population's short name for titles and tables: a file's base name, else the name itself.
-
-    ``"/data/census/worldpop_ams_1km.tif"`` -> ``"worldpop_ams_1km.tif"``; a built-in map's name
-    (``"case1"``) is returned as it is; None -> ``""``. Both separators count, so a Windows path
-    read on Linux is shortened too.
-
-    Args:
-        name_or_path: result.json's ``population.name`` (a built-in map's name or a file path),
-            or a path object.
-    """
-    if name_or_path is None:
-        return ""
-    text = os.fspath(name_or_path) if isinstance(name_or_path, os.PathLike) else str(name_or_path)
-    base = re.split(r"[\\/]", text.rstrip("/\\"))[-1]
-    return base or text
-
-
 def frame_of(result: Mapping | None) -> RunwayFrame | None:
     """The runway frame of a runway scenario's result.json, from its ``runway`` entry; None for a
     paper (runway-frame) run, which has none.
@@ -158,8 +140,10 @@ def frame_of(result: Mapping | None) -> RunwayFrame | None:
     else:
         elevation_m = float(runway.get("elevation_ft") or 0.0) / FT_PER_M
     name = runway.get("name") or " ".join(str(runway[k]) for k in ("airport", "ident") if runway.get(k))
+    # x along the frame's axis: a departure's frame is the runway end's course turned round
+    course = runway.get("frame_x_true_deg", runway["course_true_deg"])
     return RunwayFrame(float(runway["latitude_deg"]), float(runway["longitude_deg"]), elevation_m,
-                       float(runway["course_true_deg"]), str(name or "runway"))
+                       float(course), str(name or "runway"))
 
 
 @dataclass(frozen=True)
