@@ -13,9 +13,10 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parent.parent / "jaxarrival"
-# geo -> config -> model -> evaluate -> search -> io -> viz -> cli: a room imports only rooms before it
+# geo -> config -> model -> evaluate -> search -> io -> viz -> cli -> study: a room imports only rooms
+# before it (a study runs the optimize command as its jobs)
 # (geo: coordinates only, no model: the runway frame the config's scenario is placed in)
-ORDER = ["geo", "config", "populations", "model", "evaluate", "search", "io", "viz", "cli"]
+ORDER = ["geo", "config", "populations", "model", "evaluate", "search", "io", "viz", "cli", "study"]
 # shared leaves any room may use
 LEAVES = {"errors", "units", "parsing", "registry", "conf", "data"}
 
