@@ -4,10 +4,12 @@ Hydra parses the command line (its own argument parser and override grammar); th
 compose the configuration of every value of every sweep first, so that a typo is one line
 rather than a sweep stopped half-way, and they refuse an output directory that cannot be
 written, or that another run holds locked, before Hydra writes its ``.hydra/`` files there.
+A launcher whose Hydra plugin is not installed is one line that names the package to install.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import os
 from pathlib import Path
 
@@ -48,6 +50,45 @@ def override_lists(overrides) -> list[list[str]]:
     return lists
 
 
+# hydra/launcher=NAME (ours in conf/hydra/launcher/, or the plugins' own) -> (the plugin's module,
+# the package that provides it). Without the plugin, Hydra's own message is a missing config
+# ("Could not load 'hydra/launcher/submitit_slurm'") or, for ray, a RecursionError.
+LAUNCHER_PLUGINS = {
+    "parallel": ("hydra_plugins.hydra_joblib_launcher", "hydra-joblib-launcher"),
+    "joblib": ("hydra_plugins.hydra_joblib_launcher", "hydra-joblib-launcher"),
+    "ray": ("hydra_plugins.hydra_ray_launcher", "hydra-ray-launcher"),
+    "ray_aws": ("hydra_plugins.hydra_ray_launcher", "hydra-ray-launcher"),
+    "slurm": ("hydra_plugins.hydra_submitit_launcher", "hydra-submitit-launcher"),
+    "submitit_slurm": ("hydra_plugins.hydra_submitit_launcher", "hydra-submitit-launcher"),
+    "submitit_local": ("hydra_plugins.hydra_submitit_launcher", "hydra-submitit-launcher"),
+}
+
+
+def _installed(module: str) -> bool:
+    try:
+        return importlib.util.find_spec(module) is not None
+    except (ImportError, ValueError):
+        return False
+
+
+def check_launcher(overrides) -> None:
+    """Refuse ``hydra/launcher=NAME`` when the Hydra plugin behind NAME is not installed.
+
+    Raises:
+        InputError: ``hydra/launcher=ray needs hydra-ray-launcher, which is not installed
+            (pip install hydra-ray-launcher)``.
+    """
+    for ov in overrides:
+        if ov.get_key_element() != "hydra/launcher":
+            continue
+        names = list(ov.sweep_string_iterator()) if ov.is_sweep_override() else [ov.value()]
+        for name in map(str, names):
+            module, package = LAUNCHER_PLUGINS.get(name, (None, None))
+            if module is not None and not _installed(module):
+                raise InputError(f"hydra/launcher={name} needs {package}, which is not installed "
+                                 f"(pip install {package})")
+
+
 def check_output_dir(hydra_cfg, multirun: bool) -> None:
     """Refuse a run (or sweep) directory that cannot be created or written, or (a single run
     into an existing directory) one that another run holds locked.
@@ -79,6 +120,7 @@ def precheck(argv: list[str]) -> None:
         InputError: the first problem, in one line.
     """
     overrides, multirun = parse_command_line(argv)
+    check_launcher(overrides)
     lists = override_lists(overrides)
     check_output_dir(compose_config("config", lists[0], return_hydra_config=True).hydra, multirun)
     for job in lists[1:]:
