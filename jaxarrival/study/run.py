@@ -88,7 +88,10 @@ def run_study(spec: StudySpec, fn: Callable = run_job, stream: TextIO | None = N
     report = StudyReport()
     t0 = time.perf_counter()
     settings = spec.settings
-    factory = get_engine(settings.engine)
+    try:
+        factory = get_engine(settings.engine)
+    except InputError as err:  # an unknown name is the file's; a missing package is one line alone
+        raise (InputError(f"{spec.path}: {err}") if str(err).startswith("study.engine:") else err) from None
     planned = plan(spec)
     report.jobs = len(planned)
     t_plan = time.perf_counter()
