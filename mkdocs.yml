@@ -91,6 +91,7 @@ nav:
       - The fleet and fuel: howto/fleet.md
       - Pareto fronts: howto/pareto.md
       - Sweeps and clusters: howto/sweeps.md
+      - "Studies: hundreds of optimisations": howto/studies.md
       - Resume, interrupts and errors: howto/resume.md
       - Adding a strategy, aircraft kind or objective: howto/extend.md
   - Reference:

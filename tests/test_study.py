@@ -317,3 +317,13 @@ def test_a_study_killed_half_way_finishes_the_rest(tmp_path):
     assert digests(first) == kept
     rows = (tmp_path / "studies/tiny/jobs.csv").read_text().splitlines()[1:]
     assert [r.split(",")[2] for r in rows] == ["done"] * 3  # id, optimizer.seed, status
+
+
+def test_the_example_study_plans_and_is_the_one_in_the_docs(tmp_path, monkeypatch):
+    repo = Path(__file__).resolve().parent.parent
+    example = repo / "jaxarrival" / "data" / "studies" / "fleet_small.yaml"
+    monkeypatch.chdir(tmp_path)
+    planned = plan(load_spec(example))
+    assert len(planned) == 8 and planned[0].job.id == "anp_id-737800_population-case1_seed-0"
+    body = example.read_text()
+    assert body[body.index("name:"):].strip() in (repo / "docs" / "howto" / "studies.md").read_text()
