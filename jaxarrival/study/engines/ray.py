@@ -23,6 +23,7 @@ from typing import Any, Callable, Optional
 
 from jaxarrival.errors import InputError, require as require_value
 from jaxarrival.study.engines._common import one_line, setting
+from jaxarrival.study.engines import register
 from jaxarrival.study.job import Job, JobOutcome
 
 INSTALL_HINT = "study.engine=ray needs ray, which is not installed (pip install 'jaxarrival[ray]')"
@@ -62,6 +63,7 @@ class RayEngine:
                       "must be 0 or more")
         self._started = False
         self.init_s = 0.0  # seconds ray.init took (starting or attaching to Ray)
+        self.workers = 1   # jobs at once: the cluster's CPUs over num_cpus_per_job, once connected
 
     def _init(self) -> None:
         ray = self.ray
@@ -78,6 +80,8 @@ class RayEngine:
                              f"({one_line(err)})") from None
         self.init_s = time.perf_counter() - t0
         self._started = True
+        cpus = float(ray.cluster_resources().get("CPU", 1.0))
+        self.workers = max(1, int(cpus // self.num_cpus_per_job))
 
     def run(self, jobs: list[Job], fn: Callable[[Job], JobOutcome]) -> Iterator[JobOutcome]:
         """Submit every job as a Ray task running ``fn(job)``; yield the outcomes as they finish.
@@ -116,3 +120,6 @@ class RayEngine:
         if self._started and self.ray.is_initialized():
             self.ray.shutdown()
         self._started = False
+
+
+register("ray", RayEngine)

@@ -23,6 +23,7 @@ from typing import Any, Callable
 
 from jaxarrival.errors import InputError, require as require_value
 from jaxarrival.study.engines._common import one_line, setting
+from jaxarrival.study.engines import register
 from jaxarrival.study.job import Job, JobOutcome
 
 INSTALL_HINT = ("study.engine=submitit needs submitit, which is not installed "
@@ -86,6 +87,7 @@ class SubmititEngine:
         require_value(self.array_parallelism >= 1, "study.slurm.array_parallelism",
                       self.array_parallelism, "must be at least 1")
         self.poll_s = float(setting(settings, "poll_s", 1.0))
+        self.workers = self.array_parallelism  # jobs at once (the study's progress and time left)
         self._running: list = []
 
     def executor(self):
@@ -161,3 +163,6 @@ class SubmititEngine:
     def close(self) -> None:
         """Cancel the jobs still running (none after a complete ``run``)."""
         self._cancel()
+
+
+register("submitit", SubmititEngine)
