@@ -90,6 +90,14 @@ def test_settings_from_the_file_and_the_command_line(tmp_path):
     assert spec.output == Path.cwd() / "studies" / "tiny"
     with pytest.raises(InputError, match="study.workers: at least 1"):
         load_spec(path, ["study.workers=0"])
+    # the engines' settings: a number for a float, one SLURM parameter at a time
+    spec = load_spec(path, ["study.engine=submitit", "study.num_cpus_per_job=2", "study.slurm={mem_gb: 4}",
+                            "study.slurm.partition=compute"])
+    assert spec.settings.num_cpus_per_job == 2.0 and spec.settings.slurm == {"mem_gb": 4, "partition": "compute"}
+    with pytest.raises(InputError, match=r"study.poll_s: expected a number, got 'x'"):
+        load_spec(path, ["study.poll_s=x"])
+    with pytest.raises(InputError, match=r"study.slurm: expected a mapping"):
+        load_spec(path, ["study.slurm=3"])
 
 
 def test_job_ids_are_the_product_readable_and_stable():

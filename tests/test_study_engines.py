@@ -58,6 +58,25 @@ def assert_same_runs(runs: dict[str, Path], plain: dict[str, Path]) -> None:
                 == (plain[job_id] / "trajectory.csv").read_bytes()), job_id
 
 
+def run_small_study(root: Path, *settings: str) -> dict[str, Path]:
+    """The four jobs as one study through the study command (``python -m jaxarrival.study``),
+    in this process: {plain job id: the study job's run directory}."""
+    import yaml
+
+    from jaxarrival.study.cli import main as study_main
+
+    overrides = list(small_jobs(root)[0].overrides[:-1])
+    study = root / "study.yaml"
+    study.write_text(yaml.safe_dump({"name": "engines", "overrides": overrides,
+                                     "axes": {"optimizer.seed": [0, 1, 2, 3]},
+                                     "output": str(root / "study")}))
+    assert study_main([str(study), *settings]) == 0
+    runs = {}
+    for run_dir in sorted((root / "study" / "jobs").iterdir()):
+        runs[f"seed{json.loads((run_dir / 'result.json').read_text())['seed']}"] = run_dir
+    return runs
+
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -271,6 +290,9 @@ def test_ray_engine_on_a_two_node_cluster_equals_plain_runs(ray_cluster, plain_r
           f"peak RSS {[round(o.peak_rss_mb) for o in outcomes]} MiB, "
           f"worker RSS after {[round(r) for r in workers]} MiB")
     assert_same_runs({j.id: Path(j.run_dir) for j in jobs}, plain_runs)
+    # the same four jobs as a study on that cluster, through the study command
+    assert_same_runs(run_small_study(tmp_path / "cli", "study.engine=ray",
+                                     f"study.address={ray_cluster['address']}"), plain_runs)
 
 
 @pytest.mark.slow
@@ -294,3 +316,6 @@ def test_submitit_local_engine_equals_plain_runs(plain_runs, tmp_path):
     print(f"\nsubmitit local: 4 jobs {wall:.1f} s, each {[round(o.wall_s, 1) for o in outcomes]} s, "
           f"peak RSS {[round(o.peak_rss_mb) for o in outcomes]} MiB")
     assert_same_runs({j.id: Path(j.run_dir) for j in jobs}, plain_runs)
+    # the same four jobs as a study through submitit's local executor, by the study command
+    assert_same_runs(run_small_study(tmp_path / "cli", "study.engine=submitit",
+                                     "study.slurm={cpus_per_task: 1, array_parallelism: 2}"), plain_runs)

@@ -94,20 +94,37 @@ def settings_from(path, data: Any, args: list[str]) -> StudySettings:
         if not eq or not key.startswith("study.") or key == "study.":
             raise _fail(path, arg, "expected study.KEY=VALUE on the command line")
         try:
-            values[key.removeprefix("study.")] = yaml.safe_load(text) if text else ""
+            value = yaml.safe_load(text) if text else ""
         except yaml.YAMLError:
             raise _fail(path, key, f"not a YAML value: {text!r}") from None
+        name = key.removeprefix("study.")
+        if name.startswith("slurm."):  # study.slurm.partition=compute: one entry of the mapping
+            slurm = values.get("slurm")
+            values["slurm"] = {**(slurm if isinstance(slurm, dict) else {}), name.split(".", 1)[1]: value}
+        else:
+            values[name] = value
     fields = {f.name: f for f in dataclasses.fields(StudySettings)}
+    defaults = StudySettings()
     out = {}
     for key, value in values.items():
         if key not in fields:
             raise _fail(path, f"study.{key}", f"unknown setting (known: {', '.join(fields)})")
-        want = type(getattr(StudySettings(), key)) if getattr(StudySettings(), key) is not None else str
-        ok = (isinstance(value, bool) if want is bool else
-              isinstance(value, int) and not isinstance(value, bool) if want is int else
-              value is None or isinstance(value, str))
+        default = getattr(defaults, key)
+        if key == "slurm":
+            want, ok = "a mapping", value is None or isinstance(value, dict)
+        elif default is None:
+            want, ok = "str", value is None or isinstance(value, str)
+        elif isinstance(default, bool):
+            want, ok = "bool", isinstance(value, bool)
+        elif isinstance(default, int):
+            want, ok = "int", isinstance(value, int) and not isinstance(value, bool)
+        elif isinstance(default, float):
+            want, ok = "a number", isinstance(value, (int, float)) and not isinstance(value, bool)
+            value = float(value) if ok else value
+        else:
+            want, ok = type(default).__name__, isinstance(value, type(default))
         if not ok:
-            raise _fail(path, f"study.{key}", f"expected {want.__name__}, got {value!r}")
+            raise _fail(path, f"study.{key}", f"expected {want}, got {value!r}")
         out[key] = value
     settings = StudySettings(**out)
     if settings.workers < 1:
