@@ -66,6 +66,7 @@ def run_small_study(root: Path, *settings: str) -> dict[str, Path]:
     from jaxarrival.study.cli import main as study_main
 
     overrides = list(small_jobs(root)[0].overrides[:-1])
+    root.mkdir(parents=True, exist_ok=True)
     study = root / "study.yaml"
     study.write_text(yaml.safe_dump({"name": "engines", "overrides": overrides,
                                      "axes": {"optimizer.seed": [0, 1, 2, 3]},
