@@ -239,3 +239,20 @@ def test_cli_with_each_strategy(tmp_path):
         r = json.loads((out / "result.json").read_text())
         assert r["strategy"] == name and r["stop_reason"] == "96 evaluations"
         assert f"{name} | generation 6 | 96/96 evaluations" in res.stdout + res.stderr
+
+
+def test_search_progress_bar_in_a_terminal_only():
+    import io
+
+    pytest.importorskip("rich")
+    from jaxarrival.cli.progress import search_progress
+
+    with search_progress(io.StringIO()) as progress:  # not a terminal: nothing drawn
+        assert progress is None
+    out = io.StringIO()
+    with search_progress(out, live=True, width=160) as progress:
+        progress(3200, 12800, "cmaes | best feasible awakenings 4100.0")
+        progress(12800, 12800, "cmaes | best feasible awakenings 4040.0")
+    import re
+    text = re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", out.getvalue())  # the terminal's colours out
+    assert "12800/12800 evaluations" in text and "cmaes | best feasible awakenings 4040.0" in text

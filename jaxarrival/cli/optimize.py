@@ -37,6 +37,7 @@ from omegaconf import OmegaConf
 from jaxarrival.cli.common import one_line_warnings
 from jaxarrival.cli.interrupt import InterruptGuard, Interrupted
 from jaxarrival.cli.precheck import precheck
+from jaxarrival.cli.progress import search_progress
 from jaxarrival.config import CONF_PATH, OptimizeConfig, check_config, typed_config
 from jaxarrival.errors import InputError
 from jaxarrival.evaluate import as_observers, evaluate_trajectory
@@ -164,8 +165,9 @@ def run_directory(typed, out_dir, config_dict, resume_dir, guard, saved) -> dict
         # the search: a first signal lets the chunk being computed finish and checkpoint (the
         # initial state's checkpoint on a fresh start), then stops
         guard.deferring = True
-        run = run_plan(plan, carry=carry, convergence=conv, on_chunk=on_chunk,
-                       on_search_end=on_search_end)
+        with search_progress() as progress:  # a bar in a terminal; the log lines elsewhere
+            run = run_plan(plan, carry=carry, convergence=conv, on_chunk=on_chunk,
+                           on_search_end=on_search_end, progress=progress)
         guard.deferring = False
         guard.check()
         search = plan.finalise(run)

@@ -185,13 +185,14 @@ def plan_search(cfg, pop, model) -> SearchPlan:
 
 def run_plan(plan: SearchPlan, *, carry=None, convergence=None,
              on_chunk: Optional[Callable] = None,
-             on_search_end: Optional[Callable] = None) -> SearchRun:
+             on_search_end: Optional[Callable] = None,
+             progress: Optional[Callable] = None) -> SearchRun:
     """The plan's search loop: :func:`jaxarrival.search.driver.run_search` with every input the
     plan holds; ``carry``, ``convergence`` and the callbacks as there."""
     return run_search(plan.strategy, plan.evaluate, plan.rule, plan.key, seeds=plan.seeds,
                       carry=carry, convergence=convergence, checkpoint_every=plan.checkpoint_every,
                       dtype=plan.dtype, monitor=plan.monitor, on_chunk=on_chunk,
-                      on_search_end=on_search_end)
+                      on_search_end=on_search_end, progress=progress)
 
 
 def search(cfg, pop, model, *, carry=None, convergence=None, on_chunk: Optional[Callable] = None,

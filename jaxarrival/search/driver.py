@@ -230,7 +230,8 @@ def run_search(strategy: Strategy, evaluate: Callable, rule: StopRule, key: jax.
                seeds=None, carry: Optional[Carry] = None, convergence: Optional[np.ndarray] = None,
                checkpoint_every: int = 25, dtype=jnp.float32, monitor: Optional[Monitor] = None,
                on_chunk: Optional[Callable] = None,
-               on_search_end: Optional[Callable] = None) -> SearchRun:
+               on_search_end: Optional[Callable] = None,
+               progress: Optional[Callable] = None) -> SearchRun:
     """Search until the stop rule holds.
 
     Args:
@@ -249,6 +250,10 @@ def run_search(strategy: Strategy, evaluate: Callable, rule: StopRule, key: jax.
             every chunk.
         on_search_end: called with no arguments when the stop rule holds (the CLI stops
             deferring interrupts there).
+        progress: called as ``progress(evaluations, total, text)`` after every chunk
+            (``total`` the stop rule's evaluations, or generations times the generation's
+            evaluations, None when only time or stalling stops it; ``text`` the chunk's line):
+            a terminal's progress bar (:mod:`jaxarrival.cli.progress`). None: the log lines only.
 
     Returns:
         :class:`SearchRun`.
@@ -295,6 +300,9 @@ def run_search(strategy: Strategy, evaluate: Callable, rule: StopRule, key: jax.
                  strategy.name, f"{g}/{rule.generations}" if rule.generations else g,
                  f"{e}/{rule.evaluations}" if rule.evaluations else e, text, 100 * share,
                  n * per_gen / dt)
+        if progress is not None:
+            total = rule.evaluations or (rule.generations * per_gen if rule.generations else None)
+            progress(e, total, f"{strategy.name} | {text}")
         reason = stop_reason(rule, convergence, per_gen, time.perf_counter() - t_loop)
     search_seconds = time.perf_counter() - t_loop
     log.info("search stopped: %s", reason)
