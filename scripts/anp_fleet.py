@@ -1,13 +1,16 @@
 """The fleet table of the README: the paper's aircraft and ANP jets optimised on the three maps.
 
-    .venv/bin/python scripts/anp_fleet.py run   OUT_DIR [--types 747400 737800 ...] [--budget N]
+    .venv/bin/python scripts/anp_fleet.py run   OUT_DIR [--types 737800 A320-211 ... | all]
+                                                [--budget N] [--engine local|ray|submitit]
+                                                [--study-arg study.KEY=VALUE ...]
     .venv/bin/python scripts/anp_fleet.py table OUT_DIR          # the markdown table and figure
     .venv/bin/python scripts/anp_fleet.py npd   [RESULTS_DIR]     # plain vs corrected NPD reading
 
-``run`` optimises each (aircraft, map) with ``python -m jaxarrival.optimize`` one after another
-(the paper's aircraft as ``paper``, every other name as ``aircraft=anp aircraft.anp_id=NAME``),
-each into ``OUT_DIR/<aircraft>_<map>``; a finished run (result.json present) is skipped, so a cut
-run can be started again. ``table`` prints the markdown table (awakenings, flight time, fuel per
+``run`` writes the fleet as a study (``OUT_DIR.study.yaml``: ``aircraft=anp`` with the types times
+the three maps as its axes, today's defaults; ``--types all``: every ANP jet) and runs it with
+``python -m jaxarrival.study`` (docs/howto/studies.md) on the engine given: each job is
+``OUT_DIR/jobs/<id>``, a finished one is skipped when it is started again, a type the model cannot
+fly is listed with its reason. ``table`` prints the markdown table (awakenings, flight time, fuel per
 aircraft and map) and writes ``OUT_DIR/fleet.md``, ``fleet.json`` and ``fleet_routes.png`` (the
 ground tracks of every aircraft, one panel per map). ``npd`` re-evaluates the default results
 (docs/results/<map>_result.json) of the paper's aircraft with the plain and the corrected
@@ -26,42 +29,59 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
 MAPS = ("baseline", "case1", "case2")
-TYPES = ("paper", "737800", "A320-211", "7773ER")
+TYPES = ("737800", "A320-211", "7773ER")
 
 
-def overrides_for(aircraft: str) -> list[str]:
-    return [] if aircraft == "paper" else ["aircraft=anp", f"aircraft.anp_id={aircraft}"]
+def jet_ids() -> list[str]:
+    """Every jet of the shipped ANP database (the propeller types are not modelled)."""
+    from jaxarrival.errors import InputError
+    from jaxarrival.model.anp import anp_ids, jet_row
+
+    out = []
+    for acft in anp_ids():
+        try:
+            jet_row(acft)
+        except InputError:
+            continue
+        out.append(acft)
+    return out
 
 
-def run(out_dir: Path, types, budget: int | None) -> None:
+def study_file(out_dir: Path, types, budget: int | None, engine: str) -> Path:
+    """The fleet as a study (docs/howto/studies.md): every type x map, today's defaults."""
+    import yaml
+
+    from jaxarrival.io.atomic import atomic_write_text
+
+    overrides = ["aircraft=anp", "figures=false"] + ([f"optimizer.max_evaluations={budget}"] if budget else [])
+    study = {"name": "fleet", "overrides": overrides,
+             "axes": {"aircraft.anp_id": list(types), "population": list(MAPS)},
+             "output": str(out_dir), "study": {"engine": engine}}
     out_dir.mkdir(parents=True, exist_ok=True)
-    for ac in types:
-        for pop in MAPS:
-            job = out_dir / f"{ac}_{pop}"
-            if (job / "result.json").is_file():
-                print(f"{job.name}: done", flush=True)
-                continue
-            cmd = [sys.executable, "-m", "jaxarrival.optimize", f"population={pop}",
-                   *overrides_for(ac), f"hydra.run.dir={job}", "figures=false"]
-            if budget:
-                cmd.append(f"optimizer.max_evaluations={budget}")
-            print(" ".join(cmd[1:]), flush=True)
-            done = subprocess.run(cmd, cwd=REPO)
-            print(f"{job.name}: exit {done.returncode}", flush=True)
+    path = out_dir.parent / f"{out_dir.name}.study.yaml"
+    atomic_write_text(path, yaml.safe_dump(study, sort_keys=False))
+    return path
+
+
+def run(out_dir: Path, types, budget: int | None, engine: str = "local", extra=()) -> int:
+    """Run the fleet as a study (``python -m jaxarrival.study``): finished jobs are skipped, a
+    failed one (a type the model cannot fly) is listed with its reason."""
+    types = jet_ids() if list(types) == ["all"] else list(types)
+    path = study_file(out_dir, types, budget, engine)
+    print(f"{len(types)} types x {len(MAPS)} maps: {path}", flush=True)
+    return subprocess.run([sys.executable, "-m", "jaxarrival.study", str(path), *extra], cwd=REPO).returncode
 
 
 def collect(out_dir: Path) -> list[dict]:
+    """One row per finished job of the fleet study in ``out_dir`` (its ``jobs/*/result.json``)."""
     rows = []
-    for job in sorted(out_dir.glob("*_*")):
-        res = job / "result.json"
-        if not res.is_file():
-            continue
+    for res in sorted(out_dir.glob("jobs/*/result.json")):
         r = json.loads(res.read_text())
-        ac, pop = job.name.rsplit("_", 1)
-        rows.append({"aircraft": ac, "name": r.get("aircraft", {}).get("name"), "map": pop,
+        rows.append({"aircraft": r.get("aircraft", {}).get("anp_id") or r.get("aircraft", {}).get("name"),
+                     "name": r.get("aircraft", {}).get("name"), "map": r["population"]["name"],
                      "awakenings": r["awakenings"], "flight_time_s": r["flight_time_s"],
                      "fuel_kg": r.get("fuel_kg"), "feasible": r["feasible"],
-                     "evaluations": r["evaluations"], "job": str(job)})
+                     "evaluations": r["evaluations"], "job": str(res.parent)})
     return rows
 
 
@@ -159,15 +179,18 @@ def main(argv=None) -> int:
     sub = ap.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("run")
     r.add_argument("out_dir", type=Path)
-    r.add_argument("--types", nargs="+", default=list(TYPES))
+    r.add_argument("--types", nargs="+", default=list(TYPES), help="ANP ids, or 'all': every ANP jet")
     r.add_argument("--budget", type=int, default=None, help="optimizer.max_evaluations (default: the config's)")
+    r.add_argument("--engine", default="local", help="the study's engine: local, ray or submitit")
+    r.add_argument("--study-arg", action="append", default=[], metavar="study.KEY=VALUE",
+                   help="a setting for the study command (repeatable), e.g. study.workers=2")
     t = sub.add_parser("table")
     t.add_argument("out_dir", type=Path)
     n = sub.add_parser("npd")
     n.add_argument("results_dir", type=Path, nargs="?", default=REPO / "docs" / "results")
     args = ap.parse_args(argv)
     if args.cmd == "run":
-        run(args.out_dir, args.types, args.budget)
+        return run(args.out_dir, args.types, args.budget, args.engine, args.study_arg)
     elif args.cmd == "table":
         print(table(args.out_dir), end="")
     else:

@@ -92,3 +92,4 @@ def test_compare_departures_runs_every_variant_and_writes_the_table(tmp_path):
     assert row["vertical"]["fuel_kg"] > row["vertical"]["to_exit_altitude_only"]["fuel_kg"]
     assert (docs / "comparison.md").read_text().count("| 737800 | case1 |") == 1
     assert (docs / "profiles_737800_case1.png").stat().st_size > 10_000
+

@@ -335,3 +335,25 @@ def test_the_example_study_plans_and_is_the_one_in_the_docs(tmp_path, monkeypatc
     assert len(planned) == 8 and planned[0].job.id == "anp_id-737800_population-case1_seed-0"
     body = example.read_text()
     assert body[body.index("name:"):].strip() in (repo / "docs" / "howto" / "studies.md").read_text()
+
+
+def test_the_fleet_is_a_study(tmp_path):
+    import sys
+
+    import yaml
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "scripts"))
+    try:
+        import anp_fleet
+    finally:
+        sys.path.pop(0)
+    jets = anp_fleet.jet_ids()
+    assert "737800" in jets and "A320-211" in jets and len(jets) > 50
+    from jaxarrival.model.anp import anp_ids
+    assert len(jets) < len(anp_ids())  # the propeller types are left out
+    path = anp_fleet.study_file(tmp_path / "fleet", ["737800", "A320-211"], 512, "ray")
+    study = yaml.safe_load(path.read_text())
+    assert study["axes"] == {"aircraft.anp_id": ["737800", "A320-211"], "population": ["baseline", "case1", "case2"]}
+    assert "optimizer.max_evaluations=512" in study["overrides"] and study["study"] == {"engine": "ray"}
+    from jaxarrival.study.spec import load_spec
+    assert load_spec(path).output == tmp_path / "fleet"
