@@ -290,6 +290,22 @@ def require_folium() -> None:
                          "(pip install 'jaxarrival[map]'), or set geo_outputs.map_html=false")
 
 
+def checked_config(cfg, overrides):
+    """(cfg, typed): a composed optimize config typed and checked, a night's through its own
+    config (:func:`jaxarrival.traffic.run.traffic_run_config`), paths absolute, folium there when
+    a runway scenario asks for map.html. Raises InputError (one line)."""
+    if cfg.get("traffic"):  # a night's traffic: its own optimiser unless the overrides name one
+        from jaxarrival.traffic.run import traffic_run_config
+        cfg, typed = traffic_run_config(cfg, list(overrides))
+    else:
+        typed = typed_config(cfg, OptimizeConfig)
+        check_config(typed)
+    typed = with_absolute_paths(typed)
+    if typed.scenario.runway is not None and typed.geo_outputs.map_html:
+        require_folium()
+    return cfg, typed
+
+
 def run_job(cfg) -> dict | None:
     """The Hydra task: validate, optimise, write. Bad input: one line, exit status 2.
 
@@ -302,15 +318,7 @@ def run_job(cfg) -> dict | None:
     out_dir = Path(HydraConfig.get().runtime.output_dir)
     try:
         task = list(HydraConfig.get().overrides.task)
-        if cfg.get("traffic"):  # a night's traffic: its own optimiser unless the command line names one
-            from jaxarrival.traffic.run import traffic_run_config
-            cfg, typed = traffic_run_config(cfg, task)
-        else:
-            typed = typed_config(cfg, OptimizeConfig)
-            check_config(typed)
-        typed = with_absolute_paths(typed)
-        if typed.scenario.runway is not None and typed.geo_outputs.map_html:
-            require_folium()
+        cfg, typed = checked_config(cfg, task)
         resume_dir = None
         if typed.resume:
             resume_dir = Path(to_absolute_path(str(typed.resume)))

@@ -89,21 +89,12 @@ def expected_config(overrides) -> dict:
     Raises:
         InputError: the job's configuration is bad (one line, the optimize command's).
     """
-    from jaxarrival.cli.optimize import require_folium, with_absolute_paths
-    from jaxarrival.config import OptimizeConfig, check_config, compose_config, typed_config
+    from jaxarrival.cli.optimize import checked_config
+    from jaxarrival.config import compose_config
     from jaxarrival.io import rundir
 
     overrides = list(overrides)
-    cfg = compose_config("config", overrides)
-    if cfg.get("traffic"):  # a night's traffic: its own optimiser unless the overrides name one
-        from jaxarrival.traffic.run import traffic_run_config
-        cfg, typed = traffic_run_config(cfg, overrides)
-    else:
-        typed = typed_config(cfg, OptimizeConfig)
-        check_config(typed)
-    typed = with_absolute_paths(typed)
-    if typed.scenario.runway is not None and typed.geo_outputs.map_html:
-        require_folium()
+    cfg, typed = checked_config(compose_config("config", overrides), overrides)
     for setting, path in rundir.input_paths(typed).items():
         if not path.is_file():
             raise InputError(f"{setting}: no such file: {path}")

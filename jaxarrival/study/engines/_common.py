@@ -22,3 +22,14 @@ def one_line(err: BaseException) -> str:
     """An exception as one line: its type and the last non-empty line of its message."""
     lines = [ln.strip() for ln in str(err).splitlines() if ln.strip()]
     return f"{type(err).__name__}: {lines[-1]}" if lines else type(err).__name__
+
+
+def import_or_hint(name: str, hint: str):
+    """The module ``name``, or the one-line InputError ``hint`` (which extra to install)."""
+    import importlib
+
+    from jaxarrival.errors import InputError
+    try:
+        return importlib.import_module(name)
+    except ImportError:
+        raise InputError(hint) from None

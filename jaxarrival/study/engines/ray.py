@@ -22,7 +22,7 @@ from collections.abc import Iterator
 from typing import Any, Callable, Optional
 
 from jaxarrival.errors import InputError, require as require_value
-from jaxarrival.study.engines._common import one_line, setting
+from jaxarrival.study.engines._common import import_or_hint, one_line, setting
 from jaxarrival.study.engines import register
 from jaxarrival.study.job import Job, JobOutcome
 
@@ -31,11 +31,7 @@ INSTALL_HINT = "study.engine=ray needs ray, which is not installed (pip install 
 
 def require():
     """The ``ray`` module, or the one-line :class:`InputError` naming the extra to install."""
-    try:
-        import ray
-    except ImportError:
-        raise InputError(INSTALL_HINT) from None
-    return ray
+    return import_or_hint("ray", INSTALL_HINT)
 
 
 class RayEngine:

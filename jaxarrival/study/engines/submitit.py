@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from jaxarrival.errors import InputError, require as require_value
-from jaxarrival.study.engines._common import one_line, setting
+from jaxarrival.study.engines._common import import_or_hint, one_line, setting
 from jaxarrival.study.engines import register
 from jaxarrival.study.job import Job, JobOutcome
 
@@ -40,11 +40,7 @@ SLURM_DEFAULTS = {
 
 def require():
     """The ``submitit`` module, or the one-line :class:`InputError` naming the extra."""
-    try:
-        import submitit
-    except ImportError:
-        raise InputError(INSTALL_HINT) from None
-    return submitit
+    return import_or_hint("submitit", INSTALL_HINT)
 
 
 class SubmititEngine:
