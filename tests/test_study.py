@@ -148,6 +148,7 @@ def study(tmp_path, monkeypatch):
     return spec, plan(spec)
 
 
+@pytest.mark.slow  # a few seconds: Hydra composes every job's config
 def test_a_restart_skips_finished_jobs_and_not_failed_ones(study):
     spec, planned = study
     first = FakeRun(planned, fail={"population-case1_seed-1"})
@@ -172,6 +173,7 @@ def test_a_restart_skips_finished_jobs_and_not_failed_ones(study):
     assert [j.id for j in retry.calls] == ["population-case1_seed-1"] and not report.failed
 
 
+@pytest.mark.slow  # a few seconds: Hydra composes every job's config
 def test_a_job_of_other_overrides_is_an_error_naming_it(study, tmp_path):
     spec, planned = study
     run_study(spec, fn=FakeRun(planned), stream=io.StringIO())
@@ -182,6 +184,7 @@ def test_a_job_of_other_overrides_is_an_error_naming_it(study, tmp_path):
         run_study(load_spec(path), fn=FakeRun(planned), stream=io.StringIO())
 
 
+@pytest.mark.slow  # a few seconds: Hydra composes every job's config
 def test_a_job_cut_short_resumes_from_its_checkpoint(study):
     spec, planned = study
     cut = Path(planned[1].job.run_dir)
@@ -195,6 +198,7 @@ def test_a_job_cut_short_resumes_from_its_checkpoint(study):
     assert all(not j.overrides[-1].startswith("resume=") for j in fake.calls if j.id != planned[1].job.id)
 
 
+@pytest.mark.slow  # a few seconds: Hydra composes every job's config
 def test_summary_only_runs_nothing(study):
     spec, planned = study
     run_study(spec, fn=FakeRun(planned, fail={"population-case1_seed-1"}), stream=io.StringIO())
@@ -205,6 +209,7 @@ def test_summary_only_runs_nothing(study):
     assert fake.calls == [] and len((spec.output / "summary.csv").read_text().splitlines()) == 5
 
 
+@pytest.mark.slow  # a few seconds: Hydra composes every job's config
 def test_a_real_failed_job_leaves_its_reason(tmp_path, monkeypatch):
     """run_job itself: a population file that exists but is not one fails the job, not the study."""
     monkeypatch.chdir(tmp_path)
@@ -221,6 +226,7 @@ def test_a_real_failed_job_leaves_its_reason(tmp_path, monkeypatch):
 # Engines and progress
 
 
+@pytest.mark.slow  # a few seconds: Hydra composes every job's config
 def test_the_local_pool_runs_every_job(study):
     spec, planned = study
     engine = engines.get_engine("local")(StudySettings(workers=2))
@@ -327,6 +333,7 @@ def test_a_study_killed_half_way_finishes_the_rest(tmp_path):
     assert [r.split(",")[2] for r in rows] == ["done"] * 3  # id, optimizer.seed, status
 
 
+@pytest.mark.slow  # a few seconds: Hydra composes every job's config
 def test_the_example_study_plans_and_is_the_one_in_the_docs(tmp_path, monkeypatch):
     repo = Path(__file__).resolve().parent.parent
     example = repo / "jaxarrival" / "data" / "studies" / "fleet_small.yaml"
