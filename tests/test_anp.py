@@ -370,3 +370,42 @@ def test_openap_numbers_are_openaps():
         assert openap_wing_area_m2(t) == prop.aircraft(t)["wing"]["area"]
         polar = Drag(t).polar["clean"]
         assert openap_clean_polar(t) == (polar["cd0"], polar["k"])
+
+
+@pytest.mark.parametrize("overrides, npd_id, mode", [
+    (("aircraft=anp", "aircraft.anp_id=737800"), "CF567B", "A"),
+    (("aircraft=anp", "aircraft.anp_id=737800", "operation=departure"), "CF567B", "D"),
+    (("aircraft=anp", "aircraft.anp_id=A320-211"), None, "A"),
+])
+def test_a_report_states_the_npd_table_the_noise_used(model_for, overrides, npd_id, mode):
+    """#28: the composed config keeps conf/noise's 747-400 table; the report states the ANP one."""
+    from omegaconf import OmegaConf
+
+    from jaxarrival.config import compose_config
+    from jaxarrival.io.report import reported_config
+    from jaxarrival.model.anp import npd_tables
+
+    typed, m = model_for(*overrides)
+    config = OmegaConf.to_container(compose_config("config", list(overrides)), resolve=True)
+    paper = config["noise"]["npd"]
+    used = reported_config(config, m)["noise"]["npd"]
+    npd_id = npd_id or dict(m.aircraft_info)["npd_id"]
+    assert used == {"source": used["source"], **npd_tables(npd_id, mode)}
+    assert f"NPD_ID {npd_id}, Op Mode {mode}" in used["source"] and "ANP database" in used["source"]
+    assert used["thrusts_lbf"] != paper["thrusts_lbf"] and config["noise"]["npd"] == paper  # not changed
+    # the table the model computes with
+    np.testing.assert_array_equal(np.asarray(m.noise.sel.thrust_lbf), used["thrusts_lbf"])
+    np.testing.assert_allclose(np.asarray(m.noise.sel.level_db), used["sel_db"], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(np.asarray(m.noise.lamax.level_db), used["lamax_db"], rtol=0, atol=1e-12)
+
+
+def test_the_paper_aircraft_reports_its_own_table(model_for):
+    from omegaconf import OmegaConf
+
+    from jaxarrival.config import compose_config
+    from jaxarrival.io.report import reported_config
+
+    _, m = model_for()
+    config = OmegaConf.to_container(compose_config("config", []), resolve=True)
+    assert reported_config(config, m) == config
+    np.testing.assert_array_equal(np.asarray(m.noise.sel.thrust_lbf), config["noise"]["npd"]["thrusts_lbf"])

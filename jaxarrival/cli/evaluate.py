@@ -45,7 +45,7 @@ from jaxarrival.geo.scenario import runway_report
 from jaxarrival.populations.base import population_label
 from jaxarrival.populations.extent import footprint, outside_data, warn_if_outside
 from jaxarrival.io.atomic import atomic_write_json
-from jaxarrival.io.report import trajectory_columns
+from jaxarrival.io.report import reported_config, trajectory_columns
 from jaxarrival.io.rundir import input_digests
 from jaxarrival.model import build_model
 from jaxarrival.model.feasibility import worst_by_kind
@@ -139,7 +139,7 @@ def report_dict(report, population, model, config: dict, inputs: dict | None = N
         **({"runway": runway_report(model.frame, model.end_points_m)} if model.frame is not None else {}),
         "aircraft": dict(model.aircraft_info),
         **({"operation": dict(model.operation_info)} if model.operation_info else {}),
-        "config": config,
+        "config": reported_config(config, model),
     }
 
 

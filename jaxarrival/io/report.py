@@ -85,3 +85,35 @@ def observer_columns(rep, pop, model) -> dict[str, Any]:
     return {"x_m": np.asarray(pop.x_m, float), "y_m": np.asarray(pop.y_m, float), "residents": res,
             "sel_db": sel, "lamax_db": np.asarray(rep.lamax_db, float), "percent_awakened": pct,
             "awakenings": res * pct / 100.0}
+
+
+def reported_config(config: dict, model) -> dict:
+    """The configuration as a report states it: the tables the computation used, not the ones
+    it set aside.
+
+    An ANP aircraft's noise comes from its own ANP NPD table (the approach table; a departure's
+    departure table), not from ``conf/noise``'s table of the paper's Boeing 747-400, which the
+    composed configuration still holds: ``noise.npd`` becomes the table used, with its source
+    (the database, NPD_ID and operation mode). Anything else is the configuration as given.
+
+    Args:
+        config: the resolved configuration (a plain dict; not changed).
+        model: the model it built (its ``aircraft_info`` and ``operation``).
+
+    Returns:
+        A new dict (or ``config`` itself when nothing differs).
+    """
+    import copy
+
+    info = dict(model.aircraft_info)
+    if info.get("kind") != "anp" or not isinstance(config.get("noise"), dict):
+        return config
+    from jaxarrival.model.anp import ANP_SOURCE, npd_tables
+
+    mode = "D" if getattr(model, "operation", "arrival") == "departure" else "A"
+    out = copy.deepcopy(config)
+    out["noise"]["npd"] = {
+        "source": (f"{ANP_SOURCE}: NPD_data.csv, NPD_ID {info['npd_id']}, Op Mode {mode} "
+                   f"({'departure' if mode == 'D' else 'approach'}), the table the noise was computed with"),
+        **npd_tables(info["npd_id"], mode)}
+    return out

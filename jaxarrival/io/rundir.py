@@ -100,6 +100,7 @@ from jaxarrival.io.report import (
     OBSERVER_COLUMNS,
     TRAJECTORY_COLUMNS,
     observer_columns,
+    reported_config,
     trajectory_columns,
 )
 from jaxarrival.model.feasibility import worst_by_kind
@@ -496,7 +497,7 @@ def result_dict(record: RunRecord) -> dict:
                      "backend": jax.default_backend(), "devices": len(jax.devices())},
         "seed": record.seed,
         "inputs": record.inputs,
-        "config": record.config,
+        "config": reported_config(record.config, model),
     }
     if getattr(search, "reference", None) is not None:
         out["detour"] = detour_dict(rep, search.reference["report"])
