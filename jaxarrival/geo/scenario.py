@@ -129,7 +129,9 @@ def scenario_end_points(sc, *, reverse_course: bool = False) -> ScenarioEnds:
         if key == "angle_off_centreline_deg":  # clockwise from the extended centreline, the route's side
             require(-180.0 < bearing < 180.0, "scenario.initial.angle_off_centreline_deg", bearing,
                     "must be in (-180, 180) (degrees clockwise from the extended centreline)")
-            bearing = (frame.course_true_deg + 180.0 + bearing) % 360.0
+            # (the reverse course first: 270 + 180 -> 90, + 11.7 -> 101.7 exactly, as a bearing_deg of
+            # 101.7 gives it, so that the same start gives the same numbers to the last bit)
+            bearing = ((frame.course_true_deg + 180.0) % 360.0 + bearing) % 360.0
         distance = _finite(ini, "distance_nm", "scenario.initial")
         require(distance > 0, "scenario.initial.distance_nm", distance, "must be positive")
         x, y = frame.bearing_distance(bearing, distance * NM_TO_M)
