@@ -99,6 +99,7 @@ def test_detour_against_the_straight_line():
     assert d["awakenings_saved"] == 5000.0 and d["straight_line"]["feasible"] is False
     words = detour_words(d)
     assert "834 s (+626 s), 3.8 NM (+1.1 NM), 900 kg fuel (+500 kg)" in words and "5000 fewer awakenings" in words
+    assert "against the straight line (not flyable), for" in words
     assert "constraints.flight_time_max_s" in words
     no_fuel = detour_dict(rep([0, 1], [0, 0], 10.0, None, 1.0), rep([0, 1], [0, 0], 9.0, None, 2.0))
     assert no_fuel["extra"]["fuel_kg"] is None and "kg" not in detour_words(no_fuel)

@@ -544,7 +544,8 @@ def detour_words(detour: dict) -> str:
     fuel = "" if e["fuel_kg"] is None else f", {r['fuel_kg']:.0f} kg fuel ({e['fuel_kg']:+.0f} kg)"
     saved = detour["awakenings_saved"]
     return (f"the route takes {r['flight_time_s']:.0f} s ({e['flight_time_s']:+.0f} s), {r['track_nm']:.1f} NM "
-            f"({e['track_nm']:+.1f} NM){fuel} against the straight line, for {abs(saved):.0f} "
+            f"({e['track_nm']:+.1f} NM){fuel} against the straight line"
+            f"{'' if detour['straight_line']['feasible'] else ' (not flyable)'}, for {abs(saved):.0f} "
             f"{'fewer' if saved >= 0 else 'more'} awakenings; bound it with constraints.flight_time_max_s "
             "or trade it with objectives=[awakenings,flight_time_s]")
 
