@@ -3,7 +3,9 @@
 
 from __future__ import annotations
 
+import hashlib
 import math
+import os
 from pathlib import Path
 
 from jaxarrival.errors import InputError
@@ -40,3 +42,19 @@ def read_text(path: Path, what: str) -> str:
         raise InputError(f"{what} {path}: damaged, not UTF-8 text (byte {err.start})") from None
     except OSError as err:
         raise InputError(f"{what} {path}: cannot read ({err.strerror or err})") from None
+
+
+def file_sha256(path: str | os.PathLike, setting: str) -> str:
+    """SHA-256 (hex) of a file's bytes, read in blocks.
+
+    Raises:
+        InputError: the file cannot be read, naming the setting.
+    """
+    h = hashlib.sha256()
+    try:
+        with open(path, "rb") as fh:
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                h.update(block)
+    except OSError as err:
+        raise InputError(f"{setting}: cannot read {path} ({err.strerror or err})") from None
+    return h.hexdigest()

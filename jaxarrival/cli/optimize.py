@@ -47,7 +47,7 @@ from jaxarrival.io.atomic import atomic_write_text
 from jaxarrival.io.report import trajectory_columns
 from jaxarrival.model import build_model
 from jaxarrival.populations import load_population, warn_if_box_uncovered
-from jaxarrival.populations.extent import clip_box, footprint, outside_data, outside_words, warn_if_outside
+from jaxarrival.populations.extent import clip_box, footprint, outside_words, warn_if_outside
 from jaxarrival.search.assemble import plan_search, run_plan
 from jaxarrival.search.driver import Carry, generations_done
 from jaxarrival.viz import save_front_figures, save_run_figures
@@ -184,7 +184,7 @@ def run_directory(typed, out_dir, config_dict, resume_dir, guard, saved) -> dict
             rundir.write_pareto_csv(out_dir / rundir.PARETO_CSV, search)
             rundir.write_chosen_trajectories(out_dir, search, model)
         if model.frame is not None:
-            write_geographic_outputs(out_dir, typed, model, pop, rep)
+            write_geographic_outputs(out_dir, typed, model, pop, rep, result["outside_population_data"])
         rundir.write_result(out_dir, result)
         if typed.pbn.enabled:  # the best route as a PBN procedure (docs/procedures.md); the run is
             # complete before it (an interrupt here loses only the procedure)
@@ -239,18 +239,19 @@ def contour_levels(box, step_m: float, control_points_m, model, nodes: int):
     return gx, gy, grid.sel_db.reshape(grid_x.shape), grid.lamax_db.reshape(grid_x.shape)
 
 
-def write_geographic_outputs(out_dir: Path, cfg, model, pop, rep) -> list[str]:
+def write_geographic_outputs(out_dir: Path, cfg, model, pop, rep, outside: dict) -> list[str]:
     """A runway scenario's geographic files (:func:`jaxarrival.io.rundir.write_geographic`).
 
     The contours come from the best trajectory re-evaluated in float64 (:func:`contour_levels`)
-    on a grid of observers (``geo_outputs.contour_step_m``) over the search box plus 5 km.
+    on a grid of observers (``geo_outputs.contour_step_m``) over the search box plus 5 km;
+    ``outside`` is result.json's ``outside_population_data`` (the map's sentence about it).
     """
     gx, gy, sel, lamax = contour_levels(cfg.parameterization.box, cfg.geo_outputs.contour_step_m,
                                         rep.control_points_m, model, cfg.parameterization.nodes)
     props = {"awakenings": rep.awakenings, "flight_time_s": rep.flight_time_s, "feasible": rep.feasible,
              "max_violation": rep.max_violation}
     ring = footprint(pop)
-    note = outside_words(outside_data(pop, rep.states.t_s, rep.states.x_m, rep.states.y_m))
+    note = outside_words(outside)
     written = rundir.write_geographic(out_dir, model.frame, trajectory_columns(rep, model), pop, gx, gy,
                                       sel, lamax, cfg.geo_outputs, props,
                                       extent_lonlat=np.column_stack(model.frame.to_lonlat(ring[:, 0], ring[:, 1])),

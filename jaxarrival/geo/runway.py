@@ -8,7 +8,6 @@ the same for the ``he_`` end (WGS 84 degrees, feet, true degrees).
 from __future__ import annotations
 
 import csv
-import hashlib
 import math
 import os
 from typing import Any
@@ -16,6 +15,7 @@ from typing import Any
 import pyproj
 
 from jaxarrival.errors import InputError
+from jaxarrival.parsing import file_sha256
 from jaxarrival.geo.frame import RunwayFrame
 from jaxarrival.units import FT_TO_M
 
@@ -33,14 +33,6 @@ def _float(text: str) -> float | None:
     except ValueError:
         return None
     return v if math.isfinite(v) else None
-
-
-def _sha256(path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def read_runway(path: str | os.PathLike, airport: str, ident: str) -> RunwayFrame:
@@ -108,7 +100,7 @@ def read_runway(path: str | os.PathLike, airport: str, ident: str) -> RunwayFram
                                name=f"{airport.strip().upper()} {end_ident}", airport=airport.strip().upper(),
                                ident=end_ident, displaced_threshold_ft=float(displaced_ft),
                                source=f"scenario.runway.runways_csv {os.path.abspath(shown)} (sha256 "
-                                      f"{_sha256(path)})")
+                                      f"{file_sha256(path, 'scenario.runway.runways_csv')})")
     ends = sorted({(r.get(f"{e}_ident") or "").strip() for r in rows for e in ("le", "he")} - {""})
     raise InputError(f"scenario.runway.ident: airport {airport} has no runway end {ident!r} in {shown} "
                      f"(it has: {', '.join(ends)})")

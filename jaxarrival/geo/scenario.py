@@ -177,8 +177,6 @@ def check_end_in_box(end: str, pt: EndPoint, box, frame, sc_end, what: str = "po
             threshold, left or right of the extended centreline), the box's bound it crosses, and
             the direction the route's side of the runway faces.
     """
-    words = {"x_min_m": "before the threshold", "x_max_m": "beyond the threshold",
-             "y_min_m": "right of the extended centreline", "y_max_m": "left of the extended centreline"}
     for ax, val in (("x", pt.x_m), ("y", pt.y_m), ("h", pt.h_ft * FT_TO_M)):
         lo, hi = getattr(box, f"{ax}_min_m"), getattr(box, f"{ax}_max_m")
         if lo <= val <= hi:

@@ -52,6 +52,7 @@ import numpy as np
 
 import jaxarrival
 from jaxarrival.errors import InputError
+from jaxarrival.parsing import file_sha256  # noqa: F401  (the run directory's input digests; re-exported)
 from jaxarrival.units import NM_TO_M
 from jaxarrival.geo.scenario import runway_report
 from jaxarrival.populations.extent import footprint, outside_data
@@ -179,22 +180,6 @@ def input_paths(typed) -> dict[str, Path]:
     if trajectory:
         out["trajectory"] = Path(os.path.abspath(str(trajectory)))
     return out
-
-
-def file_sha256(path: str | os.PathLike, setting: str) -> str:
-    """SHA-256 (hex) of a file's bytes, read in blocks.
-
-    Raises:
-        InputError: the file cannot be read, naming the setting.
-    """
-    h = hashlib.sha256()
-    try:
-        with open(path, "rb") as fh:
-            for block in iter(lambda: fh.read(1 << 20), b""):
-                h.update(block)
-    except OSError as err:
-        raise InputError(f"{setting}: cannot read {path} ({err.strerror or err})") from None
-    return h.hexdigest()
 
 
 def input_digests(typed) -> dict[str, dict[str, str]]:
