@@ -407,5 +407,5 @@ def test_the_paper_aircraft_reports_its_own_table(model_for):
 
     _, m = model_for()
     config = OmegaConf.to_container(compose_config("config", []), resolve=True)
-    assert reported_config(config, m) == config
+    assert reported_config(config, m)["noise"] == config["noise"]  # the table as configured
     np.testing.assert_array_equal(np.asarray(m.noise.sel.thrust_lbf), config["noise"]["npd"]["thrusts_lbf"])

@@ -8,6 +8,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -85,6 +86,25 @@ def test_run_writes_every_file(uninterrupted):
     assert r["restarts"]["fuel_kg"][best] == r["fuel_kg"]
     assert all(float(row["fuel_flow_kg_s"]) > 0 for row in traj)
     assert r["aircraft"]["openap_type"] == "b744" and r["aircraft"]["npd_thrust"] == "plain"
+
+
+def test_the_run_files_state_only_the_settings_the_run_read(tmp_path, uninterrupted):
+    """#28: a single-objective arrival in the paper's frame reads no pareto, night, traffic or
+    geo_outputs; config.json and result.json leave them out, and a resume that changes one of
+    them is not refused for it."""
+    full, args, _ = uninterrupted
+    saved = json.loads((full / "config.json").read_text())
+    reported = json.loads((full / "result.json").read_text())["config"]
+    for record in (saved, reported):
+        assert not {"pareto", "night", "traffic", "geo_outputs"} & set(record)
+        assert record["constraints"]["established"] == {"enabled": False}
+        assert "pressure_exponent" not in record["atmosphere"]  # the paper's table, read plainly
+    copy = tmp_path / "copy"
+    shutil.copytree(full, copy)
+    res = run_optimize([a for a in args if not a.startswith("hydra.run.dir=")]
+                       + ["pareto.slots=8", f"resume={copy}", f"hydra.run.dir={copy}"])
+    assert res.returncode == 0, res.stderr
+    assert json.loads((copy / "config.json").read_text()) == saved
 
 
 def test_resume_rejects_another_config(tmp_path, uninterrupted):

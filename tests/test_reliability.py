@@ -315,13 +315,13 @@ def test_result_feasibility_and_awakenings_are_the_float64_values(work, uninterr
     """Re-evaluate result.json's control points in float64, independently of the run."""
     import jax.numpy as jnp
 
-    from jaxarrival.config import OptimizeConfig, typed_config
+    from jaxarrival.config import config_from_record
     from jaxarrival.evaluate import evaluate_trajectory
     from jaxarrival.model import build_model
     from jaxarrival.populations import read_csv
 
     r = json.loads((uninterrupted[0] / "result.json").read_text())
-    typed = typed_config(r["config"], OptimizeConfig)
+    typed = config_from_record(r["config"])  # what the run used; the rest (unread) defaults
     model = build_model(typed)
     cp = np.array([r["control_points_m"][k] for k in ("x_m", "y_m", "h_m")])
     rep = evaluate_trajectory(cp, read_csv(work / "grid.csv"), model,

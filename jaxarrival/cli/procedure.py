@@ -16,7 +16,7 @@ import logging
 from pathlib import Path
 
 from jaxarrival.cli.common import one_line_warnings, run_cli
-from jaxarrival.config import OptimizeConfig, check_config, compose_config, typed_config
+from jaxarrival.config import OptimizeConfig, compose_config, config_from_record
 from jaxarrival.errors import InputError
 
 log = logging.getLogger("jaxarrival.procedure")
@@ -39,28 +39,21 @@ def _read_json(path: Path, what: str) -> dict:
 
 
 def run_config(run_dir: Path, overrides: list[str]):
-    """The typed config of a run directory with ``pbn.*`` overrides (the defaults of settings
-    the run's config predates)."""
-    from omegaconf import OmegaConf
-    from omegaconf.errors import OmegaConfBaseException
+    """The typed config of a run directory with ``pbn.*`` overrides (the settings its record
+    leaves out, and those the run's config predates, take today's defaults)."""
     saved = _read_json(run_dir / "config.json", "config.json and result.json")
-    saved.pop("inputs", None)
-    saved.pop("runway", None)  # the threshold read (a record, not a setting)
     for o in overrides:
         key = o.split("=", 1)[0]
         if "=" not in o or not key.startswith("pbn."):
             raise InputError(f"{o}: only pbn.KEY=VALUE settings may be given (the model is the run's)")
-    base = compose_config("config", list(overrides))
-    try:  # settings the run's config predates take today's defaults (night, pbn); then the overrides
-        merged = OmegaConf.create(saved)
-        for key in ("night", "pbn"):
-            merged[key] = OmegaConf.merge(base[key], saved.get(key) or {})
-        merged = OmegaConf.merge(merged, OmegaConf.create({"pbn": base.pbn})) if overrides else merged
-    except OmegaConfBaseException as err:
+    if overrides:  # the procedure's settings as given now: today's defaults and these
+        from omegaconf import OmegaConf
+        saved = {**saved, "pbn": OmegaConf.to_container(compose_config("config", list(overrides)).pbn,
+                                                        resolve=True)}
+    try:
+        return config_from_record(saved, OptimizeConfig)
+    except InputError as err:
         raise InputError(f"{run_dir / 'config.json'}: {err}") from None
-    typed = typed_config(merged, OptimizeConfig)
-    check_config(typed)
-    return typed
 
 
 def procedure_of_run(run_dir, overrides=(), *, figures: bool = True):

@@ -28,6 +28,7 @@ from jaxarrival.config.compose import (
     CONF_PATH,
     check_config,
     compose_config,
+    config_from_record,
     load_config,
     typed_config,
 )
@@ -46,7 +47,7 @@ __all__ = [
     "CONF_DIR", "CONF_MODULE", "CONF_PATH", "EvaluateConfig", "GeoOutputsCfg", "ModelConfig",
     "OptimizeConfig", "ParetoCfg", "PopulationCfg", "ScenarioCfg", "anchor_counts",
     "check_config", "check_geo_outputs", "check_model_config", "check_objectives_config",
-    "check_optimizer_config", "check_shared_settings", "compose_config", "load_config", "schemas",
+    "check_optimizer_config", "check_shared_settings", "compose_config", "config_from_record", "load_config", "schemas",
     "typed_config",
 ]
 

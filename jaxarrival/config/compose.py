@@ -159,6 +159,62 @@ def load_config(config_name: str = "config", overrides=()):
     return typed, OmegaConf.to_container(cfg, resolve=True)
 
 
+def config_from_record(saved: dict, schema: type = OptimizeConfig, overrides=()) -> Any:
+    """The typed, checked config that a run's record describes: its ``config.json``, or the
+    ``config`` of its result.json or of evaluate's report.
+
+    A record states only what the run used (:func:`jaxarrival.io.report.used_settings`): the
+    settings it left out (a single-objective run's ``pareto``, a flight's ``night``, a switched-off
+    part's details, an ANP aircraft's unused idle settings) take today's defaults, which the run
+    did not read; an ANP aircraft's ``noise.npd`` (the table it used, with its source) gives way
+    to the default one, which an ANP aircraft does not read either. Settings newer than the record
+    (``pbn``, ``night`` of an older run) take their defaults the same way.
+
+    Args:
+        saved: the record (a plain dict; ``inputs``, ``runway`` and ``resume`` are left out; not
+            changed).
+        schema: :class:`OptimizeConfig` or :class:`EvaluateConfig`.
+        overrides: Hydra overrides applied after the record (e.g. ``pbn.*``).
+
+    Raises:
+        InputError: a record that is no configuration of this version, in one line.
+    """
+    import copy
+
+    data = {k: copy.deepcopy(v) for k, v in saved.items() if k not in ("inputs", "runway", "resume")}
+    base = OmegaConf.to_container(compose_config("config" if schema is OptimizeConfig else "evaluate", []),
+                                  resolve=True)
+
+    def fill(into: dict, defaults: dict) -> None:
+        for key, value in defaults.items():
+            if key not in into:
+                into[key] = copy.deepcopy(value)
+            elif isinstance(into[key], dict) and isinstance(value, dict) and into[key] == {"enabled": False}:
+                into[key] = {**copy.deepcopy(value), "enabled": False}
+
+    fill(data, {k: v for k, v in base.items() if k not in ("aircraft", "hydra")})
+    for group, part in (("constraints", "established"), ("optimizer", "polish")):
+        section, default = data.get(group), (base.get(group) or {}).get(part)
+        if isinstance(section, dict) and isinstance(default, dict):
+            fill(section, {part: default})
+    noise = data.get("noise")
+    if isinstance(noise, dict) and isinstance(noise.get("npd"), dict) and "source" in noise["npd"]:
+        noise["npd"] = copy.deepcopy((base.get("noise") or {}).get("npd"))
+    scenario = data.get("scenario")
+    if isinstance(scenario, dict) and "final" not in scenario:  # a departure's record: no final
+        kind = ["scenario=runway"] if scenario.get("runway") else []  # point (the default one's)
+        scenario["final"] = OmegaConf.to_container(compose_config("config", kind).scenario.final, resolve=True)
+    if overrides:
+        try:
+            data = OmegaConf.to_container(OmegaConf.merge(OmegaConf.create(data),
+                                                          OmegaConf.from_dotlist(list(overrides))))
+        except OmegaConfBaseException as err:
+            raise InputError(" ".join(str(err).split())) from None
+    typed = typed_config(data, schema)
+    check_config(typed)
+    return typed
+
+
 def check_config(typed) -> None:
     """Check every value of a typed config: the model's and, for an optimiser config, the rest.
 

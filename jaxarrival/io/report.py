@@ -87,33 +87,155 @@ def observer_columns(rep, pop, model) -> dict[str, Any]:
             "awakenings": res * pct / 100.0}
 
 
-def reported_config(config: dict, model) -> dict:
-    """The configuration as a report states it: the tables the computation used, not the ones
-    it set aside.
+# Settings a run does not read, each with the condition under which it does not (used_settings).
+_IDLE_FIT = ("idle_reference_rating", "idle_fit_speed_kt", "idle_fit_altitude_ft")
+_ISA_THRUST = ("pressure_lapse_per_ft", "pressure_exponent", "temperature_sl_c",
+               "temperature_lapse_c_per_ft")
 
-    An ANP aircraft's noise comes from its own ANP NPD table (the approach table; a departure's
-    departure table), not from ``conf/noise``'s table of the paper's Boeing 747-400, which the
-    composed configuration still holds: ``noise.npd`` becomes the table used, with its source
-    (the database, NPD_ID and operation mode). Anything else is the configuration as given.
+
+def _switched_off(section: Any) -> bool:
+    return isinstance(section, dict) and section.get("enabled") is False
+
+
+def used_settings(config: dict) -> dict:
+    """The configuration less the settings the run it describes does not read.
+
+    What the configuration alone decides (``config.json``, which ``resume`` and a study compare,
+    and every report):
+
+    * ``pareto``: only a run with two or three ``objectives`` reads it;
+    * ``night`` and ``traffic``: only a traffic run (``traffic=FILE``);
+    * ``geo_outputs``: only a runway scenario (``scenario.runway``) writes geographic files;
+    * a part switched off (``pbn``, ``optimizer.polish``, ``constraints.established``; the
+      latter's ``enabled: null`` is off in a runway frame such as the paper's) keeps
+      ``enabled: false`` alone;
+    * a departure on a real runway (``scenario.runway``) has its length: the paper frame's
+      ``operation.runway_length_m`` goes;
+    * the paper's aircraft table read with ``npd_thrust: plain`` never computes F_n/delta: the
+      ISA pressure and temperature terms of ``atmosphere`` go.
+
+    Args:
+        config: the resolved configuration (a plain dict; not changed).
+
+    Returns:
+        A new dict.
+    """
+    import copy
+
+    out = copy.deepcopy(config)
+    if len(out.get("objectives") or ()) < 2:
+        out.pop("pareto", None)
+    if not out.get("traffic"):
+        out.pop("night", None)
+        out.pop("traffic", None)
+    scenario = out.get("scenario")
+    if not (isinstance(scenario, dict) and scenario.get("runway")):
+        out.pop("geo_outputs", None)
+    runway = isinstance(scenario, dict) and bool(scenario.get("runway"))
+    established = (out.get("constraints") or {}).get("established")
+    if isinstance(established, dict) and established.get("enabled") is None and not runway:
+        established["enabled"] = False  # null: on for a runway scenario, off in a runway frame
+    for parent, key in ((out, "pbn"), (out.get("optimizer"), "polish"), (out.get("constraints"), "established")):
+        if isinstance(parent, dict) and _switched_off(parent.get(key)):
+            parent[key] = {"enabled": False}
+    operation = out.get("operation")
+    if (isinstance(operation, dict) and operation.get("kind") == "departure"
+            and isinstance(scenario, dict) and scenario.get("runway")):
+        operation.pop("runway_length_m", None)  # the paper frame's runway; a real one has its own
+    aircraft, atmosphere = out.get("aircraft"), out.get("atmosphere")
+    if (isinstance(aircraft, dict) and aircraft.get("kind", "table") == "table"
+            and aircraft.get("npd_thrust") == "plain" and isinstance(atmosphere, dict)):
+        for key in _ISA_THRUST:
+            atmosphere.pop(key, None)
+    return out
+
+
+def reported_config(config: dict, model) -> dict:
+    """The configuration as a report states it: the tables and settings the computation used,
+    with their sources, and none that it set aside.
+
+    :func:`used_settings`, then what the model built tells:
+
+    * an ANP aircraft's noise comes from its own ANP NPD table (the approach table; a
+      departure's departure table), not from ``conf/noise``'s table of the paper's Boeing
+      747-400: ``noise.npd`` becomes the table used, with its source (the database, NPD_ID and
+      operation mode);
+    * of an ANP aircraft's idle settings only those of the way its idle thrust was found (its own
+      rating; the fleet's ratio and its fit; the constant floor), of its mass settings only the one
+      that gave the mass (``mass_kg`` or the fraction of the landing weight); a departure's mass
+      comes from the ANP weights of its stage length and its thrust from ``operation``, so the
+      approach's mass, steps weight, stall margin and maximum thrust rating go;
+    * a departure flies from brake release to ``scenario.initial``: ``scenario.final`` goes.
 
     Args:
         config: the resolved configuration (a plain dict; not changed).
         model: the model it built (its ``aircraft_info`` and ``operation``).
 
     Returns:
-        A new dict (or ``config`` itself when nothing differs).
+        A new dict.
     """
-    import copy
-
+    out = used_settings(config)
+    departure = getattr(model, "operation", "arrival") == "departure"
+    if departure and isinstance(out.get("scenario"), dict):
+        out["scenario"].pop("final", None)
     info = dict(model.aircraft_info)
-    if info.get("kind") != "anp" or not isinstance(config.get("noise"), dict):
-        return config
-    from jaxarrival.model.anp import ANP_SOURCE, npd_tables
+    if info.get("kind") != "anp":
+        return out
+    from jaxarrival.model.anp import npd_tables
+
+    if isinstance(out.get("noise"), dict):
+        out["noise"]["npd"] = {"source": f"{noise_table_source(model)}, the table the noise was computed with",
+                               **npd_tables(info["npd_id"], "D" if departure else "A")}
+    aircraft = out.get("aircraft")
+    if isinstance(aircraft, dict):
+        idle = str(info.get("idle_thrust", ""))
+        if idle.startswith("ANP "):          # the type's own idle rating
+            unused = (*_IDLE_FIT, "idle_without_rating", "idle_thrust_per_engine_lbf")
+        elif idle.startswith("aircraft.idle_thrust_per_engine_lbf"):  # the constant floor
+            unused = _IDLE_FIT
+        else:                                # the fleet's idle ratio, fitted
+            unused = ("idle_thrust_per_engine_lbf",)
+        if departure:  # the mass: aircraft.mass_kg, else the stage length's ANP weight
+            unused += ("mass_fraction_of_mlw", "steps_weight_fraction_of_mlw", "stall_margin",
+                       "max_thrust_rating")
+        elif aircraft.get("mass_kg") is not None:  # the mass given, not the landing weight's fraction
+            unused += ("mass_fraction_of_mlw",)
+        if aircraft.get("mass_kg") is None:
+            unused += ("mass_kg",)
+        for key in unused:
+            aircraft.pop(key, None)
+    return out
+
+
+def noise_table_source(model) -> str:
+    """Where the NPD table a model's noise comes from, in words (a report's ``noise_table``)."""
+    info = dict(model.aircraft_info)
+    if info.get("kind") != "anp":
+        return "noise.npd of the configuration"
+    from jaxarrival.model.anp import ANP_SOURCE
 
     mode = "D" if getattr(model, "operation", "arrival") == "departure" else "A"
-    out = copy.deepcopy(config)
-    out["noise"]["npd"] = {
-        "source": (f"{ANP_SOURCE}: NPD_data.csv, NPD_ID {info['npd_id']}, Op Mode {mode} "
-                   f"({'departure' if mode == 'D' else 'approach'}), the table the noise was computed with"),
-        **npd_tables(info["npd_id"], mode)}
+    return (f"{ANP_SOURCE}: NPD_data.csv, NPD_ID {info['npd_id']}, Op Mode {mode} "
+            f"({'departure' if mode == 'D' else 'approach'})")
+
+
+def night_reported_config(config: dict, models) -> dict:
+    """A traffic run's configuration as its report states it: :func:`used_settings`, less what
+    each flight sets for itself.
+
+    Every flight composes its own ``aircraft`` and ``operation`` (its type and kind of movement,
+    reported per flight as ``aircraft_model`` and ``operation``), so the night's configuration
+    states neither; ``noise.npd`` stays only when a flight reads it (the paper's aircraft table),
+    each flight's table being its ``noise_table``.
+
+    Args:
+        config: the resolved configuration of the night (a plain dict; not changed).
+        models: the model of every flight.
+    """
+    out = used_settings(config)
+    out.pop("aircraft", None)
+    out.pop("operation", None)
+    noise = out.get("noise")
+    if isinstance(noise, dict) and all(dict(m.aircraft_info).get("kind") == "anp" for m in models):
+        noise.pop("npd", None)
     return out

@@ -103,6 +103,7 @@ from jaxarrival.io.report import (
     observer_columns,
     reported_config,
     trajectory_columns,
+    used_settings,
 )
 from jaxarrival.model.feasibility import worst_by_kind
 from jaxarrival.search.base import CONVERGENCE_COLUMNS
@@ -190,14 +191,17 @@ def input_digests(typed) -> dict[str, dict[str, str]]:
 
 def run_config(config_dict: dict, population_path: str | None,
                inputs: dict[str, dict[str, str]] | None = None, runway: dict | None = None) -> dict:
-    """What ``config.json`` records and ``resume`` compares: the config less hydra and resume.
+    """What ``config.json`` records and ``resume`` compares: the config less hydra and resume,
+    and less the settings the run does not read (:func:`jaxarrival.io.report.used_settings`:
+    a single-objective run's ``pareto``, a flight's ``night``, ...), so that changing one of those
+    neither shows in the record nor stops a resume.
 
     The population file is recorded by its absolute path, not the path as given: a resume from
     another working directory with the same relative path must not read another file unnoticed.
     ``inputs`` (:func:`input_digests`) pins every input file by its content; ``runway``
     (:meth:`jaxarrival.geo.RunwayFrame.record`) records the threshold that was read.
     """
-    cfg = config_for_compare(config_dict)
+    cfg = used_settings(config_for_compare(config_dict))
     if population_path is not None and isinstance(cfg.get("population"), dict):
         cfg["population"]["path"] = str(population_path)
     if inputs is not None:

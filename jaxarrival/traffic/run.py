@@ -29,7 +29,7 @@ from jaxarrival.errors import InputError
 from jaxarrival.evaluate import Observers, as_observers
 from jaxarrival.io import rundir
 from jaxarrival.io.atomic import atomic_write_json, atomic_write_text
-from jaxarrival.io.report import trajectory_columns
+from jaxarrival.io.report import night_reported_config, noise_table_source, trajectory_columns
 from jaxarrival.populations import load_population
 from jaxarrival.registry import lookup
 from jaxarrival.traffic.file import read_traffic
@@ -474,6 +474,7 @@ def flight_rows(rep: NightReport, flights) -> list[dict]:
             "control_points_m": ({k: cp[i].tolist() for i, k in enumerate(("x_m", "y_m", "h_m"))}
                                  if cp.size else None),
             "aircraft_model": dict(f.model.aircraft_info),
+            "noise_table": noise_table_source(f.model),
         })
     return rows
 
@@ -519,7 +520,7 @@ def night_result(rep: NightReport, traffic, flights, typed, pop, params, config_
         "versions": {"jaxarrival": jaxarrival.__version__, "jax": jax.__version__,
                      "backend": jax.default_backend(), "devices": len(jax.devices())},
         "inputs": inputs,
-        "config": config_dict,
+        "config": night_reported_config(config_dict, [f.model for f in flights]),
     }
     if search is not None:
         out["search"] = search
