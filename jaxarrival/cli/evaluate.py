@@ -40,6 +40,7 @@ from omegaconf import OmegaConf
 from jaxarrival.cli.common import one_line_warnings, run_cli
 from jaxarrival.config import EvaluateConfig, check_model_config, compose_config, typed_config
 from jaxarrival.errors import InputError
+from jaxarrival.parsing import is_finite_number
 from jaxarrival.evaluate import as_observers, evaluate_trajectory, straight_line_control_points
 from jaxarrival.geo.scenario import runway_report
 from jaxarrival.populations.base import population_label
@@ -78,6 +79,8 @@ def read_trajectory(path: str) -> np.ndarray:
         raise InputError(f"{where}: not valid JSON (nested too deeply)") from None
     except OSError as err:
         raise InputError(f"{where}: cannot read ({err.strerror or err})") from None
+    except ValueError as err:  # an integer of more digits than Python converts (4300)
+        raise InputError(f"{where}: not valid JSON ({err})") from None
     if not isinstance(data, dict):
         raise InputError(f"{where}: expected an object with keys x_m, y_m, h_m, got {type(data).__name__}")
     keys = ("x_m", "y_m", "h_m")
@@ -95,7 +98,7 @@ def read_trajectory(path: str) -> np.ndarray:
         for i, x in enumerate(v):
             if isinstance(x, bool) or not isinstance(x, (int, float)):
                 raise InputError(f"{where}: {k}[{i}] is not a number: {x!r}")
-            if not math.isfinite(x):
+            if not is_finite_number(x):  # an int too large for a float included
                 raise InputError(f"{where}: {k}[{i}] is not finite: {x!r}")
         rows.append(v)
     lengths = [len(r) for r in rows]

@@ -52,6 +52,8 @@ def read_json_object(path: Path, what: str) -> dict[str, Any]:
                          f"{err.lineno})") from None
     except RecursionError:
         raise InputError(f"{what} {path}: not valid JSON (nested too deeply)") from None
+    except ValueError as err:  # an integer of more digits than Python converts (4300)
+        raise InputError(f"{what} {path}: not valid JSON ({err})") from None
     if not isinstance(data, dict):
         raise InputError(f"{what} {path}: expected a JSON object, got {type(data).__name__}")
     return data
@@ -88,6 +90,12 @@ def read_geojson(path: str | os.PathLike) -> dict[str, Any]:
         raise InputError(f"GeoJSON {path}: cannot read ({err.strerror or err})") from None
     except json.JSONDecodeError as err:
         raise InputError(f"GeoJSON {path}: not valid JSON ({err.msg}, line {err.lineno})") from None
+    except UnicodeDecodeError as err:
+        raise InputError(f"GeoJSON {path}: damaged, not UTF-8 text (byte {err.start})") from None
+    except RecursionError:
+        raise InputError(f"GeoJSON {path}: not valid JSON (nested too deeply)") from None
+    except ValueError as err:  # an integer of more digits than Python converts (4300)
+        raise InputError(f"GeoJSON {path}: not valid JSON ({err})") from None
     if not isinstance(data, dict) or data.get("type") != "FeatureCollection":
         raise InputError(f"GeoJSON {path}: expected a FeatureCollection")
     return data
