@@ -32,14 +32,17 @@ from __future__ import annotations
 
 import csv
 import io
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
 
 from jaxarrival.errors import InputError
-from jaxarrival.parsing import read_text
+from jaxarrival.parsing import is_finite_number, read_text
+
+# libyaml's parser where PyYAML has it (the same safe constructor): the pure-Python one takes
+# seconds over a few kB of unclosed brackets ("[[[[..."), libyaml refuses them at once
+SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 POINT_KEYS = ("x_m", "y_m", "h_ft", "v_kt", "bearing_deg", "angle_off_centreline_deg", "distance_nm",
               "latitude_deg", "longitude_deg", "altitude_ft")
@@ -131,11 +134,15 @@ def read_traffic(path: str | Path, operations=("arrival", "departure")) -> Traff
 
 def _yaml_routes(text: str, where: str) -> list:
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=SAFE_LOADER)
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
         at = f" (line {mark.line + 1})" if mark is not None else ""
         raise InputError(f"{where}: not valid YAML{at}") from None
+    except RecursionError:
+        raise InputError(f"{where}: not valid YAML (nested too deeply)") from None
+    except ValueError as err:  # a date like 2001-02-30, an integer of over 4300 digits
+        raise InputError(f"{where}: not valid YAML ({err})") from None
     if not isinstance(data, dict):
         raise InputError(f"{where}: expected a mapping with key 'routes', got {type(data).__name__}")
     _no_unknown(data, TOP_KEYS, where)
@@ -197,15 +204,19 @@ def _csv_number(text: str, where: str) -> float:
         raise InputError(f"{where}: not a number: {text!r}") from None
 
 
+def _finite(value) -> bool:
+    """Whether ``value`` is an int or float (not a bool) that a float holds finitely."""
+    return not isinstance(value, bool) and isinstance(value, (int, float)) and is_finite_number(value)
+
+
 def _number(value, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    if not _finite(value):
         raise InputError(f"{where}: must be a finite number, got {value!r}")
     return float(value)
 
 
 def _whole(value, where: str, low: int, high: int | None = None) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-            or value != int(value) or value < low or (high is not None and value > high):
+    if not _finite(value) or value != int(value) or value < low or (high is not None and value > high):
         span = f"a whole number >= {low}" if high is None else f"a whole number from {low} to {high}"
         raise InputError(f"{where}: must be {span}, got {value!r}")
     return int(value)
@@ -250,7 +261,7 @@ def _route(raw, i: int, where: str, operations) -> Route:
             raise InputError(f"{at}: must be a mapping of aircraft, count and hour")
         _no_unknown(m, MOVEMENT_KEYS, at)
         ac = m.get("aircraft")
-        if isinstance(ac, (int, float)) and not isinstance(ac, bool):
+        if _finite(ac):
             ac = str(int(ac)) if float(ac) == int(ac) else str(ac)  # 737800 written unquoted
         if not isinstance(ac, str) or not ac.strip():
             raise InputError(f"{at}: aircraft must name a type (a conf/aircraft option or an ANP id)")
