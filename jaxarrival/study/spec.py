@@ -25,6 +25,11 @@ from typing import Any, Optional
 import yaml
 
 from jaxarrival.errors import InputError
+from jaxarrival.parsing import is_finite_number
+
+# libyaml's parser where PyYAML has it (the same safe constructor): the pure-Python one takes
+# seconds over a few kB of unclosed brackets ("[[[[..."), libyaml refuses them at once
+SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
 @dataclass(frozen=True)
@@ -75,7 +80,7 @@ def _scalar(value) -> bool:
 
 
 def _check_key(path, where: str, key) -> str:
-    if not isinstance(key, str) or not KEY.match(key):
+    if not isinstance(key, str) or not KEY.fullmatch(key):
         raise _fail(path, where, f"not an override key: {key!r}")
     if key.lstrip("+~").startswith(RESERVED):
         raise _fail(path, where, f"{key} is set by the study for each job")
@@ -119,7 +124,7 @@ def settings_from(path, data: Any, args: list[str]) -> StudySettings:
         elif isinstance(default, int):
             want, ok = "int", isinstance(value, int) and not isinstance(value, bool)
         elif isinstance(default, float):
-            want, ok = "a number", isinstance(value, (int, float)) and not isinstance(value, bool)
+            want, ok = "a number", is_finite_number(value) and isinstance(value, (int, float))
             value = float(value) if ok else value
         else:
             want, ok = type(default).__name__, isinstance(value, type(default))
@@ -141,7 +146,7 @@ def load_spec(path: str | Path, args: list[str] = ()) -> StudySpec:
     """
     path = Path(path)
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        data = yaml.load(path.read_text(encoding="utf-8"), Loader=SAFE_LOADER)
     except FileNotFoundError:
         raise _fail(path, "file", "no such file") from None
     except (OSError, UnicodeDecodeError) as err:
@@ -151,13 +156,17 @@ def load_spec(path: str | Path, args: list[str] = ()) -> StudySpec:
         where = f"line {mark.line + 1}" if mark is not None else "file"
         raise _fail(path, where, "not valid YAML: "
                     + " ".join(str(getattr(err, "problem", None) or err).split())) from None
+    except RecursionError:
+        raise _fail(path, "file", "not valid YAML: nested too deeply") from None
+    except ValueError as err:  # a date like 2001-02-30, an integer of over 4300 digits
+        raise _fail(path, "file", f"not valid YAML: {err}") from None
     if not isinstance(data, dict):
         raise _fail(path, "file", f"expected a mapping (name, overrides, axes), got {type(data).__name__}")
     unknown = [k for k in data if k not in TOP_KEYS]
     if unknown:
         raise _fail(path, str(unknown[0]), f"unknown key (known: {', '.join(TOP_KEYS)})")
     name = data.get("name", path.stem)
-    if not isinstance(name, str) or not NAME.match(name):
+    if not isinstance(name, str) or not NAME.fullmatch(name):
         raise _fail(path, "name", f"letters, digits, '.', '_' and '-', got {name!r}")
     overrides = data.get("overrides") or []
     if not isinstance(overrides, list):
@@ -186,7 +195,7 @@ def load_spec(path: str | Path, args: list[str] = ()) -> StudySpec:
         if key.lstrip("+~") in common:
             raise _fail(path, f"axes.{key}", "also set in overrides")
     output = data.get("output", f"studies/{name}")
-    if not isinstance(output, str) or not output:
+    if not isinstance(output, str) or not output or "\0" in output:
         raise _fail(path, "output", f"expected a directory, got {output!r}")
     settings = settings_from(path, data.get("study"), list(args))
     return StudySpec(path=path, name=name, overrides=tuple(overrides), axes=tuple(checked),
