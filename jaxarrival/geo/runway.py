@@ -24,15 +24,25 @@ _END_COLUMNS = ("ident", "latitude_deg", "longitude_deg", "elevation_ft", "headi
 REQUIRED_COLUMNS = ("airport_ident",) + tuple(f"{e}_{c}" for e in ("le", "he") for c in _END_COLUMNS)
 
 
-def _float(text: str) -> float | None:
-    text = (text or "").strip()
+def _field(row: dict, column: str, shown: str) -> float | None:
+    """A row's number in ``column``: None where the file leaves it empty (OurAirports does, for
+    a heading or a displacement it lacks).
+
+    Raises:
+        InputError: a field that is not a finite number, naming the file and the column (a
+            damaged value is not taken for an empty one).
+    """
+    text = (row.get(column) or "").strip()
     if not text:
         return None
     try:
         v = float(text)
     except ValueError:
-        return None
-    return v if math.isfinite(v) else None
+        v = math.nan
+    if not math.isfinite(v):
+        raise InputError(f"scenario.runway.runways_csv: {shown}, airport {row.get('airport_ident')!r}, "
+                         f"column {column}: {text!r} is not a finite number")
+    return v
 
 
 def read_runway(path: str | os.PathLike, airport: str, ident: str) -> RunwayFrame:
@@ -74,26 +84,38 @@ def read_runway(path: str | os.PathLike, airport: str, ident: str) -> RunwayFram
         for end, other in (("le", "he"), ("he", "le")):
             if (row.get(f"{end}_ident") or "").strip().upper() != want:
                 continue
-            lat, lon = _float(row[f"{end}_latitude_deg"]), _float(row[f"{end}_longitude_deg"])
+            def number(column: str) -> float | None:
+                return _field(row, column, shown)
+
+            lat, lon = number(f"{end}_latitude_deg"), number(f"{end}_longitude_deg")
             if lat is None or lon is None:
                 raise InputError(f"scenario.runway.ident: runway {airport} {ident} in {shown} has no "
                                  "threshold coordinates; give the threshold's latitude_deg, longitude_deg, "
                                  "elevation_ft and heading_true_deg instead")
-            elevation_ft = _float(row[f"{end}_elevation_ft"])
+            if not (-90.0 < lat < 90.0 and -180.0 <= lon <= 180.0):
+                raise InputError(f"scenario.runway.runways_csv: {shown}, runway {airport} {ident}: the "
+                                 f"threshold ({lat!r}, {lon!r}) is not a latitude in (-90, 90) and a "
+                                 "longitude in [-180, 180]")
+            elevation_ft = number(f"{end}_elevation_ft")
             if elevation_ft is None:
                 raise InputError(f"scenario.runway.ident: runway {airport} {ident} in {shown} has no "
                                  f"{end}_elevation_ft; give the threshold explicitly instead")
             geod = pyproj.Geod(ellps="WGS84")
-            course = _float(row[f"{end}_heading_degT"])
+            course = number(f"{end}_heading_degT")
             if course is None:
-                lat2, lon2 = _float(row[f"{other}_latitude_deg"]), _float(row[f"{other}_longitude_deg"])
+                lat2, lon2 = number(f"{other}_latitude_deg"), number(f"{other}_longitude_deg")
                 if lat2 is None or lon2 is None:
                     raise InputError(f"scenario.runway.ident: runway {airport} {ident} in {shown} has no "
                                      "heading and no other end to take it from")
                 course, _, _ = geod.inv(lon, lat, lon2, lat2)
-            displaced_ft = _float(row[f"{end}_displaced_threshold_ft"]) or 0.0
+            displaced_ft = number(f"{end}_displaced_threshold_ft") or 0.0
             if displaced_ft > 0.0:
                 lon, lat, _ = geod.fwd(lon, lat, course, displaced_ft * FT_TO_M)
+            if not (math.isfinite(course) and math.isfinite(lat) and math.isfinite(lon)) \
+                    or not -90.0 < lat < 90.0:  # the other end at the threshold, a pole, a huge displacement
+                raise InputError(f"scenario.runway.runways_csv: {shown}, runway {airport} {ident}: no "
+                                 f"landing threshold follows from it (course {course!r}, displaced "
+                                 f"{displaced_ft!r} ft)")
             end_ident = row[f"{end}_ident"].strip()
             return RunwayFrame(latitude_deg=float(lat), longitude_deg=float(lon),
                                elevation_m=elevation_ft * FT_TO_M, course_true_deg=float(course),
