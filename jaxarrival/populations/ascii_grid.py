@@ -167,10 +167,11 @@ def parse_ascii_grid(path: str | os.PathLike, shown: str):
         raise InputError(f"{shown} line {rows[n_rows][0]}: row {n_rows + 1} of cells, but nrows is {n_rows}")
     if len(rows) < n_rows:
         raise InputError(f"{shown}: only {len(rows)} rows of cells, but nrows is {n_rows}")
-    values = np.empty((n_rows, n_cols), dtype=np.float64)
-    for i, (number, fields) in enumerate(rows):
+    for number, fields in rows:  # before the array is made: its size is the header's claim
         if len(fields) != n_cols:
             raise InputError(f"{shown} line {number}: {len(fields)} values, but ncols is {n_cols}")
+    values = np.empty((n_rows, n_cols), dtype=np.float64)
+    for i, (number, fields) in enumerate(rows):
         try:
             values[i] = np.asarray(fields, dtype=np.float64)
         except ValueError:

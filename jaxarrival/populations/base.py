@@ -66,8 +66,13 @@ def positive(value: Any, setting: str) -> float:
 
 
 def check_total(residents: np.ndarray, where: str) -> None:
-    if not float(np.sum(residents)) > 0.0:
+    with np.errstate(over="ignore"):
+        total = float(np.sum(residents))
+    if not total > 0.0:
         raise InputError(f"{where}: zero residents in total; the cost would be zero for every trajectory")
+    if not math.isfinite(total):  # each count finite, their sum beyond a float: the cost would be inf
+        raise InputError(f"{where}: the residents add up to more than a float holds "
+                         f"(largest {float(np.max(residents))!r})")
 
 
 def finite_fields(fields: list[str], index: dict[str, int], names, where: str, line: int) -> list[float]:

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from jaxarrival.errors import InputError
-from jaxarrival.populations.base import Population, finite_number
+from jaxarrival.populations.base import Population, check_total, finite_number
 from jaxarrival.populations.registry import RUNWAY_KEYS
 
 
@@ -128,8 +128,13 @@ def raster_population(
         raise InputError(f"{name}: the cell in row {int(row[i]) + 1}, column {int(col[i]) + 1} cannot be "
                          "placed in the runway frame (outside the coordinate system's area of use?)")
     ok = np.isfinite(corner_x) & np.isfinite(corner_y)
+    if not ok.any():
+        raise InputError(f"{name}: no corner of the raster can be placed in the runway frame "
+                         "(cell size or corner beyond a float's range, or outside the coordinate "
+                         "system's area of use)")
     corner_x, corner_y = corner_x[ok], corner_y[ok]
     residents = values[keep]
+    check_total(residents, name)
     return Population(
         x_m=x_m,
         y_m=y_m,
