@@ -36,6 +36,7 @@ from jaxarrival.geo.frame import RunwayFrame
 from jaxarrival.geo.runway import read_runway
 from jaxarrival.io import rundir
 from jaxarrival.populations.lonlat import read_lonlat_csv
+from jaxarrival.populations.maps import read_map_file
 from jaxarrival.populations.points import read_csv
 from jaxarrival.populations.rasters import read_geotiff, read_raster, read_raster_in_frame
 from jaxarrival.study.spec import StudySettings, load_spec
@@ -58,6 +59,9 @@ FRAME = RunwayFrame(52.3, 4.76, 0.0, 270.0, "EHAM 27")
 # --------------------------------------------------------------------------------------------
 # Valid files, one per reader
 
+MAP_TEXT = b"..1.\n.2..\n3..1\n"
+MAP_GEOMETRY = {"x_min_m": -60000.0, "y_max_m": 20000.0, "cell_dx_m": 2000.0, "cell_dy_m": 2000.0,
+                "symbols": {".": 0.0, "1": 3000.0, "2": 6000.0, "3": 9000.0}}
 POINTS_CSV = b"x_m,y_m,residents\n-40000,0,10\n-30000,2500.5,0\n-20000,-1e3,3.5\n"
 LONLAT_CSV = b"lat,lon,pop\n52.31,4.80,120\n52.28,4.90,0\n52.35,4.85,7.5\n"
 ASC = (b"ncols 4\nnrows 3\nxllcorner 100000\nyllcorner 470000\ncellsize 1000\nNODATA_value -9999\n"
@@ -350,6 +354,7 @@ def _folder(work: Path, name: str) -> Path:
 READERS = {
     # name: (file name, valid bytes (or a maker), read(path), valid(out))
     "population_csv": ("pop.csv", POINTS_CSV, read_csv, valid_population),
+    "population_map": ("map.txt", MAP_TEXT, lambda p: read_map_file(p, **MAP_GEOMETRY), valid_population),
     "lonlat_csv": ("points.csv", LONLAT_CSV, lambda p: read_lonlat_csv(p, FRAME), valid_population),
     "ascii_grid": ("pop.asc", ASC, lambda p: read_raster(p, **PLACE), valid_population),
     "geotiff": ("pop.tif", geotiff_bytes, lambda p: read_geotiff(p, **PLACE), valid_population),
@@ -365,6 +370,7 @@ READERS = {
                    lambda p: rundir.load_checkpoint(p, "ga", TinyState, "abc"), valid_checkpoint),
     "result_json": ("result.json", RESULT_JSON, rundir.read_result, anything),
     "trajectory_csv": ("trajectory.csv", TRAJECTORY_CSV, rundir.read_trajectory_csv, anything),
+    "observers_csv": ("observers.csv", POINTS_CSV, rundir.read_observers_csv, anything),
     "convergence_csv": ("convergence.csv", CONVERGENCE_CSV, rundir.read_convergence_csv, anything),
 }
 
