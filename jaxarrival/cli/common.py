@@ -4,12 +4,64 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import os
 import sys
 import warnings
 from typing import Callable, Iterator
 
 from jaxarrival.cli.interrupt import Interrupted, InterruptGuard
 from jaxarrival.errors import InputError
+
+
+CACHE_ENV = "JAXARRIVAL_COMPILATION_CACHE"
+"""The environment variable naming the folder of compiled kernels (off: ``0``, ``off``, empty)."""
+
+
+def compilation_cache_dir() -> str | None:
+    """The folder in which the commands keep XLA's compiled kernels between runs, or None.
+
+    ``JAXARRIVAL_COMPILATION_CACHE`` names it (``0``, ``off``, ``false`` or empty: no cache);
+    unset, it is ``$XDG_CACHE_HOME/jaxarrival/xla`` (``~/.cache/jaxarrival/xla``), unless JAX's
+    own ``JAX_COMPILATION_CACHE_DIR`` is set, which JAX then reads itself.
+    """
+    value = os.environ.get(CACHE_ENV)
+    if value is not None:
+        value = value.strip()
+        return None if value.lower() in ("", "0", "off", "false", "none", "no") else value
+    if os.environ.get("JAX_COMPILATION_CACHE_DIR"):
+        return None
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return os.path.join(base, "jaxarrival", "xla")
+
+
+def use_compilation_cache() -> str | None:
+    """Keep compiled kernels on disk (:func:`compilation_cache_dir`): a later run, a resume, a
+    study's next job or the procedure of a finished run loads them instead of compiling again.
+
+    A kernel loaded from the cache is the executable XLA compiled for the same program, flags
+    (``XLA_FLAGS``, so the vector width too), JAX version and device, so results are bit-identical
+    with and without it (docs/reliability.md). A folder that cannot be made or written (a
+    read-only home) means compiling every time, as a failed write of one entry (a full disk: one
+    warning) does; neither stops a run.
+
+    Returns:
+        The folder used, or None.
+    """
+    path = compilation_cache_dir()
+    if path is None:
+        return None
+    try:
+        os.makedirs(path, exist_ok=True)
+    except OSError:
+        return None
+    if not os.access(path, os.W_OK | os.X_OK):
+        return None
+    import jax
+
+    jax.config.update("jax_compilation_cache_dir", path)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+    return path
 
 
 @contextlib.contextmanager

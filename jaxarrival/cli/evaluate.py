@@ -37,7 +37,7 @@ import jax.numpy as jnp
 import numpy as np
 from omegaconf import OmegaConf
 
-from jaxarrival.cli.common import one_line_warnings, run_cli
+from jaxarrival.cli.common import one_line_warnings, run_cli, use_compilation_cache
 from jaxarrival.config import EvaluateConfig, check_model_config, compose_config, typed_config
 from jaxarrival.errors import InputError
 from jaxarrival.parsing import is_finite_number
@@ -269,6 +269,7 @@ def evaluate_traffic_cli(typed, argv: list[str], resolved: dict) -> int:
 def entry() -> None:
     """Console-script entry point."""
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    use_compilation_cache()
     with one_line_warnings():
         run_cli(main)
 

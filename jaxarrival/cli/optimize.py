@@ -34,7 +34,7 @@ from hydra.types import RunMode
 from hydra.utils import get_original_cwd, to_absolute_path
 from omegaconf import OmegaConf
 
-from jaxarrival.cli.common import one_line_warnings
+from jaxarrival.cli.common import one_line_warnings, use_compilation_cache
 from jaxarrival.cli.interrupt import InterruptGuard, Interrupted
 from jaxarrival.cli.precheck import precheck
 from jaxarrival.cli.progress import search_progress
@@ -317,6 +317,7 @@ def run_job(cfg) -> dict | None:
     also with ``hydra.job.chdir=true``.
     """
     out_dir = Path(HydraConfig.get().runtime.output_dir)
+    use_compilation_cache()  # here, not in main: a launcher's job runs in its own process
     try:
         task = list(HydraConfig.get().overrides.task)
         cfg, typed = checked_config(cfg, task)

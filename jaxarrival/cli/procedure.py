@@ -15,7 +15,7 @@ import json
 import logging
 from pathlib import Path
 
-from jaxarrival.cli.common import one_line_warnings, run_cli
+from jaxarrival.cli.common import one_line_warnings, run_cli, use_compilation_cache
 from jaxarrival.config import OptimizeConfig, compose_config, config_from_record
 from jaxarrival.errors import InputError
 
@@ -138,4 +138,5 @@ def main(argv: list[str]) -> int:
 
 
 def entry() -> None:
+    use_compilation_cache()
     run_cli(main)
