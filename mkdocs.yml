@@ -111,6 +111,7 @@ nav:
           - jaxarrival.io: reference/api/io.md
           - jaxarrival.viz: reference/api/viz.md
           - jaxarrival.cli: reference/api/cli.md
+  - "Reliability: what a run guarantees": reliability.md
   - Results and benchmarks: results.md
   - Notebooks:
       - Model tour: notebooks/01_model_tour.ipynb
