@@ -37,6 +37,13 @@ pareto:            # used only when objectives lists two or three
   chosen_points: 4 # front points drawn as ground tracks and profiles (ends, knee, between)
   reference: null  # hypervolume reference point, one value per objective (null: see README)
 
+limits:            # the largest inputs read; a bigger one is refused in one line that says how to
+                   # raise the limit (the docs' reliability page, "Size limits")
+  max_input_file_mb: 1024.0   # a population CSV, points CSV, ASCII grid, map or trajectory file, MiB
+                              # (each is read whole; a GeoTIFF's and a runways.csv's size is free)
+  max_observers: 10000000     # observers of a population: a CSV's rows, a raster's cells with residents
+  max_raster_cells: 50000000  # rows x columns a raster's header declares, checked before its cells are read
+
 resume: null       # a previous run's output directory: continue it (same config) in that directory
 figures: true      # write the PNG figures
 # A runway scenario's run (scenario=runway / ourairports) also writes trajectory.geojson,

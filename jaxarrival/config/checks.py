@@ -40,6 +40,17 @@ def check_model_config(cfg: ModelConfig) -> None:
     if kind.check is not None:
         kind.check(ac, cfg)
     check_shared_settings(cfg)
+    check_limits(cfg.limits)
+
+
+def check_limits(limits) -> None:
+    """Check ``limits`` (one-line InputError naming the setting)."""
+    require(is_finite_number(limits.max_input_file_mb) and limits.max_input_file_mb > 0,
+            "limits.max_input_file_mb", limits.max_input_file_mb, "must be positive (MiB)")
+    for key in ("max_observers", "max_raster_cells"):
+        v = getattr(limits, key)
+        require(isinstance(v, int) and not isinstance(v, bool) and v >= 1, f"limits.{key}", v,
+                "must be a whole number >= 1")
 
 
 def check_shared_settings(cfg) -> None:

@@ -304,6 +304,15 @@ class NightCfg:
 
 
 @dataclass
+class LimitsCfg:
+    """limits: the largest inputs read (:mod:`jaxarrival.limits`); bigger ones are refused in one line."""
+
+    max_input_file_mb: float = 1024.0    # a population CSV, ASCII grid, map or trajectory file, MiB
+    max_observers: int = 10_000_000      # observers of a population (CSV rows, raster cells with residents)
+    max_raster_cells: int = 50_000_000   # rows x columns a raster's header may declare
+
+
+@dataclass
 class ModelConfig:
     """Everything the model needs (shared by the evaluate and optimize entry points)."""
 
@@ -318,6 +327,7 @@ class ModelConfig:
     population: PopulationCfg = field(default_factory=PopulationCfg)
     traffic: Optional[str] = None  # a traffic file: a night's movements on route groups (docs/traffic.md)
     night: NightCfg = field(default_factory=NightCfg)
+    limits: LimitsCfg = field(default_factory=LimitsCfg)
 
 
 @dataclass

@@ -131,7 +131,9 @@ def config_sha256(cfg: dict) -> str:
 
 
 def config_for_compare(cfg: dict) -> dict:
-    out = {k: v for k, v in cfg.items() if k not in ("hydra", "resume")}
+    """The config less what does not make the run: hydra, resume and the input size limits
+    (a resume may raise a limit; a run of older code, without them, resumes)."""
+    out = {k: v for k, v in cfg.items() if k not in ("hydra", "resume", "limits")}
     return json.loads(json.dumps(out))
 
 
@@ -190,7 +192,8 @@ def input_digests(typed) -> dict[str, dict[str, str]]:
 
 def run_config(config_dict: dict, population_path: str | None,
                inputs: dict[str, dict[str, str]] | None = None, runway: dict | None = None) -> dict:
-    """What ``config.json`` records and ``resume`` compares: the config less hydra and resume.
+    """What ``config.json`` records and ``resume`` compares: the config less hydra, resume and
+    limits (:func:`config_for_compare`).
 
     The population file is recorded by its absolute path, not the path as given: a resume from
     another working directory with the same relative path must not read another file unnoticed.
