@@ -42,6 +42,7 @@ from jaxarrival.config import EvaluateConfig, check_model_config, compose_config
 from jaxarrival.errors import InputError
 from jaxarrival.evaluate import as_observers, evaluate_trajectory, straight_line_control_points
 from jaxarrival.geo.scenario import runway_report
+from jaxarrival.limits import Limits, check_file_size
 from jaxarrival.populations.base import population_label
 from jaxarrival.populations.extent import footprint, outside_data, warn_if_outside
 from jaxarrival.io.atomic import atomic_write_json
@@ -56,20 +57,27 @@ log = logging.getLogger("jaxarrival.evaluate")
 HELP = __doc__
 
 
-def read_trajectory(path: str) -> np.ndarray:
+MAX_CONTROL_POINTS = 21
+"""The most control points a trajectory file may have: order 20, parameterization.order's limit."""
+
+
+def read_trajectory(path: str, limits: Limits = Limits()) -> np.ndarray:
     """Read a trajectory file into (3, n+1) control points, metres.
 
     Numbers written as integers are taken as floats; strings (``"1200"``), booleans and a top
-    level that is a list are refused.
+    level that is a list are refused. A file over ``limits.max_input_file_mb`` is refused before
+    it is read, one of more than :data:`MAX_CONTROL_POINTS` points before its numbers are looked at.
 
     Raises:
         InputError: missing file, not JSON, a missing or unknown key, lengths that differ, fewer
-            than 3 points, non-numeric or non-finite numbers.
+            than 3 points or more than :data:`MAX_CONTROL_POINTS`, non-numeric or non-finite
+            numbers, a file over the size limit.
     """
     p = Path(path)
     where = f"trajectory file {path}"
     if not p.is_file():
         raise InputError(f"{where}: no such file")
+    check_file_size(p, "trajectory file", limits)
     try:
         data = json.loads(p.read_text(encoding="utf-8-sig"))  # a byte-order mark allowed
     except (json.JSONDecodeError, UnicodeDecodeError) as err:
@@ -92,6 +100,9 @@ def read_trajectory(path: str) -> np.ndarray:
         v = data[k]
         if not isinstance(v, list):
             raise InputError(f"{where}: {k} must be a list of numbers, got {type(v).__name__}")
+        if len(v) > MAX_CONTROL_POINTS:
+            raise InputError(f"{where}: {k} has {len(v)} control points, more than {MAX_CONTROL_POINTS} "
+                             "(order 20, the highest parameterization.order)")
         for i, x in enumerate(v):
             if isinstance(x, bool) or not isinstance(x, (int, float)):
                 raise InputError(f"{where}: {k}[{i}] is not a number: {x!r}")
@@ -175,7 +186,7 @@ def main(argv: list[str]) -> int:
     resolved = OmegaConf.to_container(cfg, resolve=True)
     if typed.traffic:  # a night's traffic (docs/traffic.md)
         return evaluate_traffic_cli(typed, argv, resolved)
-    cp = read_trajectory(typed.trajectory) if typed.trajectory else None
+    cp = read_trajectory(typed.trajectory, Limits.from_config(typed.limits)) if typed.trajectory else None
     if cp is not None:  # the trajectory's order is the one evaluated, and the one reported
         order = int(cp.shape[1] - 1)
         typed = dataclasses.replace(typed, parameterization=dataclasses.replace(
@@ -191,7 +202,7 @@ def main(argv: list[str]) -> int:
     if typed.procedure is not None and cp is not None:
         raise InputError("procedure: give a trajectory file or a procedure, not both")
     model = build_model(typed)
-    pop = load_population(typed.population, model.frame)
+    pop = load_population(typed.population, model.frame, Limits.from_config(typed.limits))
     box = OmegaConf.to_container(OmegaConf.structured(typed.parameterization.box))
     warn_if_box_uncovered(pop, box, typed.population.margin_m, model.frame)
     if typed.procedure is not None:

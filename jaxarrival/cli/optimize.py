@@ -45,6 +45,7 @@ from jaxarrival.geo.export import contour_grid
 from jaxarrival.io import rundir
 from jaxarrival.io.atomic import atomic_write_text
 from jaxarrival.io.report import trajectory_columns
+from jaxarrival.limits import Limits
 from jaxarrival.model import build_model
 from jaxarrival.populations import load_population, warn_if_box_uncovered
 from jaxarrival.populations.extent import clip_box, footprint, outside_words, warn_if_outside
@@ -98,7 +99,7 @@ def read_inputs(typed):
         before = rundir.input_digests(typed)
     except InputError:
         before = None  # unreadable: load_population says what is wrong with it
-    pop = load_population(typed.population, model.frame)
+    pop = load_population(typed.population, model.frame, Limits.from_config(typed.limits))
     inputs = rundir.input_digests(typed)
     if before is not None and before != inputs:  # the digests must be of the content read
         raise InputError(f"population.path: {typed.population.path} changed while it was being read")

@@ -18,6 +18,7 @@ from pathlib import Path
 from jaxarrival.cli.common import one_line_warnings, run_cli
 from jaxarrival.config import OptimizeConfig, check_config, compose_config, typed_config
 from jaxarrival.errors import InputError
+from jaxarrival.limits import Limits
 
 log = logging.getLogger("jaxarrival.procedure")
 
@@ -89,7 +90,7 @@ def procedure_of_run(run_dir, overrides=(), *, figures: bool = True):
         raise InputError(f"{run_dir / 'result.json'}: control_points_m must be three equal lists of at least 3 finite numbers")
     with jax.enable_x64(True):
         model = build_model(typed)
-        pop = load_population(typed.population, model.frame)
+        pop = load_population(typed.population, model.frame, Limits.from_config(typed.limits))
         obs = as_observers(pop, jax.numpy.float64)
         try:
             proc = design_procedure(cp, model, int(typed.parameterization.nodes), obs, typed.pbn)

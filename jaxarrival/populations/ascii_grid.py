@@ -8,6 +8,7 @@ import os
 import numpy as np
 
 from jaxarrival.errors import InputError
+from jaxarrival.limits import Limits, check_file_size, check_raster_cells
 from jaxarrival.parsing import parses_as_float
 from jaxarrival.populations.base import ASC_KEYS, Population, read_text
 from jaxarrival.populations.placement import raster_population, runway_settings
@@ -22,6 +23,7 @@ def read_ascii_grid(
     threshold_y_m: float,
     runway_heading_deg: float,
     name: str | None = None,
+    limits: Limits = Limits(),
 ) -> Population:
     """Observers from a population raster in ESRI ASCII grid format (``.asc``), pure numpy.
 
@@ -47,6 +49,8 @@ def read_ascii_grid(
         runway_heading_deg: grid heading of the landing direction, degrees clockwise from grid
             north (see :func:`runway_frame`).
         name: ``Population.name``; defaults to ``path`` as given.
+        limits: a file over ``limits.max_input_file_mb`` is refused before it is read, a header
+            of more than ``limits.max_raster_cells`` cells before its cells are.
 
     Returns:
         Population with one observer per cell with residents > 0, in row-major order (first row
@@ -67,17 +71,28 @@ def read_ascii_grid(
     """
     frame = runway_settings(threshold_x_m, threshold_y_m, runway_heading_deg)
     shown = os.fspath(path) if name is None else name
-    values, nodata, affine = parse_ascii_grid(path, shown)
-    return raster_population(values, nodata, affine, frame, shown)
+    values, nodata, affine = parse_ascii_grid(path, shown, limits)
+    return raster_population(values, nodata, affine, frame, shown, limits=limits)
 
 
-def parse_ascii_grid(path: str | os.PathLike, shown: str):
+def _declared_cells(header: dict, shown: str, limits: Limits) -> None:
+    """Refuse a header whose ncols x nrows is over ``limits.max_raster_cells`` (values that are
+    not whole numbers are left to the header checks)."""
+    try:
+        n_cols, n_rows = (int(header[key][1]) for key in ("ncols", "nrows"))
+    except (KeyError, ValueError):
+        return
+    check_raster_cells(n_rows, n_cols, shown, limits)
+
+
+def parse_ascii_grid(path: str | os.PathLike, shown: str, limits: Limits = Limits()):
     """The cells of an ESRI ASCII grid (format and errors as :func:`read_ascii_grid`).
 
     Returns:
         (values (rows, cols) float64, nodata (rows, cols) bool, affine (a, b, c, d, e, f) in
         rasterio's order).
     """
+    check_file_size(path, "population raster", limits)
     text = read_text(path, "population raster")
 
     header: dict[str, tuple[str, str, int]] = {}  # lower-case key -> (key as written, value, line)
@@ -103,6 +118,8 @@ def parse_ascii_grid(path: str | os.PathLike, shown: str):
                 )
             header[key] = (word, fields[1], number)
             continue
+        if not rows:  # the header is complete: its size, before any cell is kept
+            _declared_cells(header, shown, limits)
         rows.append((number, fields))
 
     def given(key: str) -> bool:
@@ -143,6 +160,7 @@ def parse_ascii_grid(path: str | os.PathLike, shown: str):
         return corner if given(corner) else centre
 
     n_cols, n_rows = whole("ncols"), whole("nrows")
+    check_raster_cells(n_rows, n_cols, shown, limits)  # a header without cells
     x_key, y_key = one_of("xllcorner", "xllcenter"), one_of("yllcorner", "yllcenter")
     if given("cellsize"):
         for key in ("dx", "dy"):

@@ -136,6 +136,23 @@ def read_text(path: str | os.PathLike, what: str) -> str:
         raise _file_error(err, path, what) from None
 
 
+_LINE = re.compile("([^\n\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029]*)"
+                   "(?:\r\n|[\n\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029])?")
+
+
+def iter_lines(text: str):
+    """``text.splitlines()`` one line at a time: the same lines, without a list of them all.
+
+    A CSV of millions of rows is parsed from its text alone, not from the text and a list of
+    millions of line strings besides.
+    """
+    pos, end = 0, len(text)
+    while pos < end:
+        match = _LINE.match(text, pos)
+        yield match.group(1)
+        pos = match.end()
+
+
 def read_head(path: str | os.PathLike, what: str) -> bytes:
     """The first four bytes of ``path`` (to tell a TIFF by its signature), or InputError."""
     try:

@@ -9,6 +9,7 @@ import os
 import numpy as np
 
 from jaxarrival.errors import InputError
+from jaxarrival.limits import Limits, check_raster_cells
 from jaxarrival.populations.base import Population, read_head
 from jaxarrival.populations.placement import raster_population, runway_settings
 
@@ -21,6 +22,7 @@ def read_geotiff(
     runway_heading_deg: float,
     band: int = 1,
     name: str | None = None,
+    limits: Limits = Limits(),
 ) -> Population:
     """Observers from a population raster in GeoTIFF format, through rasterio (optional extra).
 
@@ -36,6 +38,8 @@ def read_geotiff(
         threshold_x_m, threshold_y_m, runway_heading_deg: as in :func:`read_ascii_grid`.
         band: which band holds the residents, from 1.
         name: ``Population.name``; defaults to ``path`` as given.
+        limits: a raster of more than ``limits.max_raster_cells`` cells is refused from its
+            header, before the band is read.
 
     Returns:
         Population as from :func:`read_ascii_grid` (cells in row-major order of the file).
@@ -48,7 +52,7 @@ def read_geotiff(
     """
     frame = runway_settings(threshold_x_m, threshold_y_m, runway_heading_deg)
     shown = os.fspath(path) if name is None else name
-    values, nodata, affine, crs = open_geotiff(path, shown, band)
+    values, nodata, affine, crs = open_geotiff(path, shown, band, limits)
     if crs is not None:
         import rasterio.errors  # optional extra: rasterio (pip install 'jaxarrival[raster]')
 
@@ -66,10 +70,10 @@ def read_geotiff(
             raise InputError(
                 f"{shown}: coordinates are in {unit} ({crs.to_string()}), not metres; reproject the raster"
             )
-    return raster_population(values, nodata, affine, frame, shown)
+    return raster_population(values, nodata, affine, frame, shown, limits=limits)
 
 
-def open_geotiff(path: str | os.PathLike, shown: str, band: int = 1):
+def open_geotiff(path: str | os.PathLike, shown: str, band: int = 1, limits: Limits = Limits()):
     """The cells of a GeoTIFF band and its coordinate system (errors as :func:`read_geotiff`).
 
     Returns:
@@ -91,6 +95,7 @@ def open_geotiff(path: str | os.PathLike, shown: str, band: int = 1):
         with rasterio.open(path) as dataset:
             if band > dataset.count:
                 raise InputError(f"{shown}: band {band} asked for, but the file has {dataset.count}")
+            check_raster_cells(dataset.height, dataset.width, shown, limits)  # before the band is read
             native = dataset.read(band)  # (rows, cols), the band's own dtype
             nodata_value = dataset.nodatavals[band - 1]
             affine = tuple(float(v) for v in tuple(dataset.transform)[:6])

@@ -9,6 +9,7 @@ from typing import Any
 from omegaconf import OmegaConf
 
 from jaxarrival.errors import InputError
+from jaxarrival.limits import Limits
 from jaxarrival.populations.base import Population
 from jaxarrival.populations.registry import (
     GEOMETRY_KEYS,
@@ -35,7 +36,7 @@ def _as_plain_mapping(cfg: Any) -> dict[str, Any]:
     return dict(cfg)
 
 
-def load_population(cfg: Any, frame: Any = None) -> Population:
+def load_population(cfg: Any, frame: Any = None, limits: Limits = Limits()) -> Population:
     """The population a ``conf/population/*.yaml`` config asks for.
 
     Keys: ``kind`` (a registered kind, :mod:`jaxarrival.populations.registry`: ``builtin``,
@@ -58,13 +59,14 @@ def load_population(cfg: Any, frame: Any = None) -> Population:
         cfg: a mapping, an omegaconf DictConfig or a dataclass instance with those keys.
         frame: the scenario's :class:`jaxarrival.geo.RunwayFrame` (``Model.frame``), or None
             for a runway-frame scenario.
+        limits: the size limits of the file read (the config's ``limits``, :mod:`jaxarrival.limits`).
 
     Returns:
         The Population.
 
     Raises:
         InputError: an unknown key or kind, a missing setting, a path given for a built-in map,
-            or any error of the reader.
+            a file over a size limit, or any error of the reader.
     """
     settings = _as_plain_mapping(cfg)
     known = known_settings()
@@ -82,5 +84,5 @@ def load_population(cfg: Any, frame: Any = None) -> Population:
         kind=kind, settings=settings, path=None if unset(path) else path,
         geometry={key: settings[key] for key in GEOMETRY_KEYS if not unset(settings.get(key))},
         runway={key: settings[key] for key in RUNWAY_KEYS if not unset(settings.get(key))},
-        crs=None if unset(crs) else crs, frame=frame,
+        crs=None if unset(crs) else crs, frame=frame, limits=limits,
     ))

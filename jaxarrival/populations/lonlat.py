@@ -8,6 +8,7 @@ import os
 import numpy as np
 
 from jaxarrival.errors import InputError
+from jaxarrival.limits import Limits, check_file_size, check_observers
 from jaxarrival.populations.base import Population, check_total, finite_fields, read_text
 from jaxarrival.populations.registry import (
     PopulationRequest,
@@ -25,7 +26,8 @@ LONLAT_COLUMNS: dict[str, tuple[str, ...]] = {
 """The columns of a latitude/longitude CSV and the header names each may go by (any case)."""
 
 
-def read_lonlat_csv(path: str | os.PathLike, frame, *, name: str | None = None) -> Population:
+def read_lonlat_csv(path: str | os.PathLike, frame, *, name: str | None = None,
+                    limits: Limits = Limits()) -> Population:
     """Observers from a CSV of points in WGS 84 latitude and longitude, placed in the runway frame.
 
     The header names three columns, in any order, any letter case: ``lat`` (or ``latitude``),
@@ -38,6 +40,8 @@ def read_lonlat_csv(path: str | os.PathLike, frame, *, name: str | None = None) 
         path: the CSV file; a relative path is taken from the working directory.
         frame: the :class:`jaxarrival.geo.RunwayFrame` of the scenario.
         name: ``Population.name``; defaults to ``path`` as given.
+        limits: a file over ``limits.max_input_file_mb`` is refused before it is read, one of
+            more than ``limits.max_observers`` rows before its numbers are.
 
     Returns:
         Population, one observer per row in file order; ``extent_m`` the observers' bounding box.
@@ -48,6 +52,7 @@ def read_lonlat_csv(path: str | os.PathLike, frame, *, name: str | None = None) 
             [-90, 90] or a longitude outside [-180, 360]; negative residents; zero in total.
     """
     shown = os.fspath(path) if name is None else name
+    check_file_size(path, "population CSV", limits)
     text = read_text(path, "population CSV")
     rows = [r for r in csv.reader(text.splitlines())]
     numbered = [(i + 1, r) for i, r in enumerate(rows) if r and any(f.strip() for f in r)]
@@ -66,6 +71,7 @@ def read_lonlat_csv(path: str | os.PathLike, frame, *, name: str | None = None) 
     for key in LONLAT_COLUMNS:
         if key not in index:
             raise InputError(f"{shown} line {line}: missing column {key!r} in the header (expected lat, lon, pop)")
+    check_observers(len(numbered) - 1, shown, limits)
     values = []
     for line, fields in numbered[1:]:
         if len(fields) != len(header):
@@ -110,7 +116,7 @@ def _read_config(req: PopulationRequest) -> Population:
     if req.frame is None:
         raise InputError("population.kind: 'points' (latitude/longitude) needs a runway scenario "
                          "(scenario=runway or scenario=ourairports) to place them")
-    return read_lonlat_csv(path, req.frame)
+    return read_lonlat_csv(path, req.frame, limits=req.limits)
 
 
 register_reader("points", _read_config, ("path",))

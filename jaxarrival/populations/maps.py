@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from jaxarrival.errors import InputError
+from jaxarrival.limits import check_file_size
 from jaxarrival.populations.base import (
     Population,
     check_total,
@@ -246,6 +247,7 @@ def _read_map(req: PopulationRequest) -> Population:
     missing = [key for key in GEOMETRY_KEYS if key not in req.geometry]
     if missing:
         raise InputError(f"population.{missing[0]}: required for kind 'map'")
+    check_file_size(path, "population map", req.limits)  # read whole, one observer per character
     return read_map_file(path, **req.geometry)
 
 

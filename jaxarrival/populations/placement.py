@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from jaxarrival.errors import InputError
+from jaxarrival.limits import Limits, check_observers
 from jaxarrival.populations.base import Population, finite_number
 from jaxarrival.populations.registry import RUNWAY_KEYS
 
@@ -82,6 +83,7 @@ def raster_population(
     frame: Mapping[str, float] | None,
     name: str,
     to_frame=None,
+    limits: Limits = Limits(),
 ) -> Population:
     """Observers at the centres of the cells with residents, in the runway frame.
 
@@ -96,6 +98,8 @@ def raster_population(
         to_frame: instead of ``frame``, a map (E, N) -> runway-frame (x, y), e.g. a pyproj
             reprojection (:meth:`jaxarrival.geo.RunwayFrame.from_crs`); the extent is then the
             bounding box of the raster's outline, densified (a reprojected edge is curved).
+        limits: more cells with residents than ``limits.max_observers`` are refused before
+            they are placed.
     """
     a, b, c, d, e, f = affine
     rows, cols = values.shape
@@ -105,6 +109,7 @@ def raster_population(
             f"{name}: no residents in any cell (every cell is 0 or NODATA); "
             "the cost would be zero for every trajectory"
         )
+    check_observers(int(np.count_nonzero(keep)), name, limits)
     row, col = np.nonzero(keep)  # row-major, first row first
     centre_col, centre_row = col + 0.5, row + 0.5
     if to_frame is None:

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import array
 import csv
 import os
 
 import numpy as np
 
 from jaxarrival.errors import InputError
-from jaxarrival.populations.base import Population, check_total, finite_fields, read_text
+from jaxarrival.limits import Limits, check_file_size, check_observers
+from jaxarrival.populations.base import Population, check_total, finite_fields, iter_lines, read_text
 from jaxarrival.populations.registry import (
     PopulationRequest,
     register_reader,
@@ -25,7 +27,7 @@ CSV_COLUMNS: tuple[str, ...] = ("x_m", "y_m", "residents")
 # CSV
 
 
-def read_csv(path: str | os.PathLike) -> Population:
+def read_csv(path: str | os.PathLike, limits: Limits = Limits()) -> Population:
     """Observers from a CSV file with the header ``x_m,y_m,residents``.
 
     The header must name exactly these three columns, each once, in any order. Each following
@@ -34,6 +36,8 @@ def read_csv(path: str | os.PathLike) -> Population:
 
     Args:
         path: the CSV file; a relative path is taken from the working directory.
+        limits: a file over ``limits.max_input_file_mb`` is refused before it is read, one of
+            more than ``limits.max_observers`` rows before its numbers are stored.
 
     Returns:
         Population with one observer per row in file order; ``extent_m`` the observers'
@@ -42,17 +46,19 @@ def read_csv(path: str | os.PathLike) -> Population:
     Raises:
         InputError: missing, unreadable or empty file; missing, duplicate or unknown header
             column; a row with the wrong number of fields; a non-numeric or non-finite field;
-            negative residents; no observers; zero residents in total. The message names the
-            file, and the line and column where there is one.
+            negative residents; no observers; zero residents in total; a file over a size
+            limit. The message names the file, and the line and column where there is one.
     """
     shown = os.fspath(path)
+    check_file_size(path, "population CSV", limits)
     text = read_text(path, "population CSV")
     if text.strip() == "":
         raise InputError(f"{shown}: empty file (expected a header {','.join(CSV_COLUMNS)})")
-    reader = csv.reader(text.splitlines())
+    reader = csv.reader(iter_lines(text))
     header: list[str] | None = None
     columns: dict[str, int] = {}
-    rows: list[tuple[float, float, float]] = []
+    # the numbers as they are read, 8 bytes each (not a list of tuples of floats)
+    rows = tuple(array.array("d") for _ in CSV_COLUMNS)
     for fields in reader:
         line = reader.line_num
         if not fields or all(field.strip() == "" for field in fields):
@@ -75,6 +81,9 @@ def read_csv(path: str | os.PathLike) -> Population:
                         f"(expected exactly {', '.join(CSV_COLUMNS)})"
                     )
             continue
+        if len(rows[0]) == limits.max_observers:  # one row too many: count them all, keep none
+            more = sum(1 for fields in reader if fields and any(field.strip() for field in fields))
+            check_observers(len(rows[0]) + 1 + more, shown, limits)
         if len(fields) != len(header):
             raise InputError(
                 f"{shown} line {line}: expected {len(header)} fields ({','.join(header)}), got {len(fields)}"
@@ -82,11 +91,12 @@ def read_csv(path: str | os.PathLike) -> Population:
         values = finite_fields(fields, columns, CSV_COLUMNS, shown, line)
         if values[2] < 0.0:
             raise InputError(f"{shown} line {line}, column residents: {values[2]!r} is negative")
-        rows.append((values[0], values[1], values[2]))
-    if not rows:
+        for column, value in zip(rows, values):
+            column.append(value)
+    if not rows[0]:
         raise InputError(f"{shown}: no observers (only a header)")
-    data = np.asarray(rows, dtype=np.float64)  # (N, 3): x_m, y_m, residents
-    x_m, y_m, residents = data[:, 0].copy(), data[:, 1].copy(), data[:, 2].copy()
+    x_m, y_m, residents = (np.array(column, dtype=np.float64) for column in rows)
+    del rows
     check_total(residents, shown)
     return Population(
         x_m=x_m,
@@ -103,7 +113,7 @@ def _read_config(req: PopulationRequest) -> Population:
     reject_runway(req)
     path = require_path(req)
     reject_crs(req)
-    return read_csv(path)
+    return read_csv(path, req.limits)
 
 
 register_reader("csv", _read_config, ("path",))

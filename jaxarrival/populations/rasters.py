@@ -13,6 +13,7 @@ from typing import Any
 
 from jaxarrival.errors import InputError
 from jaxarrival.geo.frame import crs_string
+from jaxarrival.limits import Limits
 from jaxarrival.populations.ascii_grid import parse_ascii_grid, read_ascii_grid
 from jaxarrival.populations.base import RUNWAY_HELP, TIFF_MAGIC, Population, read_head, read_text
 from jaxarrival.populations.geotiff import open_geotiff, read_geotiff
@@ -37,6 +38,7 @@ def read_raster(
     threshold_y_m: float,
     runway_heading_deg: float,
     name: str | None = None,
+    limits: Limits = Limits(),
 ) -> Population:
     """Observers from a population raster: a GeoTIFF or an ESRI ASCII grid, told by content.
 
@@ -44,7 +46,7 @@ def read_raster(
     :func:`read_geotiff`, any other to :func:`read_ascii_grid`; the file name does not matter.
 
     Args:
-        path, threshold_x_m, threshold_y_m, runway_heading_deg, name: as in
+        path, threshold_x_m, threshold_y_m, runway_heading_deg, name, limits: as in
             :func:`read_ascii_grid`.
 
     Returns:
@@ -55,7 +57,7 @@ def read_raster(
     """
     frame = runway_settings(threshold_x_m, threshold_y_m, runway_heading_deg)
     reader = read_geotiff if read_head(path, "population raster") in TIFF_MAGIC else read_ascii_grid
-    return reader(path, **frame, name=name)
+    return reader(path, **frame, name=name, limits=limits)
 
 
 def read_raster_in_frame(
@@ -65,6 +67,7 @@ def read_raster_in_frame(
     crs: Any = None,
     band: int = 1,
     name: str | None = None,
+    limits: Limits = Limits(),
 ) -> Population:
     """Observers from a population raster in any coordinate system, reprojected with pyproj.
 
@@ -85,6 +88,7 @@ def read_raster_in_frame(
             None to take the file's.
         band: GeoTIFF band, from 1.
         name: ``Population.name``; defaults to ``path`` as given.
+        limits: the size limits, as in :func:`read_ascii_grid` and :func:`read_geotiff`.
 
     Returns:
         Population with one observer per cell with residents > 0, row-major (first row first);
@@ -97,9 +101,9 @@ def read_raster_in_frame(
     shown = os.fspath(path) if name is None else name
     src = crs_string(crs, "population.crs") if crs is not None else None
     if read_head(path, "population raster") in TIFF_MAGIC:
-        values, nodata, affine, file_crs = open_geotiff(path, shown, band)
+        values, nodata, affine, file_crs = open_geotiff(path, shown, band, limits)
     else:
-        values, nodata, affine = parse_ascii_grid(path, shown)
+        values, nodata, affine = parse_ascii_grid(path, shown, limits)
         file_crs = None
     if src is None and file_crs is not None:
         src = crs_string(file_crs, f"{shown}: its coordinate system")
@@ -111,7 +115,8 @@ def read_raster_in_frame(
         raise InputError(f"population.crs: {shown} says nothing of its coordinate system (no GeoTIFF CRS, "
                          "no .prj beside it); set population.crs, e.g. EPSG:4326 for longitude/latitude")
     return raster_population(values, nodata, affine, None, shown,
-                              to_frame=lambda e, n: frame.from_crs(src, e, n, setting="population.crs"))
+                              to_frame=lambda e, n: frame.from_crs(src, e, n, setting="population.crs"),
+                              limits=limits)
 
 
 def _read_config(req: PopulationRequest) -> Population:
@@ -119,7 +124,7 @@ def _read_config(req: PopulationRequest) -> Population:
     scenario without them, reprojected with its coordinate system."""
     path = require_path(req)
     if not req.runway and req.frame is not None:
-        return read_raster_in_frame(path, req.frame, crs=req.crs)
+        return read_raster_in_frame(path, req.frame, crs=req.crs, limits=req.limits)
     if req.crs is not None:
         raise InputError(f"population.crs: {req.crs!r} is set with the threshold settings; the runway "
                          "frame from a threshold in map coordinates needs no coordinate system "
@@ -130,7 +135,7 @@ def _read_config(req: PopulationRequest) -> Population:
             f"population.{missing[0]}: required for kind 'raster' ({RUNWAY_HELP[missing[0]]}), "
             "unless the scenario is a runway scenario (then the raster is reprojected)"
         )
-    return read_raster(path, **req.runway)
+    return read_raster(path, **req.runway, limits=req.limits)
 
 
 register_reader("raster", _read_config, ("path", "crs", *RUNWAY_KEYS))

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 from jaxarrival.errors import InputError
+from jaxarrival.limits import Limits
 from jaxarrival.populations.base import MISSING, Population
 
 GEOMETRY_KEYS: tuple[str, ...] = ("x_min_m", "y_max_m", "cell_dx_m", "cell_dy_m", "symbols")
@@ -40,6 +41,7 @@ class PopulationRequest(NamedTuple):
     runway: dict[str, Any]     # the RUNWAY_KEYS that are set, in that order
     crs: Any                   # population.crs, None when unset
     frame: Any                 # the scenario's jaxarrival.geo.RunwayFrame, None: runway frame
+    limits: Limits = Limits()  # the size limits of the files read (config ``limits``)
 
 
 @dataclass(frozen=True)

@@ -30,6 +30,7 @@ from jaxarrival.evaluate import Observers, as_observers
 from jaxarrival.io import rundir
 from jaxarrival.io.atomic import atomic_write_json, atomic_write_text
 from jaxarrival.io.report import trajectory_columns
+from jaxarrival.limits import Limits
 from jaxarrival.populations import load_population
 from jaxarrival.registry import lookup
 from jaxarrival.traffic.file import read_traffic
@@ -84,7 +85,7 @@ def load_traffic(typed, base_overrides, schema, config_name: str):
             for f in flights}
     if len(ends) > 1:  # one runway end: the night's observers and outputs are in its frame
         raise InputError(f"traffic file {typed.traffic}: every route must use the same runway end")
-    pop = load_population(flights[0].cfg.population, flights[0].model.frame)
+    pop = load_population(flights[0].cfg.population, flights[0].model.frame, Limits.from_config(typed.limits))
     return traffic, flights, pop, night_params(typed.night)
 
 
