@@ -11,6 +11,7 @@ import json
 import os
 import tempfile
 from pathlib import Path
+from typing import Iterable, Iterator
 
 
 def default_file_mode() -> int:
@@ -25,14 +26,16 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
     atomic_write_bytes(path, text.encode())
 
 
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
-    """:func:`atomic_write_text` for bytes (hidden ``.<name>.<random>.tmp``, fsync, rename)."""
+def atomic_write_bytes(path: str | os.PathLike, data: bytes | Iterable[bytes]) -> None:
+    """:func:`atomic_write_text` for bytes (hidden ``.<name>.<random>.tmp``, fsync, rename);
+    ``data`` may be an iterable of chunks, written as they come."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as f:
-            f.write(data)
+            for chunk in (data,) if isinstance(data, (bytes, bytearray, memoryview)) else data:
+                f.write(chunk)
             f.flush()
             os.fsync(f.fileno())
         os.chmod(tmp, default_file_mode())
@@ -44,5 +47,21 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
 
 
 def atomic_write_json(path, data) -> None:
-    """JSON (non-finite floats as Infinity / -Infinity, which Python's json reads back)."""
-    atomic_write_text(path, json.dumps(data, indent=1) + "\n")
+    """JSON (non-finite floats as Infinity / -Infinity, which Python's json reads back).
+
+    The text is ``json.dumps(data, indent=1)`` and a newline, written as it is encoded: the
+    report of millions of observers is never one string in memory (nor a list of its pieces).
+    """
+    atomic_write_bytes(path, _batched(json.JSONEncoder(indent=1).iterencode(data)))
+
+
+def _batched(chunks: Iterable[str], size: int = 1 << 16) -> Iterator[bytes]:
+    """The JSON encoder's pieces (a few characters each) joined into blocks, then the last newline."""
+    block: list[str] = []
+    for chunk in chunks:
+        block.append(chunk)
+        if len(block) == size:
+            yield "".join(block).encode()
+            block.clear()
+    block.append("\n")
+    yield "".join(block).encode()
