@@ -22,6 +22,21 @@ from jaxarrival.units import FT_TO_M
 _END_COLUMNS = ("ident", "latitude_deg", "longitude_deg", "elevation_ft", "heading_degT",
                 "displaced_threshold_ft")
 REQUIRED_COLUMNS = ("airport_ident",) + tuple(f"{e}_{c}" for e in ("le", "he") for c in _END_COLUMNS)
+MAX_LINE_CHARS = 1 << 16
+"""The longest line of a runways.csv read (OurAirports' are under 300 characters)."""
+
+
+def _bounded_lines(fh, shown: str):
+    """The lines of ``fh``, each read with at most :data:`MAX_LINE_CHARS` characters: a file of
+    any size (a gigabyte, one line of it) is read in bounded memory."""
+    while True:
+        line = fh.readline(MAX_LINE_CHARS + 1)
+        if not line:
+            return
+        if len(line) > MAX_LINE_CHARS:
+            raise InputError(f"scenario.runway.runways_csv: {shown}: a line longer than {MAX_LINE_CHARS} "
+                             "characters (expected the OurAirports runways.csv layout)")
+        yield line
 
 
 def _float(text: str) -> float | None:
@@ -56,7 +71,7 @@ def read_runway(path: str | os.PathLike, airport: str, ident: str) -> RunwayFram
     shown = os.fspath(path)
     try:
         with open(path, encoding="utf-8-sig", newline="") as fh:
-            reader = csv.DictReader(fh)
+            reader = csv.DictReader(_bounded_lines(fh, shown))  # one row at a time
             header = reader.fieldnames or []
             missing = [c for c in REQUIRED_COLUMNS if c not in header]
             if missing:
