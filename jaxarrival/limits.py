@@ -75,15 +75,16 @@ def check_file_size(path: str | os.PathLike, what: str, limits: Limits) -> None:
         return
     if size > limits.max_input_file_mb * MIB:
         need = -(-size // MIB)
-        raise InputError(f"{what} {os.fspath(path)}: {size / MIB:.1f} MiB, more than limits.max_input_file_mb "
+        found = f"{size / MIB:.1f} MiB" if size >= MIB else f"{size} bytes"
+        raise InputError(f"{what} {os.fspath(path)}: {found}, more than limits.max_input_file_mb "
                          f"= {limits.max_input_file_mb:g} MiB {raise_hint('max_input_file_mb', need)}")
 
 
-def check_observers(count: int, where: str, limits: Limits, *, at_least: bool = False) -> None:
+def check_observers(count: int, where: str, limits: Limits) -> None:
     """Refuse a population of more than ``limits.max_observers`` observers.
 
     Args:
-        count: the observers found (``at_least``: so far, while reading; the file has more).
+        count: the observers found.
         where: the file, as messages name it.
 
     Raises:
@@ -91,8 +92,7 @@ def check_observers(count: int, where: str, limits: Limits, *, at_least: bool = 
             (raise it: limits.max_observers=...)``.
     """
     if count > limits.max_observers:
-        found = f"more than {_count(limits.max_observers)}" if at_least else _count(count)
-        raise InputError(f"{where}: {found} observers, more than limits.max_observers = "
+        raise InputError(f"{where}: {_count(count)} observers, more than limits.max_observers = "
                          f"{_count(limits.max_observers)} {raise_hint('max_observers', count)}")
 
 

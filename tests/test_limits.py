@@ -109,7 +109,7 @@ def test_csv_over_the_file_size_limit_is_refused_before_it_is_read(tmp_path, cap
 
     monkeypatch.setattr(points, "read_text", unread)
     refused(["population=file", f"population.path={pop}", "limits.max_input_file_mb=0.001"], capsys, tmp_path,
-            f"population CSV {pop}: 0.0 MiB, more than limits.max_input_file_mb = 0.001 MiB",
+            f"population CSV {pop}: {pop.stat().st_size} bytes, more than limits.max_input_file_mb = 0.001 MiB",
             "(raise it: limits.max_input_file_mb=1)")
 
 
@@ -177,7 +177,7 @@ def test_trajectory_over_the_file_size_limit_is_refused(tmp_path, capsys):
     traj = tmp_path / "traj.json"
     traj.write_text(json.dumps({k: [1.0] * 21 for k in ("x_m", "y_m", "h_m")}) + " " * 2000)
     refused([f"trajectory={traj}", "limits.max_input_file_mb=0.001"], capsys, tmp_path,
-            f"trajectory file {traj}: 0.0 MiB, more than limits.max_input_file_mb = 0.001 MiB")
+            f"trajectory file {traj}: {traj.stat().st_size} bytes, more than limits.max_input_file_mb = 0.001 MiB")
 
 
 def test_runways_csv_of_a_gigabyte_is_read_in_bounded_memory(tmp_path, capsys):
