@@ -33,8 +33,8 @@ class Limits:
             character map or trajectory file, MiB (each is read whole). A GeoTIFF is not read
             whole (its header is checked against ``max_raster_cells``), nor a runways.csv
             (streamed a line at a time).
-        max_observers: the most observers a population may have (a CSV's rows, a raster's
-            cells with residents).
+        max_observers: the most observers a population read from a file may have (a CSV's
+            rows, a character map's cells, a raster's cells with residents).
         max_raster_cells: the most cells (rows x columns) a raster's header may declare.
     """
 

@@ -237,6 +237,19 @@ def test_points_csv_over_the_observer_limit(tmp_path):
     assert read_lonlat_csv(pts, frame, limits=Limits(max_observers=6)).x_m.size == 6
 
 
+def test_map_of_more_cells_than_the_observer_limit_is_refused(tmp_path):
+    from jaxarrival.populations.maps import PAPER_MAP_GEOMETRY
+
+    grid = tmp_path / "map.txt"
+    grid.write_text("....\n.##.\n....\n")
+    cfg = {"kind": "map", "path": str(grid), **PAPER_MAP_GEOMETRY}
+    with pytest.raises(InputError, match=r"12 observers, more than limits.max_observers = 11"):
+        load_population(cfg, limits=Limits(max_observers=11))
+    assert load_population(cfg, limits=Limits(max_observers=12)).x_m.size == 12
+    with pytest.raises(InputError, match=r"population map .*: \d+ bytes, more than limits.max_input_file_mb"):
+        load_population(cfg, limits=Limits(max_input_file_mb=1e-6))
+
+
 def test_load_population_passes_the_limits_on(tmp_path):
     pop = tmp_path / "obs.csv"
     write_csv(pop, 7)

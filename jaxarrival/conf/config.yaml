@@ -41,7 +41,7 @@ limits:            # the largest inputs read; a bigger one is refused in one lin
                    # raise the limit (the docs' reliability page, "Size limits")
   max_input_file_mb: 1024.0   # a population CSV, points CSV, ASCII grid, map or trajectory file, MiB
                               # (each is read whole; a GeoTIFF's and a runways.csv's size is free)
-  max_observers: 10000000     # observers of a population: a CSV's rows, a raster's cells with residents
+  max_observers: 10000000     # observers of a population file: CSV rows, map cells, raster cells with residents
   max_raster_cells: 50000000  # rows x columns a raster's header declares, checked before its cells are read
 
 resume: null       # a previous run's output directory: continue it (same config) in that directory

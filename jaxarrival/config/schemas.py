@@ -308,7 +308,7 @@ class LimitsCfg:
     """limits: the largest inputs read (:mod:`jaxarrival.limits`); bigger ones are refused in one line."""
 
     max_input_file_mb: float = 1024.0    # a population CSV, ASCII grid, map or trajectory file, MiB
-    max_observers: int = 10_000_000      # observers of a population (CSV rows, raster cells with residents)
+    max_observers: int = 10_000_000      # observers of a population file (CSV rows, map cells, raster cells)
     max_raster_cells: int = 50_000_000   # rows x columns a raster's header may declare
 
 

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from jaxarrival.errors import InputError
-from jaxarrival.limits import check_file_size
+from jaxarrival.limits import Limits, check_file_size, check_observers
 from jaxarrival.populations.base import (
     Population,
     check_total,
@@ -72,6 +72,7 @@ def read_map_text(
     cell_dy_m: float,
     symbols: Mapping[str, float],
     name: str = "map",
+    limits: Limits = Limits(),
 ) -> Population:
     """Observers at the cell centres of a text map (docs/model.md section 10).
 
@@ -97,7 +98,8 @@ def read_map_text(
 
     Raises:
         InputError: empty map, ragged rows, a symbol not in ``symbols``, a non-positive or
-            non-finite cell size, a bad origin or symbol table, or zero residents in total.
+            non-finite cell size, a bad origin or symbol table, zero residents in total, or
+            more cells (each an observer) than ``limits.max_observers``, before any is stored.
     """
     x_min = finite_number(x_min_m, "x_min_m")
     y_max = finite_number(y_max_m, "y_max_m")
@@ -116,6 +118,7 @@ def read_map_text(
             raise InputError(
                 f"{name}: row {i + 1} has {len(line)} characters, expected {n_cols} (the length of row 1)"
             )
+    check_observers(len(lines) * n_cols, name, limits)
     known = ", ".join(repr(key) for key in table)
     values = np.empty((len(lines), n_cols), dtype=np.float64)
     for i, line in enumerate(lines):
@@ -151,12 +154,15 @@ def read_map_file(
     cell_dy_m: float,
     symbols: Mapping[str, float],
     name: str | None = None,
+    limits: Limits = Limits(),
 ) -> Population:
     """Observers from a map text file; see :func:`read_map_text` for the format and arguments.
 
     Args:
         path: the map file (UTF-8 text); a relative path is taken from the working directory.
         x_min_m, y_max_m, cell_dx_m, cell_dy_m, symbols: as in :func:`read_map_text`.
+        limits: a file over ``limits.max_input_file_mb`` is refused before it is read; the
+            cells as in :func:`read_map_text`.
         name: ``Population.name``; defaults to ``path`` as given.
 
     Returns:
@@ -166,6 +172,7 @@ def read_map_file(
         InputError: missing or unreadable file, or any error of :func:`read_map_text`
             (messages start with the file path).
     """
+    check_file_size(path, "population map", limits)  # read whole, one observer per character
     text = read_text(path, "population map")
     return read_map_text(
         text,
@@ -175,6 +182,7 @@ def read_map_file(
         cell_dy_m=cell_dy_m,
         symbols=symbols,
         name=os.fspath(path) if name is None else name,
+        limits=limits,
     )
 
 
@@ -247,8 +255,7 @@ def _read_map(req: PopulationRequest) -> Population:
     missing = [key for key in GEOMETRY_KEYS if key not in req.geometry]
     if missing:
         raise InputError(f"population.{missing[0]}: required for kind 'map'")
-    check_file_size(path, "population map", req.limits)  # read whole, one observer per character
-    return read_map_file(path, **req.geometry)
+    return read_map_file(path, **req.geometry, limits=req.limits)
 
 
 register_reader("builtin", _read_builtin, ("name", *GEOMETRY_KEYS))
