@@ -99,6 +99,28 @@ def test_csv_of_too_many_rows_is_refused_with_its_count(tmp_path, capsys):
             "(raise it: limits.max_observers=40)")
 
 
+@pytest.mark.parametrize("end", ["\n", "\r\n"])
+def test_csv_of_too_many_rows_is_refused_before_any_is_parsed(tmp_path, monkeypatch, end):
+    import jaxarrival.populations.points as points
+
+    def unparsed(*args, **kwargs):
+        raise AssertionError("a row was parsed before the row count")
+
+    monkeypatch.setattr(points, "finite_fields", unparsed)
+    pop = tmp_path / "obs.csv"
+    pop.write_bytes(("x_m,y_m,residents" + end + end.join(["1,2,3"] * 30) + end + end).encode())
+    with pytest.raises(InputError, match="30 observers, more than limits.max_observers = 29"):
+        read_csv(pop, Limits(max_observers=29))
+
+
+def test_csv_of_old_mac_lines_is_counted_when_the_limit_is_reached(tmp_path):
+    pop = tmp_path / "obs.csv"
+    pop.write_bytes(("x_m,y_m,residents\r" + "1,2,3\r" * 30).encode())  # no \n to count
+    with pytest.raises(InputError, match="30 observers, more than limits.max_observers = 29"):
+        read_csv(pop, Limits(max_observers=29))
+    assert read_csv(pop, Limits(max_observers=30)).x_m.size == 30
+
+
 def test_csv_over_the_file_size_limit_is_refused_before_it_is_read(tmp_path, capsys, monkeypatch):
     pop = tmp_path / "obs.csv"
     write_csv(pop, 100)  # about 2 kB

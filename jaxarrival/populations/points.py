@@ -54,6 +54,8 @@ def read_csv(path: str | os.PathLike, limits: Limits = Limits()) -> Population:
     text = read_text(path, "population CSV")
     if text.strip() == "":
         raise InputError(f"{shown}: empty file (expected a header {','.join(CSV_COLUMNS)})")
+    if text.count("\n") > limits.max_observers:  # perhaps too many rows: count them, parse none
+        check_observers(_rows(text) - 1, shown, limits)
     reader = csv.reader(iter_lines(text))
     header: list[str] | None = None
     columns: dict[str, int] = {}
@@ -81,9 +83,8 @@ def read_csv(path: str | os.PathLike, limits: Limits = Limits()) -> Population:
                         f"(expected exactly {', '.join(CSV_COLUMNS)})"
                     )
             continue
-        if len(rows[0]) == limits.max_observers:  # one row too many: count them all, keep none
-            more = sum(1 for fields in reader if fields and any(field.strip() for field in fields))
-            check_observers(len(rows[0]) + 1 + more, shown, limits)
+        if len(rows[0]) == limits.max_observers:  # one row too many (lines not ended by \n)
+            check_observers(_rows(text) - 1, shown, limits)
         if len(fields) != len(header):
             raise InputError(
                 f"{shown} line {line}: expected {len(header)} fields ({','.join(header)}), got {len(fields)}"
@@ -106,6 +107,11 @@ def read_csv(path: str | os.PathLike, limits: Limits = Limits()) -> Population:
         name=shown,
         grid_shape=None,
     )
+
+
+def _rows(text: str) -> int:
+    """The rows of a CSV that are not blank, the header's included (nothing is kept)."""
+    return sum(1 for fields in csv.reader(iter_lines(text)) if fields and any(f.strip() for f in fields))
 
 
 def _read_config(req: PopulationRequest) -> Population:
