@@ -92,8 +92,8 @@ def check_observers(count: int, where: str, limits: Limits) -> None:
             (raise it: limits.max_observers=...)``.
     """
     if count > limits.max_observers:
-        raise InputError(f"{where}: {_count(count)} observers, more than limits.max_observers = "
-                         f"{_count(limits.max_observers)} {raise_hint('max_observers', count)}")
+        raise InputError(f"{where}: {count} observers, more than limits.max_observers = "
+                         f"{limits.max_observers} {raise_hint('max_observers', count)}")
 
 
 def check_raster_cells(rows: int, cols: int, where: str, limits: Limits) -> None:

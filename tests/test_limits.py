@@ -242,8 +242,8 @@ def test_csv_reader_keeps_eight_bytes_a_number(tmp_path):
     finally:
         tracemalloc.stop()
     assert got.x_m.size == 50_000 and got.x_m[3] == -39970.0 and got.residents[4] == 2.0
-    # the text (twice, for the empty-file check) and 3 x 8 bytes a row twice (arrays and their
-    # copies): 3.0 MiB; a list of lines and a list of tuples of floats besides: 10.8 MiB
+    # the text (and its bytes while it is decoded) and 3 x 8 bytes a row twice (the columns and
+    # their arrays): 3.0 MiB; with a list of lines and a list of tuples of floats: 10.8 MiB
     assert peak < 5 * 2 ** 20, peak
 
 

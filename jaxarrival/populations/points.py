@@ -52,7 +52,7 @@ def read_csv(path: str | os.PathLike, limits: Limits = Limits()) -> Population:
     shown = os.fspath(path)
     check_file_size(path, "population CSV", limits)
     text = read_text(path, "population CSV")
-    if text.strip() == "":
+    if not text or text.isspace():  # text.strip() == "" without a copy of the text
         raise InputError(f"{shown}: empty file (expected a header {','.join(CSV_COLUMNS)})")
     if text.count("\n") > limits.max_observers:  # perhaps too many rows: count them, parse none
         check_observers(_rows(text) - 1, shown, limits)
