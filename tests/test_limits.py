@@ -247,6 +247,26 @@ def test_csv_reader_keeps_eight_bytes_a_number(tmp_path):
     assert peak < 5 * 2 ** 20, peak
 
 
+def test_ascii_grid_keeps_its_lines_not_a_string_a_cell(tmp_path):
+    from jaxarrival.populations.ascii_grid import parse_ascii_grid
+
+    n = 300
+    cells = np.random.default_rng(0).integers(0, 5000, (n, n))
+    grid = tmp_path / "g.asc"
+    grid.write_text(f"ncols {n}\nnrows {n}\nxllcorner 0\nyllcorner 0\ncellsize 100\n"
+                    + "\n".join(" ".join(str(v) for v in row) for row in cells) + "\n")  # 0.4 MB
+    tracemalloc.start()
+    try:
+        values = parse_ascii_grid(grid, "g")[0]
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert np.array_equal(values, cells)
+    # the text, its lines and the (300, 300) values and masks: 1.9 MiB; with a str a cell
+    # kept: 6.7 MiB (about 60 bytes a cell: 3.5 GiB at the default limits.max_raster_cells)
+    assert peak < 3.5 * 2 ** 20, peak
+
+
 def test_points_csv_over_the_observer_limit(tmp_path):
     from jaxarrival.geo import RunwayFrame
     from jaxarrival.populations.lonlat import read_lonlat_csv

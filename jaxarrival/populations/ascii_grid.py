@@ -96,7 +96,8 @@ def parse_ascii_grid(path: str | os.PathLike, shown: str, limits: Limits = Limit
     text = read_text(path, "population raster")
 
     header: dict[str, tuple[str, str, int]] = {}  # lower-case key -> (key as written, value, line)
-    rows: list[tuple[int, list[str]]] = []  # (line number, values) per row of cells
+    # (line number, line) per row of cells: the line, not its values (a str each, 60 bytes a cell)
+    rows: list[tuple[int, str]] = []
     for number, line in enumerate(text.splitlines(), start=1):
         fields = line.split()
         if not fields:
@@ -120,7 +121,7 @@ def parse_ascii_grid(path: str | os.PathLike, shown: str, limits: Limits = Limit
             continue
         if not rows:  # the header is complete: its size, before any cell is kept
             _declared_cells(header, shown, limits)
-        rows.append((number, fields))
+        rows.append((number, line))
 
     def given(key: str) -> bool:
         return key in header
@@ -186,7 +187,8 @@ def parse_ascii_grid(path: str | os.PathLike, shown: str, limits: Limits = Limit
     if len(rows) < n_rows:
         raise InputError(f"{shown}: only {len(rows)} rows of cells, but nrows is {n_rows}")
     values = np.empty((n_rows, n_cols), dtype=np.float64)
-    for i, (number, fields) in enumerate(rows):
+    for i, (number, line) in enumerate(rows):
+        fields = line.split()
         if len(fields) != n_cols:
             raise InputError(f"{shown} line {number}: {len(fields)} values, but ncols is {n_cols}")
         try:
@@ -199,7 +201,7 @@ def parse_ascii_grid(path: str | os.PathLike, shown: str, limits: Limits = Limit
 
     def first(mask: np.ndarray) -> tuple[str, str]:
         i, j = (int(k) for k in np.argwhere(mask)[0])
-        return f"{shown} line {rows[i][0]}, column {j + 1}", rows[i][1][j]
+        return f"{shown} line {rows[i][0]}, column {j + 1}", rows[i][1].split()[j]
 
     nan_is_nodata = nodata_value is not None and math.isnan(nodata_value)
     if nan_is_nodata:
