@@ -17,8 +17,8 @@ PACKAGE = Path(__file__).resolve().parent.parent / "jaxarrival"
 # before it (a study runs the optimize command as its jobs)
 # (geo: coordinates only, no model: the runway frame the config's scenario is placed in)
 ORDER = ["geo", "config", "populations", "model", "evaluate", "search", "io", "viz", "cli", "study"]
-# shared leaves any room may use
-LEAVES = {"errors", "units", "parsing", "registry", "conf", "data"}
+# shared leaves any room may use (limits: the input size limits every reader checks)
+LEAVES = {"errors", "limits", "units", "parsing", "registry", "conf", "data"}
 
 
 def _room(module: str) -> str | None:
