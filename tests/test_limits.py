@@ -186,6 +186,22 @@ def test_geotiff_over_the_cell_limit_is_refused_before_its_band_is_read(tmp_path
             "(raise it: limits.max_raster_cells=600)")
 
 
+def test_geotiff_claiming_1e10_cells_is_refused_with_the_default_limit(tmp_path, capsys):
+    rasterio = pytest.importorskip("rasterio")
+    from rasterio.transform import from_origin
+
+    tif = tmp_path / "huge.tif"  # 10^5 x 10^5 cells of which none is written: 0.5 MB on disk
+    with rasterio.open(tif, "w", driver="GTiff", width=100_000, height=100_000, count=1, dtype="uint8",
+                       tiled=True, blockxsize=512, blockysize=512, SPARSE_OK=True,
+                       transform=from_origin(-80000, 30000, 1, 1)):
+        pass
+    assert tif.stat().st_size < 2 ** 20
+    refused(["population=raster", f"population.path={tif}", "population.threshold_x_m=0",
+             "population.threshold_y_m=0", "population.runway_heading_deg=90"], capsys, tmp_path,
+            f"{tif}: 100000 x 100000 = 1e+10 cells, more than limits.max_raster_cells = 5e+07",
+            "(raise it: limits.max_raster_cells=10000000000)")
+
+
 @pytest.mark.parametrize("n", [22, pytest.param(1_000_000, marks=pytest.mark.slow)])
 def test_trajectory_of_too_many_control_points_is_refused_by_its_count(tmp_path, capsys, n):
     traj = tmp_path / "traj.json"
