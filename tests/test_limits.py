@@ -283,16 +283,21 @@ def test_ascii_grid_keeps_its_lines_not_a_string_a_cell(tmp_path):
     assert peak < 3.5 * 2 ** 20, peak
 
 
-def test_points_csv_over_the_observer_limit(tmp_path):
+def test_points_csv_over_the_observer_limit(tmp_path, monkeypatch):
     from jaxarrival.geo import RunwayFrame
-    from jaxarrival.populations.lonlat import read_lonlat_csv
+    from jaxarrival.populations import lonlat
 
     pts = tmp_path / "pts.csv"
     pts.write_text("lat,lon,pop\n" + "52.3,4.7,10\n" * 6)
     frame = RunwayFrame(latitude_deg=52.3, longitude_deg=4.76, elevation_m=0.0, course_true_deg=180.0)
+    assert lonlat.read_lonlat_csv(pts, frame, limits=Limits(max_observers=6)).x_m.size == 6
+
+    def unparsed(*args, **kwargs):
+        raise AssertionError("a row was parsed before the row count")
+
+    monkeypatch.setattr(lonlat, "finite_fields", unparsed)
     with pytest.raises(InputError, match=r"6 observers, more than limits.max_observers = 5"):
-        read_lonlat_csv(pts, frame, limits=Limits(max_observers=5))
-    assert read_lonlat_csv(pts, frame, limits=Limits(max_observers=6)).x_m.size == 6
+        lonlat.read_lonlat_csv(pts, frame, limits=Limits(max_observers=5))
 
 
 def test_map_of_more_cells_than_the_observer_limit_is_refused(tmp_path):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import math
 import os
 import re
@@ -151,6 +152,11 @@ def iter_lines(text: str):
         match = _LINE.match(text, pos)
         yield match.group(1)
         pos = match.end()
+
+
+def count_rows(text: str) -> int:
+    """The rows of a CSV text that are not blank, a header's included (nothing is kept)."""
+    return sum(1 for fields in csv.reader(iter_lines(text)) if fields and any(f.strip() for f in fields))
 
 
 def read_head(path: str | os.PathLike, what: str) -> bytes:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import array
 import csv
 import os
 
@@ -9,7 +10,14 @@ import numpy as np
 
 from jaxarrival.errors import InputError
 from jaxarrival.limits import Limits, check_file_size, check_observers
-from jaxarrival.populations.base import Population, check_total, finite_fields, read_text
+from jaxarrival.populations.base import (
+    Population,
+    check_total,
+    count_rows,
+    finite_fields,
+    iter_lines,
+    read_text,
+)
 from jaxarrival.populations.registry import (
     PopulationRequest,
     register_reader,
@@ -54,11 +62,13 @@ def read_lonlat_csv(path: str | os.PathLike, frame, *, name: str | None = None,
     shown = os.fspath(path) if name is None else name
     check_file_size(path, "population CSV", limits)
     text = read_text(path, "population CSV")
-    rows = [r for r in csv.reader(text.splitlines())]
-    numbered = [(i + 1, r) for i, r in enumerate(rows) if r and any(f.strip() for f in r)]
-    if not numbered:
+    # the rows one at a time, numbered by line (a list of them all was 250 bytes a row)
+    numbered = ((i, r) for i, r in enumerate(csv.reader(iter_lines(text)), start=1)
+                if r and any(f.strip() for f in r))
+    first = next(numbered, None)
+    if first is None:
         raise InputError(f"{shown}: empty file (expected a header lat,lon,pop)")
-    line, header = numbered[0]
+    line, header = first
     index: dict[str, int] = {}
     for j, field in enumerate(header):
         word = field.strip().lower()
@@ -71,9 +81,12 @@ def read_lonlat_csv(path: str | os.PathLike, frame, *, name: str | None = None,
     for key in LONLAT_COLUMNS:
         if key not in index:
             raise InputError(f"{shown} line {line}: missing column {key!r} in the header (expected lat, lon, pop)")
-    check_observers(len(numbered) - 1, shown, limits)
-    values = []
-    for line, fields in numbered[1:]:
+    if text.count("\n") > limits.max_observers:  # perhaps too many rows: count them, parse none
+        check_observers(count_rows(text) - 1, shown, limits)
+    values = tuple(array.array("d") for _ in range(3))  # lon, lat, pop: 8 bytes a number
+    for line, fields in numbered:
+        if len(values[0]) == limits.max_observers:  # one row too many (lines not ended by \n)
+            check_observers(count_rows(text) - 1, shown, limits)
         if len(fields) != len(header):
             raise InputError(f"{shown} line {line}: expected {len(header)} fields, got {len(fields)}")
         row = finite_fields(fields, index, ("lon", "lat", "pop"), shown, line)
@@ -84,10 +97,12 @@ def read_lonlat_csv(path: str | os.PathLike, frame, *, name: str | None = None,
             raise InputError(f"{shown} line {line}, column lon: {lon!r} is outside [-180, 360]")
         if pop < 0.0:
             raise InputError(f"{shown} line {line}, column pop: {pop!r} is negative")
-        values.append(row)
-    if not values:
+        for column, value in zip(values, row):
+            column.append(value)
+    if not values[0]:
         raise InputError(f"{shown}: no observers (only a header)")
-    data = np.asarray(values, dtype=np.float64)
+    data = np.column_stack([np.array(column, dtype=np.float64) for column in values])  # (N, 3)
+    del values
     residents = data[:, 2].copy()
     check_total(residents, shown)
     x_m, y_m = frame.from_lonlat(data[:, 0], data[:, 1])

@@ -10,7 +10,14 @@ import numpy as np
 
 from jaxarrival.errors import InputError
 from jaxarrival.limits import Limits, check_file_size, check_observers
-from jaxarrival.populations.base import Population, check_total, finite_fields, iter_lines, read_text
+from jaxarrival.populations.base import (
+    Population,
+    check_total,
+    count_rows,
+    finite_fields,
+    iter_lines,
+    read_text,
+)
 from jaxarrival.populations.registry import (
     PopulationRequest,
     register_reader,
@@ -55,7 +62,7 @@ def read_csv(path: str | os.PathLike, limits: Limits = Limits()) -> Population:
     if not text or text.isspace():  # text.strip() == "" without a copy of the text
         raise InputError(f"{shown}: empty file (expected a header {','.join(CSV_COLUMNS)})")
     if text.count("\n") > limits.max_observers:  # perhaps too many rows: count them, parse none
-        check_observers(_rows(text) - 1, shown, limits)
+        check_observers(count_rows(text) - 1, shown, limits)
     reader = csv.reader(iter_lines(text))
     header: list[str] | None = None
     columns: dict[str, int] = {}
@@ -84,7 +91,7 @@ def read_csv(path: str | os.PathLike, limits: Limits = Limits()) -> Population:
                     )
             continue
         if len(rows[0]) == limits.max_observers:  # one row too many (lines not ended by \n)
-            check_observers(_rows(text) - 1, shown, limits)
+            check_observers(count_rows(text) - 1, shown, limits)
         if len(fields) != len(header):
             raise InputError(
                 f"{shown} line {line}: expected {len(header)} fields ({','.join(header)}), got {len(fields)}"
@@ -107,11 +114,6 @@ def read_csv(path: str | os.PathLike, limits: Limits = Limits()) -> Population:
         name=shown,
         grid_shape=None,
     )
-
-
-def _rows(text: str) -> int:
-    """The rows of a CSV that are not blank, the header's included (nothing is kept)."""
-    return sum(1 for fields in csv.reader(iter_lines(text)) if fields and any(f.strip() for f in fields))
 
 
 def _read_config(req: PopulationRequest) -> Population:
