@@ -132,7 +132,9 @@ def config_sha256(cfg: dict) -> str:
 
 
 def config_for_compare(cfg: dict) -> dict:
-    out = {k: v for k, v in cfg.items() if k not in ("hydra", "resume")}
+    """The config less what does not make the run: hydra, resume and the input size limits
+    (a resume may raise a limit; a run of older code, without them, resumes)."""
+    out = {k: v for k, v in cfg.items() if k not in ("hydra", "resume", "limits")}
     return json.loads(json.dumps(out))
 
 
@@ -191,10 +193,10 @@ def input_digests(typed) -> dict[str, dict[str, str]]:
 
 def run_config(config_dict: dict, population_path: str | None,
                inputs: dict[str, dict[str, str]] | None = None, runway: dict | None = None) -> dict:
-    """What ``config.json`` records and ``resume`` compares: the config less hydra and resume,
-    and less the settings the run does not read (:func:`jaxarrival.io.report.used_settings`:
-    a single-objective run's ``pareto``, a flight's ``night``, ...), so that changing one of those
-    neither shows in the record nor stops a resume.
+    """What ``config.json`` records and ``resume`` compares: the config less hydra, resume and
+    limits (:func:`config_for_compare`), and less the settings the run does not read
+    (:func:`jaxarrival.io.report.used_settings`: a single-objective run's ``pareto``, a flight's
+    ``night``, ...), so that changing one of those neither shows in the record nor stops a resume.
 
     The population file is recorded by its absolute path, not the path as given: a resume from
     another working directory with the same relative path must not read another file unnoticed.

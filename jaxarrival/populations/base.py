@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import math
 import os
 import re
@@ -139,6 +140,28 @@ def read_text(path: str | os.PathLike, what: str) -> str:
         raise InputError(f"{what} file {shown!r} is not UTF-8 text (byte {err.start})") from None
     except OSError as err:
         raise _file_error(err, path, what) from None
+
+
+_LINE = re.compile("([^\n\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029]*)"
+                   "(?:\r\n|[\n\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029])?")
+
+
+def iter_lines(text: str):
+    """``text.splitlines()`` one line at a time: the same lines, without a list of them all.
+
+    A CSV of millions of rows is parsed from its text alone, not from the text and a list of
+    millions of line strings besides.
+    """
+    pos, end = 0, len(text)
+    while pos < end:
+        match = _LINE.match(text, pos)
+        yield match.group(1)
+        pos = match.end()
+
+
+def count_rows(text: str) -> int:
+    """The rows of a CSV text that are not blank, a header's included (nothing is kept)."""
+    return sum(1 for fields in csv.reader(iter_lines(text)) if fields and any(f.strip() for f in fields))
 
 
 def read_head(path: str | os.PathLike, what: str) -> bytes:
