@@ -11,12 +11,15 @@ generations, then ``result.json``, ``trajectory.csv``, ``observers.csv`` and the
 ``resume=<run dir>`` continues an interrupted run in that directory, bit-identically to an
 uninterrupted one. Bad input, a damaged or foreign file of the run directory, an input file that
 changed since the run started, a run directory another run holds locked: one line on stderr, exit
-status 2, nothing in the directory changed. SIGINT / SIGTERM: the chunk being computed is
+status 2, nothing in the directory changed. A disk that refuses a file mid-run (full, a file-size
+limit, read-only): one line naming the file, exit status 2, every file already there intact, and
+``resume=`` finishes the run once there is room. SIGINT / SIGTERM: the chunk being computed is
 finished and checkpointed, one line gives the command that resumes, exit status 130 / 143.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import importlib.util
 import logging
@@ -34,7 +37,12 @@ from hydra.types import RunMode
 from hydra.utils import get_original_cwd, to_absolute_path
 from omegaconf import OmegaConf
 
-from jaxarrival.cli.common import one_line_warnings
+from jaxarrival.cli.common import (
+    atomic_hydra_files,
+    one_line_warnings,
+    quiet_log_write_errors,
+    write_error_line,
+)
 from jaxarrival.cli.interrupt import InterruptGuard, Interrupted
 from jaxarrival.cli.precheck import precheck
 from jaxarrival.cli.progress import search_progress
@@ -43,7 +51,7 @@ from jaxarrival.errors import InputError
 from jaxarrival.evaluate import as_observers, evaluate_trajectory
 from jaxarrival.geo.export import contour_grid
 from jaxarrival.io import rundir
-from jaxarrival.io.atomic import atomic_write_text
+from jaxarrival.io.atomic import atomic_write_text, is_write_error
 from jaxarrival.io.report import trajectory_columns
 from jaxarrival.model import build_model
 from jaxarrival.populations import load_population, warn_if_box_uncovered
@@ -308,7 +316,9 @@ def checked_config(cfg, overrides):
 
 
 def run_job(cfg) -> dict | None:
-    """The Hydra task: validate, optimise, write. Bad input: one line, exit status 2.
+    """The Hydra task: validate, optimise, write. Bad input: one line, exit status 2; so is a
+    disk that refuses a file (full, a file-size limit, read-only: :func:`write_error_line`),
+    every file already in the run directory intact, resumable once there is room.
 
     In a multirun sweep a job with bad input fails alone: its error goes to ``error.txt`` in its
     directory and the log, and the other jobs go on. Any other exception is also written to
@@ -317,6 +327,8 @@ def run_job(cfg) -> dict | None:
     also with ``hydra.job.chdir=true``.
     """
     out_dir = Path(HydraConfig.get().runtime.output_dir)
+    run_dir = out_dir  # where the run's files go: the resumed run's directory when resuming
+    quiet_log_write_errors()
     try:
         task = list(HydraConfig.get().overrides.task)
         cfg, typed = checked_config(cfg, task)
@@ -325,6 +337,7 @@ def run_job(cfg) -> dict | None:
             resume_dir = Path(to_absolute_path(str(typed.resume)))
             if not resume_dir.is_dir():
                 raise InputError(f"resume: {typed.resume} is not a directory")
+            run_dir = resume_dir
         config_dict = OmegaConf.to_container(cfg, resolve=True)
         on_first = lambda sig: log.warning(  # noqa: E731
             "%s: stopping after the current chunk's checkpoint (again: stop at once)", sig)
@@ -350,6 +363,15 @@ def run_job(cfg) -> dict | None:
         print(f"error: {err}", file=sys.stderr)
         sys.exit(2)
     except Exception as err:
+        if is_write_error(err):  # a full disk, a file-size limit, a read-only folder: one line
+            line = write_error_line(err, run_dir)
+            log.error("run failed: %s", line)
+            if is_multirun():
+                with contextlib.suppress(OSError):  # the same disk may refuse this too
+                    atomic_write_text(out_dir / "error.txt", f"{line}\n")
+                return None
+            print(f"error: {line}", file=sys.stderr)
+            sys.exit(2)
         if is_multirun():
             message = " ".join(f"{type(err).__name__}: {err}".split())
             log.error("job failed: %s", message)
@@ -366,7 +388,7 @@ def main() -> None:
         print(f"error: {err}", file=sys.stderr)
         sys.exit(2)
     task = hydra.main(config_path=CONF_PATH, config_name="config", version_base="1.3")(run_job)
-    with one_line_warnings():
+    with one_line_warnings(), atomic_hydra_files():
         try:
             task()
         except KeyboardInterrupt:  # Ctrl-C before the run started (run_job handles it from there)

@@ -2,15 +2,41 @@
 
 Every file of a run directory is written through a hidden temporary file in the same folder
 (``.<name>.<random>.tmp``), flushed and fsynced, given the mode ``open()`` would give it under the
-umask, and renamed over the target.
+umask, and renamed over the target. A write that fails (a full disk, a file-size limit, a read-only or
+unwritable folder) removes its temporary file, leaves the target as it was, and raises an
+:class:`OSError` that names the target (``filename``), not the temporary file: see
+:func:`write_error_words` for the one line a command prints about it.
 """
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import json
 import os
 import tempfile
 from pathlib import Path
+
+WRITE_ERRNOS = {
+    errno.ENOSPC: "no space left on device",
+    errno.EDQUOT: "disk quota exceeded",
+    errno.EFBIG: "file too large (a file-size limit)",
+    errno.EROFS: "read-only file system",
+    errno.EACCES: "permission denied",
+    errno.EPERM: "operation not permitted",
+}
+"""The errors of a disk that cannot take a file (not a bug of the program): their words."""
+
+
+def is_write_error(err: BaseException) -> bool:
+    """Whether ``err`` says the disk or folder cannot take a file (:data:`WRITE_ERRNOS`)."""
+    return isinstance(err, OSError) and err.errno in WRITE_ERRNOS
+
+
+def write_error_words(err: OSError) -> str:
+    """``"<reason> writing <file>"``: what a failed write says in a command's one line."""
+    reason = WRITE_ERRNOS.get(err.errno) or (err.strerror or str(err)).lower()
+    return f"{reason} writing {err.filename}" if err.filename else reason
 
 
 def default_file_mode() -> int:
@@ -28,8 +54,11 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
     """:func:`atomic_write_text` for bytes (hidden ``.<name>.<random>.tmp``, fsync, rename)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError as err:
+        raise OSError(err.errno, err.strerror, str(path)) from None
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
@@ -37,9 +66,12 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
             os.fsync(f.fileno())
         os.chmod(tmp, default_file_mode())
         os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
+    except BaseException as err:
+        with contextlib.suppress(OSError):  # a read-only folder may refuse even this
             os.unlink(tmp)
+        if isinstance(err, OSError):
+            # the target is what a reader knows; the error is about it, not .<name>.*.tmp
+            raise OSError(err.errno, err.strerror, str(path)) from None
         raise
 
 

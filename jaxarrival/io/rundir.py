@@ -310,13 +310,15 @@ def remove_stale_temporaries(out_dir: Path) -> None:
 
 def check_writable(out_dir: Path) -> None:
     """Fail before the long run if the output directory cannot be written."""
+    probe = out_dir / ".write-test.tmp"
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
-        probe = out_dir / ".write-test.tmp"
         probe.write_text("ok")
-        probe.unlink()
     except OSError as err:
         raise InputError(f"output directory {out_dir}: cannot be written ({err.strerror or err})") from None
+    finally:  # a full disk creates the file, then refuses its bytes
+        with contextlib.suppress(OSError):
+            probe.unlink()
 
 
 def write_convergence(path: Path, conv: np.ndarray) -> None:
