@@ -197,3 +197,31 @@ def test_read_only_mid_search_one_line_then_resume_bit_identical(work, uninterru
         res = _optimize([*SMALL, f"resume={out}", f"hydra.run.dir={tmp_path / 'resumer'}"], work)
         assert res.returncode == 0, res.stderr
         _same_as(uninterrupted, out)
+
+
+def test_study_summary_on_a_limited_disk_one_line_files_intact(tmp_path):
+    """A study started again where its summary.png no longer fits (RLIMIT_FSIZE): one line,
+    exit status 2, the summary files of the first start unchanged, no temporary file."""
+    from test_study import TINY, write_study
+
+    path = write_study(tmp_path, {"optimizer.seed": [0]}, output=str(tmp_path / "out"))
+    cmd = [sys.executable, "-m", "jaxarrival.study", str(path)]
+    res = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    out = tmp_path / "out"
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    assert TINY and (out / "summary.png").stat().st_size > 4000
+
+    def limit():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (4000, 4000))
+
+    res = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300,
+                         preexec_fn=limit)
+    assert res.returncode == 2, res.stderr
+    assert _stderr_line(res) == (
+        f"error: study directory: file too large (a file-size limit) writing {out / 'summary.png'}; "
+        f"the files already there are intact: free space (or make it writable) and start the "
+        f"study again")
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
+    assert not list(out.rglob("*.tmp"))

@@ -3,7 +3,9 @@
 Read and check the study file, compose and check every job, run the jobs that are not done on
 the chosen engine, write the summary (:mod:`jaxarrival.study.run`). Exit status 0 when every
 job is done; 2 for a bad study file or job (one line ``error: ...``, nothing written) and when
-a job failed; 130 / 143 when interrupted (start it again to continue).
+a job failed, and when the disk refuses a file of the study (full, a file-size limit,
+read-only: one line naming the file, every file written atomically so those already there stay
+intact); 130 / 143 when interrupted (start it again to continue).
 """
 
 from __future__ import annotations
@@ -31,6 +33,15 @@ def main(argv: list[str] | None = None) -> int:
             report = run_study(spec)
     except InputError as err:
         print(f"error: {err}", file=sys.stderr)
+        return 2
+    except OSError as err:  # a full disk, a file-size limit, a read-only study directory
+        from jaxarrival.cli.common import write_error_line
+        from jaxarrival.io.atomic import is_write_error
+
+        if not is_write_error(err):
+            raise
+        print(f"error: study directory: {write_error_line(err)}; the files already there are "
+              f"intact: free space (or make it writable) and start the study again", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("study interrupted between jobs: start it again to continue", file=sys.stderr)
