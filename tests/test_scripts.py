@@ -93,3 +93,41 @@ def test_compare_departures_runs_every_variant_and_writes_the_table(tmp_path):
     assert (docs / "comparison.md").read_text().count("| 737800 | case1 |") == 1
     assert (docs / "profiles_737800_case1.png").stat().st_size > 10_000
 
+
+
+def test_bench_kill_anywhere_small_run_five_kills_bit_identical(tmp_path):
+    """Five SIGKILLs at seeded random moments of a small run, resumed after each: every file
+    parses after every kill and the end is byte for byte the uninterrupted run's. (Seed 7 puts
+    the three uniform moments at 15 % to 65 % of the run, the other two in the float64
+    re-evaluation and the writing.)"""
+    from helpers import write_small_grid
+
+    write_small_grid(tmp_path / "grid.csv")
+    res = subprocess.run(
+        [sys.executable, str(SCRIPTS_DIR / "bench_kill_anywhere.py"), "--kills", "5", "--seed", "7",
+         "--workdir", str(tmp_path), "optimizer=small", "optimizer.generations=30",
+         "optimizer.polish.enabled=false", "population=file", "population.path=grid.csv"],
+        capture_output=True, text=True, timeout=900)
+    rows = [json.loads(line) for line in res.stdout.splitlines() if line.startswith("{")]
+    assert res.returncode == 0, res.stdout + res.stderr
+    kills, summary = [r for r in rows if "kill" in r], rows[-1]
+    assert kills and all(r["files_ok"] for r in kills), kills
+    assert sum(r["alive"] for r in kills) == summary["killed"] >= 3, kills
+    assert summary["bit_identical"] and summary["files_ok_after_every_kill"], summary
+    assert summary["differences"] == [] and summary["uninterrupted_s"] > 0
+    # two of the five after the search: the float64 re-evaluation and the writing
+    assert any(r["phase"] != "start-up or search" for r in kills if r["alive"]), kills
+    targets = [r["target_s"] for r in kills]
+    assert targets == sorted(targets) and targets[-1] <= summary["uninterrupted_s"]
+    # not vacuous: the comparison sees a changed digit, and a temporary file that looks like a result
+    sys.path.insert(0, str(SCRIPTS_DIR))
+    try:
+        import bench_kill_anywhere as bench
+    finally:
+        sys.path.remove(str(SCRIPTS_DIR))
+    conv = tmp_path / "killed" / "convergence.csv"
+    text = conv.read_text()
+    conv.write_text(text[:-2] + ("1" if text[-2] != "1" else "2") + "\n")
+    assert bench.differences(tmp_path / "uninterrupted", tmp_path / "killed") == ["convergence.csv"]
+    (tmp_path / "killed" / "result.json.tmp").write_text("{")
+    assert any("could take for a result" in p for p in bench.check_run_dir(tmp_path / "killed"))
