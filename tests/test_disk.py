@@ -225,3 +225,38 @@ def test_study_summary_on_a_limited_disk_one_line_files_intact(tmp_path):
         f"study again")
     assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
     assert not list(out.rglob("*.tmp"))
+
+
+def test_sweep_on_a_full_disk_ends_in_one_error_line(work, tmp_path):
+    """A -m sweep on a 44 kB tmpfs: the job that fills it fails alone with its line in error.txt
+    where the disk still takes that, else the sweep stops there; either way the last line says
+    what the disk refused, exit status 2, no traceback."""
+    with tmpfs(tmp_path / "disk", "44k") as disk:
+        args = ["-m", *SMALL, "optimizer.seed=0,1", f"hydra.sweep.dir={disk / 'multi'}",
+                "hydra.sweep.subdir=${hydra:job.num}"]
+        res = _optimize(args, work)
+        assert res.returncode == 2, res.stderr
+        assert "Traceback" not in res.stderr + res.stdout, res.stderr
+        last = res.stderr.strip().splitlines()[-1]
+        assert last.startswith("error: ") and "no space left on device writing" in last, last
+        for job in (disk / "multi").iterdir():
+            if job.is_dir():
+                check_run_dir(job, allow_temporaries=False)
+
+
+def test_evaluate_output_under_a_file_size_limit_one_line(work, tmp_path):
+    """python -m jaxarrival.evaluate whose output= no longer fits: one line, status 2, no
+    traceback, the output as it was before (here: none) and no temporary file."""
+    def limit():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (200, 200))
+
+    out = tmp_path / "out.json"
+    # the suite's JAX compilation cache (conftest.py) would meet the limit too, and warn
+    env = {k: v for k, v in os.environ.items() if not k.startswith("JAX_COMPILATION_CACHE")}
+    res = subprocess.run([sys.executable, "-m", "jaxarrival.evaluate", "population=file",
+                          "population.path=grid.csv", f"output={out}"], cwd=work, capture_output=True,
+                         text=True, timeout=300, preexec_fn=limit, env=env)
+    assert res.returncode == 2, res.stderr
+    assert _stderr_line(res) == f"error: file too large (a file-size limit) writing {out}"
+    assert not out.exists() and not list(tmp_path.glob(".*.tmp"))

@@ -19,7 +19,6 @@ finished and checkpointed, one line gives the command that resumes, exit status 
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import importlib.util
 import logging
@@ -367,9 +366,11 @@ def run_job(cfg) -> dict | None:
             line = write_error_line(err, run_dir)
             log.error("run failed: %s", line)
             if is_multirun():
-                with contextlib.suppress(OSError):  # the same disk may refuse this too
+                try:  # the job fails alone, as bad input does, if its error.txt can be written
                     atomic_write_text(out_dir / "error.txt", f"{line}\n")
-                return None
+                    return None
+                except OSError:  # the same disk refuses that too: nothing can record it, stop
+                    pass
             print(f"error: {line}", file=sys.stderr)
             sys.exit(2)
         if is_multirun():
