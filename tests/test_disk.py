@@ -260,3 +260,18 @@ def test_evaluate_output_under_a_file_size_limit_one_line(work, tmp_path):
     assert res.returncode == 2, res.stderr
     assert _stderr_line(res) == f"error: file too large (a file-size limit) writing {out}"
     assert not out.exists() and not list(tmp_path.glob(".*.tmp"))
+
+
+def test_stale_temporaries_of_hydra_files_are_removed(tmp_path):
+    """A run killed while Hydra's .hydra/*.yaml were being written (now atomically) leaves a
+    hidden temporary there; the next start into the directory removes it with its own."""
+    from jaxarrival.io.rundir import remove_stale_temporaries
+
+    (tmp_path / ".hydra").mkdir()
+    stale = [tmp_path / ".hydra" / ".config.yaml.k3j9.tmp", tmp_path / ".result.json.x1.tmp"]
+    for p in stale:
+        p.write_text("cut")
+    (tmp_path / ".hydra" / "config.yaml").write_text("a: 1\n")
+    remove_stale_temporaries(tmp_path)
+    assert not any(p.exists() for p in stale)
+    assert (tmp_path / ".hydra" / "config.yaml").read_text() == "a: 1\n"

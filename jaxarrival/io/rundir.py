@@ -302,8 +302,9 @@ def lock_run_dir(out_dir: Path):
 
 
 def remove_stale_temporaries(out_dir: Path) -> None:
-    """Delete the temporary files (``.<name>*.tmp``) that a killed run left behind."""
-    for tmp in out_dir.glob(".*.tmp"):
+    """Delete the temporary files (``.<name>*.tmp``) that a killed run left behind, also in
+    ``.hydra/`` (Hydra's own files go through the atomic writer, :mod:`jaxarrival.cli.common`)."""
+    for tmp in [*out_dir.glob(".*.tmp"), *out_dir.glob(".hydra/.*.tmp")]:
         if tmp.is_file():
             tmp.unlink(missing_ok=True)
 
