@@ -314,6 +314,15 @@ def checked_config(cfg, overrides):
     return cfg, typed
 
 
+def writes_into(err: OSError, *folders: Path) -> bool:
+    """Whether ``err`` is about a file in one of ``folders`` (the run's own files), not, say, an
+    input file that cannot be read."""
+    if not err.filename:
+        return True
+    path = Path(err.filename).resolve()
+    return any(path.is_relative_to(Path(f).resolve()) for f in folders)
+
+
 def run_job(cfg) -> dict | None:
     """The Hydra task: validate, optimise, write. Bad input: one line, exit status 2; so is a
     disk that refuses a file (full, a file-size limit, read-only: :func:`write_error_line`),
@@ -362,7 +371,8 @@ def run_job(cfg) -> dict | None:
         print(f"error: {err}", file=sys.stderr)
         sys.exit(2)
     except Exception as err:
-        if is_write_error(err):  # a full disk, a file-size limit, a read-only folder: one line
+        if is_write_error(err) and writes_into(err, run_dir, out_dir):
+            # a full disk, a file-size limit, a read-only folder: one line
             line = write_error_line(err, run_dir)
             log.error("run failed: %s", line)
             if is_multirun():
