@@ -275,3 +275,18 @@ def test_stale_temporaries_of_hydra_files_are_removed(tmp_path):
     remove_stale_temporaries(tmp_path)
     assert not any(p.exists() for p in stale)
     assert (tmp_path / ".hydra" / "config.yaml").read_text() == "a: 1\n"
+
+
+def test_only_errors_about_the_run_s_own_files_count_as_a_full_disk(tmp_path):
+    """EACCES reading an input file elsewhere is not the disk's one line ("writing ...")."""
+    import errno
+
+    from jaxarrival.cli.optimize import writes_into
+
+    run = tmp_path / "run"
+    assert writes_into(OSError(errno.ENOSPC, "full", str(run / "checkpoint.npz")), run)
+    assert writes_into(OSError(errno.EROFS, "ro", str(tmp_path / "hydra" / ".hydra" / "config.yaml")),
+                       run, tmp_path / "hydra")
+    assert writes_into(OSError(errno.ENOSPC, "full"), run)  # no file named: a write of the run
+    assert not writes_into(OSError(errno.EACCES, "denied", str(tmp_path / "grid.csv")), run)
+    assert not writes_into(OSError(errno.EACCES, "denied", str(tmp_path / "run-other" / "x")), run)
