@@ -49,13 +49,25 @@ class Limits:
                    max_raster_cells=int(cfg.max_raster_cells))
 
 
+_SETTABLE = 2**63 - 1  # the largest limit a setting can hold (a 64-bit integer)
+
+
 def _count(n: float) -> str:
-    """A count for a message: '3000000' below 10^7, else '1e+10'."""
-    return f"{int(n)}" if n < 1e7 else f"{float(n):.3g}"
+    """A count for a message: '3000000' below 10^7, else '1e+10' (an integer too large for a
+    float: its number of digits)."""
+    if n < 1e7:
+        return f"{int(n)}"
+    try:
+        return f"{float(n):.3g}"
+    except OverflowError:
+        return f"a {len(str(int(n)))}-digit number"
 
 
 def raise_hint(setting: str, found: float) -> str:
-    """The ``(raise it: limits.X=...)`` tail of a refusal, with a value that would let it through."""
+    """The ``(raise it: limits.X=...)`` tail of a refusal, with a value that would let it through
+    (none can, past a 64-bit integer: then the size is no real file's)."""
+    if found > _SETTABLE:
+        return "(no limit can be set that high: the file's header is wrong)"
     return f"(raise it: limits.{setting}={int(found)})"
 
 
@@ -105,5 +117,6 @@ def check_raster_cells(rows: int, cols: int, where: str, limits: Limits) -> None
     """
     cells = int(rows) * int(cols)
     if cells > limits.max_raster_cells:
-        raise InputError(f"{where}: {rows} x {cols} = {_count(cells)} cells, more than limits.max_raster_cells "
-                         f"= {_count(limits.max_raster_cells)} {raise_hint('max_raster_cells', cells)}")
+        raise InputError(f"{where}: {_count(rows)} x {_count(cols)} = {_count(cells)} cells, more than "
+                         f"limits.max_raster_cells = {_count(limits.max_raster_cells)} "
+                         f"{raise_hint('max_raster_cells', cells)}")

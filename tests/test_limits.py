@@ -144,6 +144,16 @@ def test_ascii_grid_header_of_1e10_cells_is_refused_by_its_size(tmp_path, capsys
             "(raise it: limits.max_raster_cells=10000000000)")
 
 
+def test_ascii_grid_header_beyond_any_float_is_refused_in_one_line(tmp_path, capsys):
+    """Found by tests/test_fuzz_readers.py: a 400-digit ncols overflowed the message's float."""
+    grid = tmp_path / "huge.asc"
+    grid.write_text(f"ncols {'9' * 400}\nnrows 3\nxllcorner 0\nyllcorner 0\ncellsize 100\n1 2 3\n")
+    refused(["population=raster", f"population.path={grid}", "population.threshold_x_m=0",
+             "population.threshold_y_m=0", "population.runway_heading_deg=90"], capsys, tmp_path,
+            f"{grid}: 3 x a 400-digit number = a 401-digit number cells, more than limits.max_raster_cells",
+            "(no limit can be set that high: the file's header is wrong)")
+
+
 def test_ascii_grid_over_a_low_cell_limit_is_refused_before_its_cells_are_kept(tmp_path):
     grid = tmp_path / "g.asc"
     grid.write_text("ncols 4\nnrows 3\nxllcorner 0\nyllcorner 0\ncellsize 100\n"
