@@ -606,6 +606,9 @@ def test_residents_adding_up_beyond_a_float_are_refused(tmp_path):
 
 
 def test_ascii_grid_with_a_huge_ncols_is_refused_before_the_array_is_made(tmp_path):
-    # was MemoryError: the (nrows, ncols) array was made before the rows were counted
-    _refusal(lambda p: read_raster(p, **PLACE), tmp_path / "pop.asc",
+    # was MemoryError: the (nrows, ncols) array was made before the rows were counted (with a
+    # cell limit above the header's claim, so that the rows are counted at all)
+    from jaxarrival.limits import Limits
+
+    _refusal(lambda p: read_raster(p, **PLACE, limits=Limits(max_raster_cells=10**13)), tmp_path / "pop.asc",
              ASC.replace(b"ncols 4", b"ncols 1000000000000"), "4 values, but ncols is 1000000000000")
