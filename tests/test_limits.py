@@ -113,6 +113,32 @@ def test_csv_of_too_many_rows_is_refused_before_any_is_parsed(tmp_path, monkeypa
         read_csv(pop, Limits(max_observers=29))
 
 
+@pytest.mark.parametrize("reader", ["points", "lonlat"])
+def test_csv_of_too_many_rows_is_refused_before_its_text_is_read(tmp_path, monkeypatch, reader):
+    """A 20-million-row CSV within the byte limit is counted a line at a time from the file, not
+    from its text (which, with its bytes while decoded, peaked at 1.0 GiB)."""
+    import jaxarrival.populations.lonlat as lonlat
+    import jaxarrival.populations.points as points
+    from jaxarrival.geo import RunwayFrame
+
+    module = {"points": points, "lonlat": lonlat}[reader]
+
+    def unread(*args, **kwargs):
+        raise AssertionError("the text was read before the row count")
+
+    monkeypatch.setattr(module, "read_text", unread)
+    pop = tmp_path / "obs.csv"
+    header, row = ("x_m,y_m,residents", "1,2,3") if reader == "points" else ("lat,lon,pop", "52.3,4.7,10")
+    pop.write_text(header + "\n" + "\n\n".join([row] * 30) + "\n")  # blank lines: not observers
+    frame = RunwayFrame(latitude_deg=52.3, longitude_deg=4.76, elevation_m=0.0, course_true_deg=180.0)
+    read = ((lambda lim: points.read_csv(pop, lim)) if reader == "points"
+            else (lambda lim: lonlat.read_lonlat_csv(pop, frame, limits=lim)))
+    with pytest.raises(InputError, match="30 observers, more than limits.max_observers = 29"):
+        read(Limits(max_observers=29))
+    with pytest.raises(AssertionError, match="the text was read"):  # 59 line feeds, 30 rows: read
+        read(Limits(max_observers=30))
+
+
 def test_csv_of_old_mac_lines_is_counted_when_the_limit_is_reached(tmp_path):
     pop = tmp_path / "obs.csv"
     pop.write_bytes(("x_m,y_m,residents\r" + "1,2,3\r" * 30).encode())  # no \n to count

@@ -164,6 +164,36 @@ def count_rows(text: str) -> int:
     return sum(1 for fields in csv.reader(iter_lines(text)) if fields and any(f.strip() for f in fields))
 
 
+def newlines_over(path: str | os.PathLike, limit: int, what: str) -> bool:
+    """Whether ``path`` holds more than ``limit`` line feeds, read in 1 MiB blocks (nothing kept)."""
+    count = 0
+    try:
+        with open(path, "rb") as handle:
+            for block in iter(lambda: handle.read(2**20), b""):
+                count += block.count(b"\n")
+                if count > limit:
+                    return True
+    except OSError as err:
+        raise _file_error(err, path, what) from None
+    return False
+
+
+def count_file_rows(path: str | os.PathLike, what: str) -> int:
+    """The rows of a CSV file that are not blank, a header's included, read a line at a time
+    (nothing kept): at most :func:`count_rows` of its text, which also splits at the rarer
+    line ends (form feed, U+2028, ...), so a count over a limit here is over it there too."""
+    shown = os.fspath(path)
+    try:
+        with open(path, encoding="utf-8-sig", newline="") as handle:
+            return sum(1 for fields in csv.reader(handle) if fields and any(f.strip() for f in fields))
+    except UnicodeDecodeError as err:
+        raise InputError(f"{what} file {shown!r} is not UTF-8 text (byte {err.start})") from None
+    except csv.Error as err:
+        raise InputError(f"{what} file {shown!r}: {err}") from None
+    except OSError as err:
+        raise _file_error(err, path, what) from None
+
+
 def read_head(path: str | os.PathLike, what: str) -> bytes:
     """The first four bytes of ``path`` (to tell a TIFF by its signature), or InputError."""
     try:

@@ -13,9 +13,11 @@ from jaxarrival.limits import Limits, check_file_size, check_observers
 from jaxarrival.populations.base import (
     Population,
     check_total,
+    count_file_rows,
     count_rows,
     finite_fields,
     iter_lines,
+    newlines_over,
     read_text,
 )
 from jaxarrival.populations.registry import (
@@ -61,6 +63,8 @@ def read_lonlat_csv(path: str | os.PathLike, frame, *, name: str | None = None,
     """
     shown = os.fspath(path) if name is None else name
     check_file_size(path, "population CSV", limits)
+    if newlines_over(path, limits.max_observers, "population CSV"):  # before the text is read
+        check_observers(count_file_rows(path, "population CSV") - 1, shown, limits)
     text = read_text(path, "population CSV")
     # the rows one at a time, numbered by line (a list of them all was 250 bytes a row)
     numbered = ((i, r) for i, r in enumerate(csv.reader(iter_lines(text)), start=1)

@@ -13,9 +13,11 @@ from jaxarrival.limits import Limits, check_file_size, check_observers
 from jaxarrival.populations.base import (
     Population,
     check_total,
+    count_file_rows,
     count_rows,
     finite_fields,
     iter_lines,
+    newlines_over,
     read_text,
 )
 from jaxarrival.populations.registry import (
@@ -58,6 +60,8 @@ def read_csv(path: str | os.PathLike, limits: Limits = Limits()) -> Population:
     """
     shown = os.fspath(path)
     check_file_size(path, "population CSV", limits)
+    if newlines_over(path, limits.max_observers, "population CSV"):  # before the text is read
+        check_observers(count_file_rows(path, "population CSV") - 1, shown, limits)
     text = read_text(path, "population CSV")
     if not text or text.isspace():  # text.strip() == "" without a copy of the text
         raise InputError(f"{shown}: empty file (expected a header {','.join(CSV_COLUMNS)})")
