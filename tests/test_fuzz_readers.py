@@ -544,6 +544,14 @@ def _refusal(read, path: Path, data: bytes, words: str) -> None:
     assert len(message.splitlines()) == 1 and str(path) in message and words in message, message
 
 
+def test_routes_json_with_an_int_beyond_a_float_is_refused(tmp_path):
+    # was OverflowError from np.asarray(..., float64): found by the fuzzing under hypothesis 6.177
+    _refusal(lambda p: read_routes(str(p), ROUTE_FLIGHTS), tmp_path / "routes.json",
+             ('{"routes": {"east": {"b747_400": {"x_m": [' + "9" * 400 + ', -30000.0, -11341.0], '
+              '"y_m": [12000.0, 5000.0, 0.0], "h_m": [3048.0, 1800.0, 609.6]}}}}').encode(),
+             "routes.east.b747_400: needs x_m, y_m, h_m lists of numbers")
+
+
 def test_trajectory_json_with_an_int_beyond_a_float_is_refused(tmp_path):
     big = "9" * 400  # was OverflowError from math.isfinite
     _refusal(lambda p: read_trajectory(str(p)), tmp_path / "t.json",

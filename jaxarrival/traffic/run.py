@@ -396,7 +396,7 @@ def read_routes(path: str, flights) -> dict:
             for ac, cp in types.items():
                 try:
                     arr = np.asarray([cp[k] for k in ("x_m", "y_m", "h_m")], np.float64)
-                except (KeyError, TypeError, ValueError):
+                except (KeyError, TypeError, ValueError, OverflowError):  # an int beyond a float
                     raise InputError(f"{where}: routes.{rname}.{ac}: needs x_m, y_m, h_m lists of "
                                      "numbers of one length") from None
                 if arr.ndim != 2 or not np.all(np.isfinite(arr)):
