@@ -1,5 +1,5 @@
-"""The commands keep compiled kernels on disk (jaxarrival.cli.common.use_compilation_cache):
-where, how to turn it off, and that a kernel loaded from the cache computes bit for bit what a
+"""The commands keep compiled kernels on disk when asked (jaxarrival.cli.common.use_compilation_cache):
+where, that it is off unless asked, and that a kernel loaded from the cache computes bit for bit what a
 freshly compiled one does."""
 
 from __future__ import annotations
@@ -29,16 +29,11 @@ def test_the_cache_folder_from_the_environment(monkeypatch, value, expected):
     assert compilation_cache_dir() == expected
 
 
-def test_the_default_cache_folder(monkeypatch, tmp_path):
+def test_no_cache_unless_asked(monkeypatch, tmp_path):
     monkeypatch.delenv(CACHE_ENV, raising=False)
-    monkeypatch.delenv("JAX_COMPILATION_CACHE_DIR", raising=False)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
-    assert compilation_cache_dir() == str(tmp_path / "jaxarrival" / "xla")
-    monkeypatch.delenv("XDG_CACHE_HOME")
-    monkeypatch.setenv("HOME", str(tmp_path / "home"))
-    assert compilation_cache_dir() == str(tmp_path / "home" / ".cache" / "jaxarrival" / "xla")
-    monkeypatch.setenv("JAX_COMPILATION_CACHE_DIR", str(tmp_path / "jax"))  # JAX's own: JAX reads it
-    assert compilation_cache_dir() is None
+    assert compilation_cache_dir() is None and use_compilation_cache() is None
+    assert not list(tmp_path.iterdir())
 
 
 def test_a_folder_that_cannot_be_made_means_no_cache(monkeypatch, tmp_path):

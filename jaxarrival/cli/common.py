@@ -90,35 +90,35 @@ def quiet_log_write_errors() -> None:
 
 
 CACHE_ENV = "JAXARRIVAL_COMPILATION_CACHE"
-"""The environment variable naming the folder of compiled kernels (off: ``0``, ``off``, empty)."""
+"""The environment variable naming the folder of compiled kernels (unset, ``0``, ``off``: none)."""
 
 
 def compilation_cache_dir() -> str | None:
     """The folder in which the commands keep XLA's compiled kernels between runs, or None.
 
-    ``JAXARRIVAL_COMPILATION_CACHE`` names it (``0``, ``off``, ``false`` or empty: no cache);
-    unset, it is ``$XDG_CACHE_HOME/jaxarrival/xla`` (``~/.cache/jaxarrival/xla``), unless JAX's
-    own ``JAX_COMPILATION_CACHE_DIR`` is set, which JAX then reads itself.
+    ``JAXARRIVAL_COMPILATION_CACHE=DIR`` asks for it (``0``, ``off``, ``false`` or empty: none);
+    unset, there is none (JAX's own ``JAX_COMPILATION_CACHE_DIR``, if set, JAX reads itself).
+    Off unless asked: JAX writes a cache entry in place, not through a temporary file, so a full
+    disk or a kill in the middle of one leaves an entry that warns at every later start until
+    the folder is deleted; a run's own files never are at risk.
     """
     value = os.environ.get(CACHE_ENV)
-    if value is not None:
-        value = value.strip()
-        return None if value.lower() in ("", "0", "off", "false", "none", "no") else value
-    if os.environ.get("JAX_COMPILATION_CACHE_DIR"):
+    if value is None:
         return None
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return os.path.join(base, "jaxarrival", "xla")
+    value = value.strip()
+    return None if value.lower() in ("", "0", "off", "false", "none", "no") else value
 
 
 def use_compilation_cache() -> str | None:
-    """Keep compiled kernels on disk (:func:`compilation_cache_dir`): a later run, a resume, a
-    study's next job or the procedure of a finished run loads them instead of compiling again.
+    """Keep compiled kernels on disk when asked (:func:`compilation_cache_dir`): a later run, a
+    resume, a study's next job or the procedure of a finished run loads them instead of
+    compiling again.
 
     A kernel loaded from the cache is the executable XLA compiled for the same program, flags
     (``XLA_FLAGS``, so the vector width too), JAX version and device, so results are bit-identical
-    with and without it (docs/reliability.md). A folder that cannot be made or written (a
-    read-only home) means compiling every time, as a failed write of one entry (a full disk: one
-    warning) does; neither stops a run.
+    with and without it (docs/reliability.md). A folder that cannot be made or written means
+    compiling every time; an entry that cannot be written (a full disk) is compiled again next
+    time, without a word (:func:`one_line_warnings`); neither stops a run.
 
     Returns:
         The folder used, or None.
@@ -159,14 +159,18 @@ def one_line_warnings() -> Iterator[None]:
             seen.add(text)
             show(message, category, filename, lineno, file, line)
 
-    jax_log.setLevel(logging.WARNING)
-    warnings.formatwarning = lambda message, category, *args, **kwargs: f"warning: {message}\n"
-    warnings.showwarning = show_once
-    try:
-        yield
-    finally:
-        warnings.formatwarning, warnings.showwarning = fmt, show
-        jax_log.setLevel(level)
+    with warnings.catch_warnings():  # the filters and showwarning back as they were, afterwards
+        # a kernel the compilation cache could not keep (a full disk, a file-size limit) is
+        # compiled again next time: nothing for the run to say, and a full disk is one line
+        warnings.filterwarnings("ignore", message="Error writing persistent compilation cache entry")
+        jax_log.setLevel(logging.WARNING)
+        warnings.formatwarning = lambda message, category, *args, **kwargs: f"warning: {message}\n"
+        warnings.showwarning = show_once
+        try:
+            yield
+        finally:
+            warnings.formatwarning, warnings.showwarning = fmt, show
+            jax_log.setLevel(level)
 
 
 def run_cli(main: Callable[[list[str]], int], argv: list[str] | None = None) -> None:
