@@ -159,7 +159,7 @@ def load_config(config_name: str = "config", overrides=()):
     return typed, OmegaConf.to_container(cfg, resolve=True)
 
 
-def config_from_record(saved: dict, schema: type = OptimizeConfig, overrides=()) -> Any:
+def config_from_record(saved: dict, schema: type = OptimizeConfig) -> Any:
     """The typed, checked config that a run's record describes: its ``config.json``, or the
     ``config`` of its result.json or of evaluate's report.
 
@@ -174,7 +174,6 @@ def config_from_record(saved: dict, schema: type = OptimizeConfig, overrides=())
         saved: the record (a plain dict; ``inputs``, ``runway`` and ``resume`` are left out; not
             changed).
         schema: :class:`OptimizeConfig` or :class:`EvaluateConfig`.
-        overrides: Hydra overrides applied after the record (e.g. ``pbn.*``).
 
     Raises:
         InputError: a record that is no configuration of this version, in one line.
@@ -204,12 +203,6 @@ def config_from_record(saved: dict, schema: type = OptimizeConfig, overrides=())
     if isinstance(scenario, dict) and "final" not in scenario:  # a departure's record: no final
         kind = ["scenario=runway"] if scenario.get("runway") else []  # point (the default one's)
         scenario["final"] = OmegaConf.to_container(compose_config("config", kind).scenario.final, resolve=True)
-    if overrides:
-        try:
-            data = OmegaConf.to_container(OmegaConf.merge(OmegaConf.create(data),
-                                                          OmegaConf.from_dotlist(list(overrides))))
-        except OmegaConfBaseException as err:
-            raise InputError(" ".join(str(err).split())) from None
     typed = typed_config(data, schema)
     check_config(typed)
     return typed

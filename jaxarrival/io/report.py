@@ -129,9 +129,9 @@ def used_settings(config: dict) -> dict:
         out.pop("night", None)
         out.pop("traffic", None)
     scenario = out.get("scenario")
-    if not (isinstance(scenario, dict) and scenario.get("runway")):
-        out.pop("geo_outputs", None)
     runway = isinstance(scenario, dict) and bool(scenario.get("runway"))
+    if not runway:
+        out.pop("geo_outputs", None)
     established = (out.get("constraints") or {}).get("established")
     if isinstance(established, dict) and established.get("enabled") is None and not runway:
         established["enabled"] = False  # null: on for a runway scenario, off in a runway frame
@@ -139,8 +139,7 @@ def used_settings(config: dict) -> dict:
         if isinstance(parent, dict) and _switched_off(parent.get(key)):
             parent[key] = {"enabled": False}
     operation = out.get("operation")
-    if (isinstance(operation, dict) and operation.get("kind") == "departure"
-            and isinstance(scenario, dict) and scenario.get("runway")):
+    if isinstance(operation, dict) and operation.get("kind") == "departure" and runway:
         operation.pop("runway_length_m", None)  # the paper frame's runway; a real one has its own
     aircraft, atmosphere = out.get("aircraft"), out.get("atmosphere")
     if (isinstance(aircraft, dict) and aircraft.get("kind", "table") == "table"
