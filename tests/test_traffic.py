@@ -328,7 +328,8 @@ def _read_columns(path):
     (["optimizer=refine"], r"^error: optimizer=refine: refines one route's order"),
     (["objectives=[awakenings,hsd]"], r"^error: objectives: a night.s front minimises one noise metric"),
     (["objectives=[fuel_kg,flight_time_s]"], r"^error: objectives: a night.s front needs its noise metric"),
-    (["night.objective=lden"], r"^error: night.objective: must be one of hsd, awakenings"),
+    (["objective=lden"], r"^error: objective: must be one of hsd, awakenings"),
+    (["objectives=[awakenings]"], r"^error: objectives=\['awakenings'\]: a traffic run's one objective is objective="),
     (["traffic=missing.yaml"], r"^error: traffic file .*missing.yaml: no such file"),
 ])
 def test_bad_traffic_runs_are_one_line(night_dir, extra, match):
@@ -449,7 +450,7 @@ def test_a_one_flight_night_optimises_to_the_one_flight_run(night_dir):
               "optimizer.population_size=16", "optimizer.restarts=2", "figures=false"]
     code, err = run_main([*common, "hydra.run.dir=single"], night_dir)
     assert code == 0, err
-    code, err = run_main([*common, "traffic=one.yaml", "night.objective=awakenings", "night.rounds=1",
+    code, err = run_main([*common, "traffic=one.yaml", "objective=awakenings", "night.rounds=1",
                           "hydra.run.dir=one"], night_dir)
     assert code == 0, err
     single = json.loads((night_dir / "single" / "result.json").read_text())
@@ -462,6 +463,29 @@ def test_a_one_flight_night_optimises_to_the_one_flight_run(night_dir):
     with open(night_dir / "one" / "observers.csv") as a, open(night_dir / "single" / "observers.csv") as b:
         ra, rb = list(csv.DictReader(a)), list(csv.DictReader(b))
     assert [r["sel_db:paper/b747_400"] for r in ra] == [r["sel_db"] for r in rb]
+
+
+@pytest.mark.slow
+def test_routes_that_do_not_interact_are_designed_as_alone(night_dir):
+    """Minimising awakenings (a sum over events: the routes cannot interact), the rounds design
+    every route exactly as a night of that route alone does: a route's searches draw from its
+    name, and the fixed rest's awakenings (a constant) are left out of its search values."""
+    common = [*SMALL, "objective=awakenings", "night.rounds=2", "optimizer.max_evaluations=192",
+              "figures=false", "pbn.enabled=false"]
+    code, err = run_main([*common, "traffic=night.yaml", "hydra.run.dir=together"], night_dir)
+    assert code == 0, err
+    together = json.loads((night_dir / "together" / "result.json").read_text())
+    routes = read_traffic(night_dir / "night.yaml").routes
+    for i, route in enumerate(routes):
+        lines = NIGHT.split("  - name: ")
+        write(night_dir / f"alone_{route.name}.yaml", "routes:\n  - name: " + lines[i + 1])
+        code, err = run_main([*common, f"traffic=alone_{route.name}.yaml", f"hydra.run.dir=alone_{route.name}"],
+                             night_dir)
+        assert code == 0, err
+        alone = json.loads((night_dir / f"alone_{route.name}" / "result.json").read_text())
+        mine = [f for f in together["flights"] if f["route"] == route.name]
+        assert [f["control_points_m"] for f in mine] == [f["control_points_m"] for f in alone["flights"]]
+    assert len(together["flights"]) == 3
 
 
 def test_an_hour_outside_the_night_is_one_line(night_dir):

@@ -115,6 +115,10 @@ MODEL_CASES = [
     ("dose_slope_not_positive", lambda t: setattr(t.dose_response, "slope_per_db", 0.0),
      "dose_response.slope_per_db", "got 0.0"),
     ("unknown_noise_model", lambda t: setattr(t.noise, "model", "doc30"), "noise.model", "'doc30'"),
+    ("unknown_night_objective", lambda t: (setattr(t, "traffic", "night.yaml"), setattr(t, "objective", "lden")),
+     "objective", "must be one of hsd, awakenings"),
+    ("night_objective_of_one_flight", lambda t: setattr(t, "objective", "awakenings"),
+     "objective", "is what a traffic run minimises (traffic=FILE)"),
 ]
 
 

@@ -17,6 +17,9 @@ defaults:
 
 traffic: null      # a traffic file: a night's movements on route groups, optimised or
                    # evaluated together (docs/traffic.md)
+objective: hsd     # what a traffic run minimises: hsd (people highly sleep disturbed, the metric
+                   # Directive 2002/49/EC asks for; it sees how routes share the same people) or
+                   # awakenings (expected awakenings, summed over events); the others are reported
 
 objectives: [awakenings]  # two or three of awakenings, fuel_kg, flight_time_s: a Pareto front (README, "Trade-offs");
                           # a traffic run's front: hsd or awakenings with fuel_kg, flight_time_s

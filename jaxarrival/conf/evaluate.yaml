@@ -14,6 +14,9 @@ defaults:
 
 traffic: null      # a traffic file: a night's movements on route groups, optimised or
                    # evaluated together (docs/traffic.md)
+objective: hsd     # what a traffic run minimises: hsd (people highly sleep disturbed, the metric
+                   # Directive 2002/49/EC asks for; it sees how routes share the same people) or
+                   # awakenings (expected awakenings, summed over events); the others are reported
 limits:            # the largest inputs read; a bigger one is refused in one line that says how to
                    # raise the limit (the docs' reliability page, "Size limits")
   max_input_file_mb: 1024.0   # a population CSV, points CSV, ASCII grid, map or trajectory file, MiB

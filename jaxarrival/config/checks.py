@@ -41,6 +41,17 @@ def check_model_config(cfg: ModelConfig) -> None:
         kind.check(ac, cfg)
     check_shared_settings(cfg)
     check_limits(cfg.limits)
+    check_night_objective(cfg)
+
+
+def check_night_objective(cfg: ModelConfig) -> None:
+    """``objective``: a registered night objective, and set only where a traffic run reads it."""
+    from jaxarrival.traffic.metrics import NIGHT_OBJECTIVES
+    require(cfg.objective in NIGHT_OBJECTIVES, "objective", cfg.objective,
+            f"must be one of {', '.join(NIGHT_OBJECTIVES)} (the registered night objectives)")
+    require(bool(getattr(cfg, "traffic", None)) or cfg.objective == ModelConfig.objective, "objective",
+            cfg.objective, "is what a traffic run minimises (traffic=FILE); one flight minimises its "
+            "awakenings (objectives=[...] lists two or three for a front)")
 
 
 def check_limits(limits) -> None:

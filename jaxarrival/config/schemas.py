@@ -290,7 +290,6 @@ class NightCfg:
 
     period_h: float = MISSING         # T of L_night, hours
     start_hour: int = MISSING         # the period's first hour of the day (23: 23:00-07:00)
-    objective: str = MISSING          # what a traffic run minimises: hsd or awakenings
     track: str = MISSING              # shared: the types of a route share its ground track; own
     design: str = MISSING             # rounds: each route alone, then against the others; joint
     rounds: int = MISSING             # design=rounds: rounds in all (1: alone only)
@@ -326,6 +325,7 @@ class ModelConfig:
     dose_response: DoseResponseCfg = field(default_factory=DoseResponseCfg)
     population: PopulationCfg = field(default_factory=PopulationCfg)
     traffic: Optional[str] = None  # a traffic file: a night's movements on route groups (docs/traffic.md)
+    objective: str = "hsd"         # what a traffic run minimises: hsd or awakenings (a night objective)
     night: NightCfg = field(default_factory=NightCfg)
     limits: LimitsCfg = field(default_factory=LimitsCfg)
 

@@ -104,7 +104,7 @@ def used_settings(config: dict) -> dict:
     and every report):
 
     * ``pareto``: only a run with two or three ``objectives`` reads it;
-    * ``night`` and ``traffic``: only a traffic run (``traffic=FILE``);
+    * ``night``, ``objective`` and ``traffic``: only a traffic run (``traffic=FILE``);
     * ``geo_outputs``: only a runway scenario (``scenario.runway``) writes geographic files;
     * a part switched off (``pbn``, ``optimizer.polish``, ``constraints.established``; the
       latter's ``enabled: null`` is off in a runway frame such as the paper's) keeps
@@ -127,6 +127,7 @@ def used_settings(config: dict) -> dict:
         out.pop("pareto", None)
     if not out.get("traffic"):
         out.pop("night", None)
+        out.pop("objective", None)
         out.pop("traffic", None)
     scenario = out.get("scenario")
     runway = isinstance(scenario, dict) and bool(scenario.get("runway"))

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import zlib
 from pathlib import Path
 from typing import Callable, NamedTuple
 
@@ -64,6 +65,15 @@ def route_blocks(flights, layout) -> list[Block]:
         assert np.array_equal(used, np.arange(start, start + size)), "a route's parameters are contiguous"
         out.append(Block(name, idx, start, size))
     return out
+
+
+def route_key(key, rnd: int, route: str):
+    """The random key of ``route``'s search in round ``rnd`` (> 0): from the route's name, not
+    its place in the file, so that a route searches with the same draws whether the night holds
+    it alone or with others (common random numbers: designed together and alone then differ
+    only by what the route sees of the rest)."""
+    stream = zlib.crc32(route.encode("utf-8")) & 0x7FFFFFFF
+    return jax.random.fold_in(jax.random.fold_in(key, rnd), stream)
 
 
 def background_of(reports, counts, skip, residents) -> Background:
@@ -137,7 +147,6 @@ def design_in_rounds(flights, layout, typed, obs, pop, params, objective: str, t
     opt, night = typed.optimizer, typed.night
     blocks = route_blocks(flights, layout)
     n_rounds = int(night.rounds)
-    tol = max(f.model.feasibility_tolerance for f in flights)
     counts = [f.count for f in flights]
     residents = np.asarray(pop.residents, np.float64)
     p, done, candidates, conv = np.full(layout.n_free, 0.5), 0, [], np.zeros((0, 6))
@@ -164,7 +173,8 @@ def design_in_rounds(flights, layout, typed, obs, pop, params, objective: str, t
                          if hasattr(opt, k)}
                 settings = dataclasses.replace(opt, **local)
                 seeds = p[b.start:b.start + b.size][None]
-                bkey = jax.random.fold_in(key, 1000 * rnd + b.start)
+                bkey = route_key(key, rnd, b.route)
+            tol = max(f.model.feasibility_tolerance for f in sub)
             strategy = lookup("optimizer", settings.strategy).build(settings, b.size, tol)
             if rnd > 0:
                 strategy = started_at(strategy, seeds[0])

@@ -115,7 +115,7 @@ def awakened_at_least_once(sel_db: jnp.ndarray, counts: jnp.ndarray, dose: DoseR
     return 1.0 - jnp.exp(log_stay)
 
 
-# --- what a traffic run may minimise (night.objective) ---------------------------------------
+# --- what a traffic run may minimise (objective) ------------------------------------------------
 
 class NightObjective(NamedTuple):
     """One night objective: its value inside the fused night evaluation and from a float64 report.
@@ -130,10 +130,12 @@ class NightObjective(NamedTuple):
     fused: Callable
     of_report: Callable
     description: str = ""
+    adds_awakenings: bool = False  # the value is g(energy) + c x woken: a fixed rest's awakenings
+                                   # are a constant, left out of a later round's search values
 
 
 NIGHT_OBJECTIVES: dict[str, NightObjective] = {}
-"""The night objectives by name (``night.objective``); :func:`register_night_objective` adds one."""
+"""The night objectives by name (the ``objective`` setting); :func:`register_night_objective` adds one."""
 
 
 def register_night_objective(objective: NightObjective) -> NightObjective:
@@ -148,7 +150,7 @@ register_night_objective(NightObjective(
     lambda energy, woken, residents, params, tie: highly_sleep_disturbed(energy, residents, params)
     + tie * woken,
     lambda rep, tie: rep.hsd + tie * rep.awakenings,
-    "people highly sleep disturbed (+ night.hsd_tie_break x expected awakenings)"))
+    "people highly sleep disturbed (+ night.hsd_tie_break x expected awakenings)", adds_awakenings=True))
 register_night_objective(NightObjective(
     "awakenings", lambda energy, woken, residents, params, tie: woken,
-    lambda rep, tie: rep.awakenings, "expected awakenings, summed over events"))
+    lambda rep, tie: rep.awakenings, "expected awakenings, summed over events", adds_awakenings=True))

@@ -89,8 +89,6 @@ def check_night(night) -> None:
             night.period_h, "must be in (0, 24] hours")
     require(isinstance(night.start_hour, int) and 0 <= night.start_hour <= 23, "night.start_hour",
             night.start_hour, "must be a whole hour from 0 to 23")
-    require(night.objective in NIGHT_OBJECTIVES, "night.objective", night.objective,
-            f"must be one of {', '.join(NIGHT_OBJECTIVES)} (registered night objectives)")
     require(night.track in TRACKS, "night.track", night.track, f"must be one of {', '.join(TRACKS)}")
     require(night.design in ("rounds", "joint"), "night.design", night.design, "must be rounds or joint")
     require(isinstance(night.rounds, int) and night.rounds >= 1, "night.rounds", night.rounds,
@@ -149,11 +147,12 @@ def point_overrides(route: Route) -> list[str]:
 
 def check_base_overrides(overrides) -> list[str]:
     """The command line's overrides that every flight of a traffic run takes; one that sets what
-    the traffic file gives (the aircraft, the operation) is refused in one line."""
+    the traffic file gives (the aircraft, the operation) is refused in one line; the night's own
+    settings (traffic, objective) are not a flight's."""
     out = []
     for ov in overrides:
         key = ov.split("=", 1)[0].lstrip("+~")
-        if key in ("traffic", "resume", "hydra") or key.startswith("hydra."):
+        if key in ("traffic", "resume", "objective", "hydra") or key.startswith("hydra."):
             continue
         if key.split(".")[0] in ("aircraft", "operation"):
             raise InputError(f"{key}: a traffic run takes each route's aircraft and operation from "
@@ -322,13 +321,15 @@ def make_night_evaluator(flights: list[Flight], layout: Layout, nodes: int, obse
         dtype, chunk, observer_tile, devices, segment_block: as for
             :func:`jaxarrival.evaluate.make_batch_evaluator`.
         background: the rest of the night, fixed (None: these flights are the whole night): its
-            exposure joins theirs in L_night, its awakenings are added.
+            exposure joins theirs in L_night; its awakenings are added, except for an objective
+            that adds the awakenings (``adds_awakenings``: hsd, awakenings), whose values then
+            leave out the rest's, a constant.
     """
     order = layout.order
     try:
         chosen = NIGHT_OBJECTIVES[objective]
     except KeyError:
-        raise InputError(f"night.objective: unknown {objective!r} (known: {', '.join(NIGHT_OBJECTIVES)})") from None
+        raise InputError(f"objective: unknown {objective!r} (known: {', '.join(NIGHT_OBJECTIVES)})") from None
     night = night_frame(flights)
     obs = Observers(*(jnp.asarray(np.asarray(a, np.float64), dtype) for a in observers))
     groups = kernel_groups(flights)
@@ -349,7 +350,10 @@ def make_night_evaluator(flights: list[Flight], layout: Layout, nodes: int, obse
     bg_energy = jnp.asarray(np.concatenate([np.zeros(int(np.asarray(observers.x_m).shape[0]))
                                             if background is None else np.asarray(background.energy),
                                             np.zeros(pad)]), dtype)
-    bg_awakenings = jnp.asarray(0.0 if background is None else background.awakenings, dtype)
+    # an objective that adds the awakenings sees the fixed rest's as a constant: left out, so
+    # that float32 resolves these flights' own awakenings as a night of them alone does
+    bg_awakenings = jnp.asarray(0.0 if background is None or chosen.adds_awakenings
+                                else background.awakenings, dtype)
 
     def flight_values(k, roll, tile, cp):
         st, viol, finite, seg = physics(k, cp)

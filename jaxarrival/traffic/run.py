@@ -34,6 +34,7 @@ from jaxarrival.limits import Limits
 from jaxarrival.populations import load_population
 from jaxarrival.registry import lookup
 from jaxarrival.traffic.file import read_traffic
+from jaxarrival.traffic.metrics import NIGHT_OBJECTIVES
 from jaxarrival.traffic.night import (
     FlightReport,
     night_objective,
@@ -103,7 +104,7 @@ def traffic_run_config(cfg, overrides):
     with ``optimizer=night`` unless it names an optimizer.
 
     Raises:
-        InputError: a bad value. One ``objectives`` entry (the default): ``night.objective`` is
+        InputError: a bad value. One ``objectives`` entry (the default): ``objective`` is
             what the run minimises; two or three: a night's front, whose noise metric (hsd or
             awakenings) is the one ``objectives`` lists.
     """
@@ -117,6 +118,9 @@ def traffic_run_config(cfg, overrides):
     typed = typed_config(cfg, OptimizeConfig)
     check_config(typed)
     names = list(typed.objectives)
+    if len(names) == 1 and "objectives" in keys:
+        raise InputError(f"objectives={names}: a traffic run's one objective is objective= "
+                         f"({', '.join(NIGHT_OBJECTIVES)}); objectives lists two or three for a front")
     if len(names) > 1 and not ({"hsd", "awakenings"} & set(names)):
         raise InputError(f"objectives: a night's front needs its noise metric, hsd or awakenings, "
                          f"got {names}")
@@ -124,12 +128,12 @@ def traffic_run_config(cfg, overrides):
 
 
 def noise_objective(typed) -> str:
-    """What the night's evaluator minimises: night.objective, or in a front the noise metric
+    """What the night's evaluator minimises: objective, or in a front the noise metric
     ``objectives`` lists."""
     names = list(typed.objectives)
     if len(names) > 1:
         return "hsd" if "hsd" in names else "awakenings"
-    return typed.night.objective
+    return typed.objective
 
 
 # --- optimise ---------------------------------------------------------------------------------
@@ -491,9 +495,9 @@ def night_result(rep: NightReport, traffic, flights, typed, pop, params, config_
         r["awakenings"] += row["awakenings"]
         r["fuel_kg"] = None if r["fuel_kg"] is None or row["fuel_kg"] is None else r["fuel_kg"] + row["fuel_kg"]
     out = {
-        "objective": typed.night.objective,
-        "objective_value": night_objective(rep, typed.night.objective, float(typed.night.hsd_tie_break)),
-        "hsd_tie_break": float(typed.night.hsd_tie_break) if typed.night.objective == "hsd" else None,
+        "objective": typed.objective,
+        "objective_value": night_objective(rep, typed.objective, float(typed.night.hsd_tie_break)),
+        "hsd_tie_break": float(typed.night.hsd_tie_break) if typed.objective == "hsd" else None,
         "night": night_totals(rep),
         "routes": per_route,
         "flights": flight_rows(rep, flights),

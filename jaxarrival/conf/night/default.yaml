@@ -1,9 +1,6 @@
 # A night's traffic (traffic=FILE; docs/traffic.md): the period and its metrics.
 period_h: 8.0        # Directive 2002/49/EC annex I: the night period is 8 hours ...
 start_hour: 23       # ... 23:00-07:00 by default (a movement's hour must fall in it)
-objective: hsd       # what a traffic run minimises: hsd (people highly sleep disturbed, the
-                     # metric Directive 2002/49/EC asks for; it sees how routes share the same
-                     # people) or awakenings (expected awakenings, summed over events)
 track: shared        # shared: the types of a route fly its ground track, each its own profile;
                      # own: each type its own 3-D path
 # How the routes are designed together (jaxarrival/traffic/design.py; docs/traffic.md section 2):
@@ -25,7 +22,7 @@ hsd:
   b: -0.9336
   c: 0.0126
   lower_db: 40.0
-# objective=hsd: the search minimises hsd + hsd_tie_break x awakenings, so that routes that
+# objective=hsd (the top-level setting, conf/config.yaml): the search minimises hsd + hsd_tie_break x awakenings, so that routes that
 # leave every observer's L_night below hsd.lower_db (HSD 0: the optimised night of case1's
 # example does) are still ranked, by their expected awakenings; 1e-6 moves HSD by at most 0.3 of
 # a person on the paper maps (a night there wakes under 300 000). Reports give both unweighted.
