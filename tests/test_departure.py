@@ -308,6 +308,94 @@ def test_evaluate_icao_a_straight_out(tmp_path, capsys):
     assert "case1" in capsys.readouterr().out
 
 
+# ------------------------------------------------------------------------------------------
+# A procedure along a given ground track
+
+
+@pytest.fixture(scope="module")
+def dep_case1():
+    cfg, _ = load_config("config", DEP + ["population=case1"])
+    return cfg, build_model(cfg)
+
+
+def test_a_track_on_the_runway_course_is_straight_out(dep_case1):
+    """One waypoint far ahead on the runway course flies the same profile as straight out."""
+    from jaxarrival.operations.profile import procedure_states
+    from jaxarrival.operations.track import track_points
+
+    cfg, m = dep_case1
+    straight = procedure_states(cfg, m, "ICAO_A")[0]
+    track = track_points([{"x_m": -200000.0, "y_m": 0.0}], "t", None)
+    along = procedure_states(cfg, m, "ICAO_A", track=track)[0]
+    for name in ("t_s", "x_m", "h_m", "v_t_ms", "thrust_n", "lift_n", "gamma_rad"):
+        np.testing.assert_allclose(getattr(along, name), getattr(straight, name), rtol=1e-12, atol=1e-6,
+                                   err_msg=name)
+    np.testing.assert_allclose(along.y_m, straight.y_m, atol=1e-6)  # 0 up to the exit altitude
+    np.testing.assert_allclose(along.mu_rad, 0.0, atol=1e-12)
+
+
+def test_a_turn_banks_as_a_coordinated_turn_of_its_radius(dep_case1):
+    """A given radius: tan(mu) = V_T^2 cos(gamma) / (g r) on the arc, lift m g cos(gamma) /
+    cos(mu), the arc's nodes on the circle; a default radius: the bank limit's, met all along
+    the arc and reached on it (the smallest flyable)."""
+    from jaxarrival.operations.profile import procedure_states
+    from jaxarrival.operations.track import bank_limit_rad, track_points
+    from jaxarrival.procedure.legs import make_path
+
+    cfg, m = dep_case1
+    g, w = float(m.atmosphere.g_m_s2), m.aircraft.mass_kg * float(m.atmosphere.g_m_s2)
+    pts = [{"x_m": -12000.0, "y_m": 0.0, "radius_m": 6000.0}, {"x_m": -30000.0, "y_m": 15000.0}]
+    st, _, roll, flown = procedure_states(cfg, m, "ICAO_A", track=track_points(pts, "t", None))
+    assert flown.radii_m.tolist() == [6000.0]
+    path = make_path(np.array([float(roll.x_m[-1]), 0.0]), [[-12000.0, 0.0]], [-30000.0, 15000.0], [6000.0])
+    mu, v, gam = np.asarray(st.mu_rad), np.asarray(st.v_t_ms), np.asarray(st.gamma_rad)
+    on = mu != 0.0
+    assert on.sum() >= 17 and np.all(mu[on] < 0)  # a right turn: the course falls from 180 to 140 deg
+    centre = path.centres[0]
+    np.testing.assert_allclose(np.hypot(st.x_m[on] - centre[0], st.y_m[on] - centre[1]), 6000.0, atol=0.5)
+    np.testing.assert_allclose(np.tan(np.abs(mu[on])), v[on]**2 * np.cos(gam[on]) / (g * 6000.0), rtol=1e-9)
+    np.testing.assert_allclose(st.lift_n[on], w * np.cos(gam[on]) / np.cos(mu[on]), rtol=1e-12)
+    # without a radius: the tightest turn within PANS-OPS's bank limit at each node's height
+    st2, _, _, flown2 = procedure_states(cfg, m, "ICAO_A", track=track_points(
+        [{"x_m": -12000.0, "y_m": 0.0}, {"x_m": -30000.0, "y_m": 15000.0}], "t", None))
+    mu2 = np.abs(np.asarray(st2.mu_rad))
+    ratio = np.tan(mu2) / np.tan(bank_limit_rad(np.asarray(st2.h_m), m.constraints))
+    assert ratio.max() <= 1.0 + 1e-9 and ratio.max() > 0.97
+
+
+def test_evaluate_flies_a_procedure_along_a_designed_procedure(tmp_path):
+    """track= takes a procedure's waypoints.csv: the profile flies its TF and RF legs (each
+    RF's fixes on the flown track), reported with the radii; a bad track is one line."""
+    from jaxarrival.cli.evaluate import main
+
+    wp = tmp_path / "waypoints.csv"
+    wp.write_text(
+        "name,leg,x_m,y_m,rf_centre_x_m,rf_centre_y_m,rf_radius_nm\n"
+        "JA00,IF,1732.0,0.0,,,\n"
+        "JA01,TF,-8000.0,0.0,,,\n"
+        "JA02,RF,-12000.0,-4000.0,-8000.0,-4000.0,2.1598\n"
+        "JA03,TF,-12000.0,-40000.0,,,\n")
+    out = tmp_path / "p.json"
+    assert main(DEP + ["procedure=ICAO_A", "population=case1", f"track={wp}", f"output={out}"]) == 0
+    rep = json.loads(out.read_text())
+    gt = rep["procedure"]["ground_track"]
+    assert gt["waypoints_m"] == [[-12000.0, 0.0], [-12000.0, -40000.0]]
+    assert gt["turn_radii_m"] == [pytest.approx(4000.0)] and gt["turn_radius_given"] == [True]
+    hist = rep["node_histories"]
+    xy = np.stack([hist["x_m"], hist["y_m"]], axis=1)
+    for fix in ([-8000.0, 0.0], [-12000.0, -4000.0]):
+        assert np.min(np.hypot(*(xy - fix).T)) < 1.0, fix
+    bad = tmp_path / "bad.csv"
+    bad.write_text("x_m,y_m,radius_m\n-3000,0,90000\n-3000,-5000,\n")
+    with pytest.raises(InputError, match=r"^track file .*bad.csv: the leg to waypoint 1 is \d+ m too short"):
+        main(DEP + ["procedure=ICAO_A", "population=case1", f"track={bad}"])
+    with pytest.raises(InputError, match=r"^track: .* it needs procedure="):
+        main(DEP + ["population=case1", f"track={bad}"])
+    bad.write_text("x_m,y_m,height\n-3000,0,1\n")
+    with pytest.raises(InputError, match=r"^track file .*: unknown column 'height'"):
+        main(DEP + ["procedure=ICAO_A", "population=case1", f"track={bad}"])
+
+
 def test_level_leg_flies_at_drag(dep_model):
     from jaxarrival.operations.profile import level_leg_states
 

@@ -40,6 +40,7 @@ from jaxarrival.populations.maps import read_map_file
 from jaxarrival.populations.points import read_csv
 from jaxarrival.populations.rasters import read_geotiff, read_raster, read_raster_in_frame
 from jaxarrival.study.spec import StudySettings, load_spec
+from jaxarrival.operations.track import read_track
 from jaxarrival.traffic.file import read_traffic
 from jaxarrival.traffic.run import read_routes
 
@@ -100,6 +101,26 @@ TRAFFIC_YAML = b"""routes:
     procedure: ICAO_B
     movements: [{aircraft: 737800, count: 2}]
 """
+TRAFFIC_SHARED_YAML = b"""routes:
+  - name: east
+    operation: arrival
+    point: {x_m: -57869.0, y_m: 12000.0}
+    share: {tracks: 2, split: [0.7, 0.3]}
+    movements:
+      - {aircraft: b747_400, count: 4, hour: 23}
+      - {aircraft: "737800", count: 9}
+  - name: west
+    operation: departure
+    point: {x_m: -57869.0, y_m: -12000.0}
+    procedure: ICAO_A
+    track: [{x_m: -9000, y_m: 0}, {x_m: -40000, y_m: -20000, radius_m: 5000}]
+    share: {tracks: 2, respite: [[23, 0, 1], [2, 3, 4]]}
+    movements: [{aircraft: 737800, count: 2, hour: 0}, {aircraft: A320-211, count: 1, hour: 3}]
+"""
+TRACK_CSV = b"x_m,y_m,radius_m\n-9000,0,\n-20000,-8000,4000\n-57869,12000,\n"
+WAYPOINTS_CSV = (b"name,leg,x_m,y_m,rf_centre_x_m,rf_centre_y_m,rf_radius_nm\n"
+                 b"JA00,IF,1732.0,0.0,,,\nJA01,TF,-8000.0,0.0,,,\n"
+                 b"JA02,RF,-12000.0,-4000.0,-8000.0,-4000.0,2.1598\nJA03,TF,-12000.0,-40000.0,,,\n")
 TRAFFIC_CSV = (b"route,operation,x_m,y_m,aircraft,count,hour\neast,arrival,-57869,12000,b747_400,4,\n"
                b"east,arrival,-57869,12000,737800,9,23\nnorth,arrival,-40000,24000,b747_400,2,\n")
 STUDY_YAML = b"""name: fuzz_small
@@ -175,6 +196,12 @@ def valid_control_points(cp) -> None:
 def valid_routes(routes) -> None:
     for cp in routes.values():
         valid_control_points(cp)
+
+
+def valid_track(track) -> None:
+    pts, radii = np.asarray(track.points_m), np.asarray(track.radii_m)
+    assert pts.ndim == 2 and pts.shape[1] == 2 and pts.shape[0] >= 1 and np.all(np.isfinite(pts))
+    assert radii.shape == (pts.shape[0] - 1,) and np.all(np.isnan(radii) | (radii > 0))
 
 
 def valid_traffic(traffic) -> None:
@@ -365,6 +392,9 @@ READERS = {
     "routes_csv": ("routes.csv", ROUTES_CSV, lambda p: read_routes(str(p), ROUTE_FLIGHTS), valid_routes),
     "traffic_yaml": ("night.yaml", TRAFFIC_YAML, read_traffic, valid_traffic),
     "traffic_csv": ("night.csv", TRAFFIC_CSV, read_traffic, valid_traffic),
+    "traffic_shared_yaml": ("shared.yaml", TRAFFIC_SHARED_YAML, read_traffic, valid_traffic),
+    "track_csv": ("track.csv", TRACK_CSV, lambda p: read_track(p, None), valid_track),
+    "waypoints_csv": ("waypoints.csv", WAYPOINTS_CSV, lambda p: read_track(p, None), valid_track),
     "study_yaml": ("study.yaml", STUDY_YAML, load_spec, valid_study),
     "checkpoint": ("checkpoint.npz", checkpoint_bytes,
                    lambda p: rundir.load_checkpoint(p, "ga", TinyState, "abc"), valid_checkpoint),

@@ -134,6 +134,120 @@ def test_bad_traffic_files_are_one_line(tmp_path, text, match):
     assert "\n" not in str(err.value) and str(err.value).startswith("traffic file ")
 
 
+SHARED = """\
+routes:
+  - name: east
+    operation: arrival
+    point: {x_m: -57869.0, y_m: 12000.0}
+    share: {tracks: 2, split: [0.7, 0.3]}
+    movements:
+      - {aircraft: b747_400, count: 3, hour: 23}
+      - {aircraft: "737800", count: 5}
+      - {aircraft: "737800", count: 2, hour: 1}
+  - name: north
+    operation: arrival
+    point: {x_m: -40000.0, y_m: 24000.0}
+    share: {tracks: 2, respite: [[23, 0, 1, 2], [3, 4, 5, 6]]}
+    movements:
+      - {aircraft: "737800", count: 2, hour: 23}
+      - {aircraft: "737800", count: 1, hour: 2}
+      - {aircraft: b747_400, count: 3, hour: 4}
+"""
+
+
+def test_a_shared_entry_splits_its_movements_between_tracks(tmp_path):
+    """share: tracks from one point; split by shares (Sainte-Lague, per type: 3 -> 2 + 1,
+    7 -> 5 + 2) or by a respite schedule (each movement on the track of its hour)."""
+    t = read_traffic(write(tmp_path / "s.yaml", SHARED))
+    assert [r.name for r in t.routes] == ["east.1", "east.2", "north.1", "north.2"]
+    assert {r.group for r in t.routes} == {"east", "north"} and t.movements == 16
+    assert {r.point for r in t.routes[:2]} == {t.routes[0].point}
+    east1, east2, north1, north2 = t.routes
+    assert (east1.count("b747_400"), east2.count("b747_400")) == (2, 1)
+    assert (east1.count("737800"), east2.count("737800")) == (5, 2)
+    assert [(m.count, m.hour) for m in east2.movements if m.aircraft == "737800"] == [(1, None), (1, 1)]
+    assert north1.types == ("737800",) and north1.count("737800") == 3
+    assert north2.types == ("b747_400",) and {m.hour for m in north2.movements} == {4}
+    assert dict(east1.share) == {"tracks": 2, "split": (0.7, 0.3)}
+    even = read_traffic(write(tmp_path / "e.yaml", SHARED.replace("split: [0.7, 0.3]", "split: [1, 1]")))
+    assert [r.count("737800") for r in even.routes[:2]] == [4, 3]
+
+
+@pytest.mark.parametrize("share, match", [
+    ("{tracks: 1}", r"share.tracks: must be a whole number from 2 to 8, got 1"),
+    ("{split: [1, 1]}", r"share.tracks is missing"),
+    ("{tracks: 2, split: [1]}", r"share.split: must list 2 shares >= 0"),
+    ("{tracks: 2, split: [1, -1]}", r"share.split: must list 2 shares >= 0"),
+    ("{tracks: 2, split: [1, 0]}", r"share: track 2 of 2 gets no movements"),
+    ("{tracks: 2, split: [1, 1], respite: [[23], [0]]}", r"give split .* or respite .*, not both"),
+    ("{tracks: 2, respite: [[23, 0], [0]]}", r"share.respite: hour 0 is given to tracks 1 and 2"),
+    ("{tracks: 2, respite: [[23]]}", r"share.respite: must list 2 lists of hours"),
+    ("{tracks: 2, respite: [[23], [3]]}", r"movements\[1\]: a respite schedule needs every movement's hour"),
+    ("{tracks: 2, respite: [[0], [3]]}", r"movements\[0\]: hour 23 is in no track's respite hours"),
+    ("{tracks: 2, speed: 1}", r"share: unknown key 'speed'"),
+])
+def test_bad_shares_are_one_line(tmp_path, share, match):
+    text = ("routes:\n  - {name: a, operation: arrival, point: {x_m: 0, y_m: 0}, share: " + share
+            + ", movements: [{aircraft: b747_400, count: 1, hour: 23}, {aircraft: b747_400, count: 1}]}\n")
+    with pytest.raises(InputError, match=match) as err:
+        read_traffic(write(tmp_path / "bad.yaml", text))
+    assert "\n" not in str(err.value) and str(err.value).startswith("traffic file ")
+
+
+def test_a_shared_night_is_evaluated_and_reported(night_dir, monkeypatch):
+    """A shared entry's tracks are routes of the night: evaluate flies them, the report gives
+    each track's movements and the shared entries; a respite hour outside the night is one line."""
+    from jaxarrival.cli.evaluate import main as evaluate_main
+    monkeypatch.chdir(night_dir)
+    write(night_dir / "shared.yaml", SHARED)
+    assert evaluate_main(["traffic=shared.yaml", *SMALL, "output=shared.json"]) == 0
+    res = json.loads((night_dir / "shared.json").read_text())
+    assert list(res["routes"]) == ["east.1", "east.2", "north.1", "north.2"]
+    assert res["routes"]["east.2"]["shares_entry"] == "east" and res["traffic"]["movements"] == 16
+    east = res["traffic"]["shared_entries"]["east"]
+    assert east["tracks"] == 2 and east["split"] == [0.7, 0.3]
+    assert east["tracks_flown"]["east.1"]["movements"] == {"b747_400": 2, "737800": 5}
+    north = res["traffic"]["shared_entries"]["north"]
+    assert north["respite"] == [[23, 0, 1, 2], [3, 4, 5, 6]]
+    assert north["tracks_flown"]["north.2"] == {"movements": {"b747_400": 3}, "hours": [4],
+                                                "awakenings": res["routes"]["north.2"]["awakenings"]}
+    assert sum(r["movements"] for r in res["routes"].values()) == 16
+    write(night_dir / "late.yaml", SHARED.replace("[3, 4, 5, 6]", "[3, 4, 5, 6, 12]"))
+    with pytest.raises(InputError, match=r"route 'north': share.respite: hour 12 is outside the night"):
+        from jaxarrival.traffic.run import load_traffic
+        typed = load_config("evaluate", ["traffic=late.yaml", *SMALL])[0]
+        load_traffic(typed, ["traffic=late.yaml", *SMALL], EvaluateConfig, "evaluate")
+
+
+def test_a_departure_route_flies_its_procedure_along_its_track(night_dir, monkeypatch):
+    """A departure route's ``track:`` (waypoints, or a CSV beside the traffic file) is the
+    ground track evaluate flies its procedure along: the same night as the single-flight
+    evaluate of that procedure and track."""
+    from jaxarrival.cli.evaluate import main as evaluate_main
+    monkeypatch.chdir(night_dir)
+    write(night_dir / "west.csv", "x_m,y_m,radius_m\n-9000,0,\n-40000,-20000,\n")
+    route = ("routes:\n  - name: west\n    operation: departure\n    point: {x_m: -57869.0, y_m: 12000.0}\n"
+             "    procedure: ICAO_B\n    track: TRACK\n    movements: [{aircraft: \"737800\", count: 3}]\n")
+    write(night_dir / "dep_inline.yaml", route.replace("TRACK", "[{x_m: -9000, y_m: 0}, {x_m: -40000, y_m: -20000}]"))
+    write(night_dir / "dep_file.yaml", route.replace("TRACK", "west.csv"))
+    nights = []
+    for name in ("dep_inline", "dep_file"):
+        assert evaluate_main([f"traffic={name}.yaml", *SMALL, f"output={name}.json"]) == 0
+        nights.append(json.loads((night_dir / f"{name}.json").read_text()))
+    assert nights[0]["night"]["awakenings"] == nights[1]["night"]["awakenings"]
+    assert nights[0]["flights"][0]["source"] == "procedure ICAO_B along its track"
+    assert nights[1]["flights"][0]["source"].endswith("west.csv")
+    one = ["operation=departure", "aircraft=anp", "aircraft.anp_id=737800", "procedure=ICAO_B",
+           "track=west.csv", "scenario.initial.x_m=-57869.0", "scenario.initial.y_m=12000.0", *SMALL,
+           "output=dep_one.json"]
+    assert evaluate_main(one) == 0
+    single = json.loads((night_dir / "dep_one.json").read_text())
+    assert nights[1]["flights"][0]["awakenings_per_movement"] == pytest.approx(single["awakenings"], rel=1e-12)
+    write(night_dir / "dep_bad.yaml", route.replace("    procedure: ICAO_B\n", "").replace("TRACK", "west.csv"))
+    with pytest.raises(InputError, match=r"route 'west': track: the ground track a departure's procedure"):
+        read_traffic(night_dir / "dep_bad.yaml")
+
+
 def test_an_unknown_type_names_the_route(night_dir, monkeypatch):
     monkeypatch.chdir(night_dir)
     path = write(night_dir / "unknown.yaml", NIGHT.replace('"737800", count: 2', '"B999", count: 2'))

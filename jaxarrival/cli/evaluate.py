@@ -204,6 +204,9 @@ def main(argv: list[str]) -> int:
                          "operation=departure")
     if typed.procedure is not None and cp is not None:
         raise InputError("procedure: give a trajectory file or a procedure, not both")
+    if typed.track is not None and typed.procedure is None:
+        raise InputError(f"track: {typed.track!r} is the ground track an ANP departure profile is "
+                         "flown along; it needs procedure= (and operation=departure)")
     model = build_model(typed)
     pop = load_population(typed.population, model.frame, Limits.from_config(typed.limits))
     box = OmegaConf.to_container(OmegaConf.structured(typed.parameterization.box))
@@ -237,7 +240,10 @@ def evaluate_procedure_cli(typed, model, pop, resolved: dict) -> int:
     flown straight out, evaluated by the same model (docs/departures.md)."""
     from jaxarrival.operations.profile import evaluate_procedure, profile_table
 
-    rep, segs = evaluate_procedure(typed, model, typed.procedure, as_observers(pop, jnp.float64))
+    from jaxarrival.operations.track import read_track
+    track = None if typed.track is None else read_track(typed.track, model.frame)
+    rep, segs = evaluate_procedure(typed, model, typed.procedure, as_observers(pop, jnp.float64),
+                                   track=track)
     warn_if_outside(pop, outside_data(pop, rep.states.t_s, rep.states.x_m, rep.states.y_m))
     print(SUMMARY_HEADER)
     print(summary_lines(population_label(pop.name), rep))
@@ -246,11 +252,21 @@ def evaluate_procedure_cli(typed, model, pop, resolved: dict) -> int:
         for key in ("order", "control_points_m"):
             out.pop(key)
         out["procedure"] = {"id": typed.procedure, "stage_length": str(typed.operation.stage_length),
-                            "ground_track": "straight out along the runway course",
+                            "ground_track": ground_track_record(typed, model, track, rep),
                             "segments": profile_table(segs)}
         atomic_write_json(typed.output, out)
         print(f"wrote {typed.output}")
     return 0
+
+
+def ground_track_record(typed, model, track, rep) -> object:
+    """What a procedure was flown along, for its report."""
+    if track is None:
+        return "straight out along the runway course"
+    from jaxarrival.operations.profile import procedure_states
+    from jaxarrival.operations.track import track_record
+    flown = procedure_states(typed, model, typed.procedure, track=track)[3]
+    return track_record(track, flown, rep.states)
 
 
 def evaluate_traffic_cli(typed, argv: list[str], resolved: dict) -> int:

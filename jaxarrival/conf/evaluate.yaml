@@ -26,5 +26,8 @@ limits:            # the largest inputs read; a bigger one is refused in one lin
 trajectory: null   # JSON {"x_m": [...], "y_m": [...], "h_m": [...]}; null: the straight-line default
 procedure: null    # operation=departure: an ANP default departure profile (DEFAULT, ICAO_A, ICAO_B)
                    # flown straight out, instead of a trajectory (docs/departures.md)
+track: null        # with procedure: fly it along this ground track instead, a CSV of fly-by
+                   # waypoints (x_m, y_m or latitude_deg, longitude_deg; radius_m) or a
+                   # procedure's waypoints.csv (docs/departures.md section 5)
 output: null       # where to write the JSON report; null: print the summary only
 precision: float64 # the CLI reports in float64

@@ -336,6 +336,7 @@ class EvaluateConfig(ModelConfig):
 
     trajectory: Optional[str] = None
     procedure: Optional[str] = None  # a departure: fly this ANP default profile (ICAO_A, ...) instead
+    track: Optional[str] = None      # ... along this ground track (a waypoints CSV; None: straight out)
     output: Optional[str] = None
     precision: str = "float64"
 

@@ -222,8 +222,9 @@ def cut_at_altitude(segs, h_end_ft: float, ratings: dict, air: Air) -> tuple[Pro
                      f"below the exit at {h_end_ft:.0f} ft")
 
 
-def sample(segs, per_segment: int = 16):
-    """Profile points along the distance, each segment cut into ``per_segment`` pieces.
+def sample(segs, per_segment: int = 16, extra_ft=None):
+    """Profile points along the distance, each segment cut into ``per_segment`` pieces, and
+    more points at the distances ``extra_ft`` (M,) that fall inside an airborne segment.
 
     Between its two ends a segment's altitude, CAS and thrust run linearly in distance (Doc 29);
     the ground roll's speed grows as sqrt(distance) (constant acceleration), its pieces of equal
@@ -241,6 +242,9 @@ def sample(segs, per_segment: int = 16):
             s = sg.s1_ft + (sg.s2_ft - sg.s1_ft) * (v**2 - sg.v1_kt**2) / (sg.v2_kt**2 - sg.v1_kt**2)
             frac = (v - sg.v1_kt) / (sg.v2_kt - sg.v1_kt)
         else:
+            if extra_ft is not None and sg.s2_ft > sg.s1_ft:
+                more = (np.asarray(extra_ft, float) - sg.s1_ft) / (sg.s2_ft - sg.s1_ft)
+                u = np.unique(np.concatenate([u, more[(more > 0.0) & (more < 1.0)]]))
             s = sg.s1_ft + u * (sg.s2_ft - sg.s1_ft)
             v = sg.v1_kt + u * (sg.v2_kt - sg.v1_kt)
             frac = u

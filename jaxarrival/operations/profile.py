@@ -30,16 +30,27 @@ from jaxarrival.model.noise import add_exposure, lamax_db, make_segments, sel_db
 from jaxarrival.model.anp_departure import departure_profile
 from jaxarrival.operations.departure import departure_setup, ground_roll
 from jaxarrival.operations.procedures import Air, cut_at_altitude, fly_departure, sample
+from jaxarrival.operations.track import bank_limit_rad
 from jaxarrival.units import FT_TO_M, KT_TO_MS, LBF_TO_N
 
 
-def procedure_states(cfg, model: Model, procedure: str, per_segment: int = 16):
-    """The profile ``procedure`` flown straight out, as node states of the model's frame.
+def procedure_states(cfg, model: Model, procedure: str, per_segment: int = 16, track=None):
+    """The profile ``procedure`` flown straight out, or along ``track``, as node states of the
+    model's frame.
+
+    Args:
+        track: a :class:`jaxarrival.operations.track.GroundTrack` (None: straight out along the
+            runway course). The profile's distance is flown along it from lift-off (beyond its
+            last waypoint: straight on); in its turns the bank is a coordinated turn's,
+            tan(mu) = V_T^2 cos(gamma) kappa / g (kappa the track's curvature), and the lift
+            m g cos(gamma) / cos(mu) (Doc 29 vol. 2 section 4.2; the procedural steps themselves
+            are computed in still air without the turns' effect on climb, as Doc 29's are).
 
     Returns:
         (NodeStates (M,), the profile's segments (ground roll first, cut at the exit altitude),
-        its GroundRoll). The nodes run from lift-off to where the profile reaches the exit's
-        altitude.
+        its GroundRoll, the track flown with every turn's radius (None: straight out)). The
+        nodes run from lift-off to where the profile reaches the exit's altitude, then to the
+        exit fix.
 
     Raises:
         InputError: a profile id or stage length the type does not have, a step it cannot fly,
@@ -54,42 +65,128 @@ def procedure_states(cfg, model: Model, procedure: str, per_segment: int = 16):
     segs = cut_at_altitude(segs, float(setup.exit.h_ft), t.ratings, air)
     roll = ground_roll(dataclasses.replace(setup, schedule=segs), op, model.fuel,
                        int(op.roll_pieces), rating=steps[0].rating)
-    pts = sample(segs[1:], per_segment)
-    s_air = pts["s_ft"] - segs[0].s2_ft
-    x = float(roll.x_m[-1]) - s_air * FT_TO_M  # straight out on the course, toward -x
-    h = pts["h_ft"] * FT_TO_M
+    m, g = float(model.aircraft.mass_kg), float(model.atmosphere.g_m_s2)
+    x_lift = float(roll.x_m[-1])
+
+    def points(extra_ft=None):
+        pts = sample(segs[1:], per_segment, extra_ft=extra_ft)
+        sigma = np.array([air.sigma(v) for v in pts["h_ft"]])
+        v_i = pts["v_cas_kt"] * KT_TO_MS
+        return pts, pts["s_ft"] - segs[0].s2_ft, pts["h_ft"] * FT_TO_M, v_i, v_i / np.sqrt(sigma)
+
+    pts, s_air, h, v_i, v_t = points()
+    if track is None:  # straight out on the course, toward -x
+        x, y = x_lift - s_air * FT_TO_M, np.zeros_like(s_air)
+        chi, kappa = np.full(x.shape, math.pi), np.zeros_like(s_air)
+    else:  # the radii from the profile, then nodes added on every arc (its ends and 16 pieces)
+        track = track_radii(track, x_lift, s_air * FT_TO_M, h, v_t, model.constraints, g)
+        extra = arc_distances_m(track, x_lift, 16) / FT_TO_M + segs[0].s2_ft
+        pts, s_air, h, v_i, v_t = points(extra)
+        x, y, chi, kappa = along_track(track, x_lift, s_air * FT_TO_M)
     delta = np.array([air.delta(v) for v in pts["h_ft"]])
-    sigma = np.array([air.sigma(v) for v in pts["h_ft"]])
-    v_i = pts["v_cas_kt"] * KT_TO_MS
-    v_t = v_i / np.sqrt(sigma)
     thrust = pts["thrust_lbf"] * delta * t.engines * LBF_TO_N
-    dx, dh = np.diff(x), np.diff(h)
-    length = np.hypot(dx, dh)
+    ds, dh = np.diff(s_air) * FT_TO_M, np.diff(h)
+    length = np.hypot(ds, dh)
     dt = np.where(length > 0, length / np.maximum(0.5 * (v_t[1:] + v_t[:-1]), 1e-9), 0.0)
     t_s = np.concatenate([[0.0], np.cumsum(dt)])
     # each node's flight-path angle is its segment's (a joint's zero-length piece: the next one's)
-    gamma_seg = np.arctan2(dh, np.abs(dx))
+    gamma_seg = np.arctan2(dh, np.abs(ds))
     for i in range(len(gamma_seg) - 2, -1, -1):
         if length[i] == 0.0:
             gamma_seg[i] = gamma_seg[i + 1]
     gamma = np.concatenate([gamma_seg, gamma_seg[-1:]])
-    m, g = float(model.aircraft.mass_kg), float(model.atmosphere.g_m_s2)
-    lift = m * g * np.cos(gamma)
+    mu = np.arctan(v_t**2 * np.cos(gamma) * kappa / g)  # a coordinated turn (0 on straight legs)
+    lift = m * g * np.cos(gamma) / np.cos(mu)
     qs = 0.5 * float(model.atmosphere.rho0_kg_m3) * v_i**2 * float(model.aircraft.wing_area_m2)
     names = [n.removeprefix("flaps ") for n in model.configuration_names]
     conf = np.array([names.index(segs[1 + i].flap_id) if segs[1 + i].flap_id in names else -1
                      for i in pts["segment"]], np.int32)
     nan = np.full(x.shape, np.nan)
-    st = NodeStates(t_s=t_s, x_m=x, y_m=np.zeros_like(x), h_m=h, v_i_ms=v_i, v_t_ms=v_t,
-                    gamma_rad=gamma, chi_rad=np.full(x.shape, math.pi), alpha_deg=nan,
-                    mu_rad=np.zeros_like(x), thrust_n=thrust, lift_n=lift, drag_n=nan, cl=lift / qs,
+    st = NodeStates(t_s=t_s, x_m=x, y_m=y, h_m=h, v_i_ms=v_i, v_t_ms=v_t,
+                    gamma_rad=gamma, chi_rad=chi, alpha_deg=nan,
+                    mu_rad=mu, thrust_n=thrust, lift_n=lift, drag_n=nan, cl=lift / qs,
                     cd=nan, configuration=conf, flight_time_s=np.float64(t_s[-1]))
     ex, ey = float(model.scenario.x_final_m), float(model.scenario.y_final_m)
-    if math.hypot(ex - x[-1], ey) > 1.0:  # then direct to the exit fix, level at its altitude
-        leg = level_leg_states(model, x[-1], 0.0, ex, ey, float(h[-1]), float(pts["v_cas_kt"][-1]),
+    if math.hypot(ex - x[-1], ey - y[-1]) > 1.0:  # then direct to the exit fix, level at its altitude
+        leg = level_leg_states(model, x[-1], y[-1], ex, ey, float(h[-1]), float(pts["v_cas_kt"][-1]),
                                t.flaps[segs[-1].flap_id].r, int(conf[-1]), t0_s=float(t_s[-1]))
         st = NodeStates(*(np.concatenate([a, b]) if np.ndim(a) else b for a, b in zip(st, leg)))
-    return st, segs, roll
+    return st, segs, roll, track
+
+
+def track_radii(track, x_liftoff_m: float, s_m: np.ndarray, h_m: np.ndarray, v_t_ms: np.ndarray,
+                constraints, g: float):
+    """``track`` with a radius at every turn. A turn without one gets the smallest radius whose
+    coordinated turn stays within the departure's bank limit (by height) all along its arc at
+    the profile's height and true airspeed (K,) at ground distance ``s_m`` (K,) from lift-off:
+    r = max over the arc of V_T^2 / (g tan(phi_max(h))) (cos(gamma) taken as 1: a little larger),
+    found by fixed-point iteration from the value at the waypoint's distance along the polyline
+    (the arc moves as its radius grows)."""
+    from jaxarrival.operations.track import bank_limit_rad
+    from jaxarrival.procedure.legs import leg_table, make_path
+    start = np.array([x_liftoff_m, 0.0])
+    pts = np.asarray(track.points_m, float)
+    poly = np.vstack([start, pts])
+    at = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(poly, axis=0).T))])[1:-1]
+
+    def need(s):  # the radius a turn needs at ground distances s (M,)
+        v, h = np.interp(s, s_m, v_t_ms), np.interp(s, s_m, h_m)
+        return v**2 / (g * np.tan(bank_limit_rad(h, constraints)))
+
+    free = ~np.isfinite(np.asarray(track.radii_m, float))
+    radii = np.where(free, need(at) if at.size else at, np.asarray(track.radii_m, float))
+    for _ in range(20):
+        path = make_path(start, pts[:-1], pts[-1], radii)
+        if not path.valid:
+            break
+        bounds = leg_table(path)[3]
+        arcs = [need(np.linspace(bounds[2 * i + 1], bounds[2 * i + 2], 33)).max() for i in range(radii.size)]
+        grown = np.where(free, np.maximum(radii, arcs), radii)
+        if np.all(grown - radii <= 0.01):
+            break
+        radii = grown
+    return track._replace(radii_m=radii)
+
+
+def arc_distances_m(track, x_liftoff_m: float, pieces: int) -> np.ndarray:
+    """Ground distances from lift-off (M,) m that cut each turn's arc of ``track`` (radii all
+    given) into ``pieces``, its ends included, so that nodes fly every turn however short."""
+    from jaxarrival.procedure.legs import leg_table, make_path
+    pts = np.asarray(track.points_m, float)
+    path = make_path(np.array([x_liftoff_m, 0.0]), pts[:-1], pts[-1], np.asarray(track.radii_m, float))
+    bounds = leg_table(path)[3]
+    u = np.linspace(0.0, 1.0, pieces + 1)
+    return np.concatenate([bounds[2 * i + 1] + u * (bounds[2 * i + 2] - bounds[2 * i + 1])
+                           for i in range(path.turns)] or [np.zeros(0)])
+
+
+def along_track(track, x_liftoff_m: float, s_m: np.ndarray):
+    """Positions, course and curvature (K,) at ground distances ``s_m`` (K,) from lift-off along
+    ``track`` (fly-by turns of its radii, every one given: :func:`track_radii`;
+    :func:`jaxarrival.procedure.legs.make_path`), straight on beyond its last waypoint.
+
+    Raises:
+        InputError: a track whose turns overlap (too little room for their radii) or reverse.
+    """
+    from jaxarrival.errors import InputError
+    from jaxarrival.procedure.legs import make_path, sample
+    start = np.array([x_liftoff_m, 0.0])
+    pts, radii = np.asarray(track.points_m, float), np.asarray(track.radii_m, float)
+    path = make_path(start, pts[:-1], pts[-1], radii)
+    if not path.valid:
+        bad = int(np.argmin(path.tf_lengths))
+        raise InputError(f"{track.source}: the leg to waypoint {bad + 1} is "
+                         f"{-path.tf_lengths[bad]:.0f} m too short for the turns at its ends (radii "
+                         f"{np.round(radii).tolist()} m), or a turn reverses: move the waypoints "
+                         "apart or give smaller radius_m")
+    total = path.total_length_m
+    xy, chi, kappa = sample(path, np.minimum(s_m, total))
+    beyond = np.maximum(s_m - total, 0.0)
+    last = float(path.courses[-1])
+    xy = xy + beyond[:, None] * np.array([math.cos(last), math.sin(last)])
+    chi = np.where(beyond > 0, last, chi)
+    kappa = np.where(beyond > 0, 0.0, kappa)
+    return xy[:, 0], xy[:, 1], (chi + np.pi) % (2 * np.pi) - np.pi, kappa
 
 
 def level_leg_states(model: Model, x0: float, y0: float, x1: float, y1: float, h_m: float,
@@ -125,8 +222,10 @@ def level_leg_states(model: Model, x0: float, y0: float, x1: float, y1: float, h
 def procedure_violations(st: NodeStates, model: Model) -> Violations:
     """The departure's constraints at a profile's nodes (signed, normalised, as a route's).
 
-    The profile flies no turn (bank 0, on the runway course) at the thrust of each step's own
-    rating (0: on the bound; its cutback is the profile's, not ``operation.cutback_height_ft``);
+    The profile's bank (0 straight out; a coordinated turn's along a given track) is checked
+    against the departure's bank limit at each node's height and its course against the runway
+    course below the turn height, as a route's; its thrust is each step's own rating (0: on the
+    bound; its cutback is the profile's, not ``operation.cutback_height_ft``);
     its climb gradient is checked against the PANS-OPS gradient up to the exit's altitude (not on
     the level leg to the exit fix) and its lift against the limit of its flap where the flap is
     one of the route's schedule (elsewhere: not checked, -inf).
@@ -146,8 +245,16 @@ def procedure_violations(st: NodeStates, model: Model) -> Violations:
     climbing = h < h.max() - 1.0  # the level leg to the exit fix is no climb: no gradient there
     gamma = np.where(climbing, outside(np.asarray(st.gamma_rad), float(co.gamma_min_rad),
                                        float(co.gamma_max_rad)), -np.inf)
-    return Violations(alpha=alpha, thrust=thrust, bank=np.full(conf.shape, -1.0), gamma=gamma,
-                      time=np.float64(time), established=np.float64(-1.0))
+    bank_max = bank_limit_rad(h, co)  # PANS-OPS's limits by height, as a route's
+    bank = (np.abs(np.asarray(st.mu_rad)) - bank_max) / bank_max
+    established = -1.0
+    if co.course_rad is not None:  # on the runway course below the turn height
+        off = np.abs(np.remainder(np.asarray(st.chi_rad) - co.course_rad + np.pi, 2 * np.pi) - np.pi)
+        tol = co.straight_heading_max_rad
+        below = np.where(h < co.straight_below_m, (off - tol) / tol, -np.inf)
+        established = max(established, float(np.max(below)))
+    return Violations(alpha=alpha, thrust=thrust, bank=bank, gamma=gamma,
+                      time=np.float64(time), established=np.float64(established))
 
 
 def route_levels(st: NodeStates, model: Model, observers, observer_tile: int = 16384):
@@ -188,11 +295,11 @@ def route_levels(st: NodeStates, model: Model, observers, observer_tile: int = 1
 
 
 def evaluate_procedure(cfg, model: Model, procedure: str, observers,
-                       observer_tile: int = 16384) -> tuple[TrajectoryReport, tuple]:
-    """Evaluate an ANP default departure profile flown straight out, in float64: straight out
-    along the runway course up to the exit's altitude, then direct to the exit fix level at that
-    altitude (:func:`level_leg_states`), so that it starts and ends where an optimised
-    departure does.
+                       observer_tile: int = 16384, track=None) -> tuple[TrajectoryReport, tuple]:
+    """Evaluate an ANP default departure profile flown straight out (or along ``track``, a
+    :class:`jaxarrival.operations.track.GroundTrack`), in float64: up to the exit's altitude,
+    then direct to the exit fix level at that altitude (:func:`level_leg_states`), so that it
+    starts and ends where an optimised departure does.
 
     Args:
         cfg: the typed configuration (``operation=departure``); model: its departure model.
@@ -203,7 +310,7 @@ def evaluate_procedure(cfg, model: Model, procedure: str, observers,
         (TrajectoryReport with ``control_points_m`` of shape (3, 0): a profile has none; the
         profile's segments).
     """
-    st, segs, roll = procedure_states(cfg, model, procedure)
+    st, segs, roll, _ = procedure_states(cfg, model, procedure, track=track)
     sel, lmax, fuel_kg, flow, j = route_levels(st, dataclasses.replace(model, roll=roll), observers,
                                                observer_tile)
     viol = procedure_violations(st, model)

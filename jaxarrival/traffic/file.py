@@ -47,7 +47,10 @@ SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 POINT_KEYS = ("x_m", "y_m", "h_ft", "v_kt", "bearing_deg", "angle_off_centreline_deg", "distance_nm",
               "latitude_deg", "longitude_deg", "altitude_ft")
 """The keys a route's point may give: those of ``scenario.initial`` (config.schemas.EndPointCfg)."""
-ROUTE_KEYS = ("name", "operation", "point", "procedure", "movements")
+ROUTE_KEYS = ("name", "operation", "point", "procedure", "track", "share", "movements")
+SHARE_KEYS = ("tracks", "split", "respite")
+MAX_TRACKS = 8
+MAX_SHARED_MOVEMENTS = 100_000  # a shared route's movements, split one at a time
 MOVEMENT_KEYS = ("aircraft", "count", "hour")
 TOP_KEYS = ("routes",)
 
@@ -70,6 +73,10 @@ class Route:
     point: tuple                   # ((key, value), ...) of scenario.initial
     movements: tuple[Movement, ...]
     procedure: str | None = None   # a departure: the ANP profile evaluate flies without a route
+    track: object = None           # with procedure: its ground track (a CSV path, or waypoint
+                                   # mappings as ((key, value), ...) tuples; None: straight out)
+    group: str | None = None       # a shared entry's name: this is one of its tracks (``share``)
+    share: tuple = ()              # ((key, value), ...) of the group's share setting, as read
 
     @property
     def types(self) -> tuple[str, ...]:
@@ -122,13 +129,14 @@ def read_traffic(path: str | Path, operations=("arrival", "departure")) -> Traff
         raw = _csv_routes(text, where)
     else:
         raise InputError(f"{where}: expected a .yaml, .yml or .csv file, got {p.suffix or 'no suffix'!r}")
-    routes = tuple(_route(r, i, where, operations) for i, r in enumerate(raw))
+    routes = tuple(t for i, r in enumerate(raw) for t in _tracks(_route(r, i, where, operations), r, where))
     if not routes:
         raise InputError(f"{where}: no routes")
     names = [r.name for r in routes]
     for n in names:
         if names.count(n) > 1:
-            raise InputError(f"{where}: route name {n!r} is given twice")
+            raise InputError(f"{where}: route name {n!r} is given twice (a shared route's tracks "
+                             "are named <name>.1, <name>.2, ...)")
     return Traffic(routes=routes, path=str(path))
 
 
@@ -251,6 +259,19 @@ def _route(raw, i: int, where: str, operations) -> Route:
     if procedure is not None and (not isinstance(procedure, str) or op != "departure"):
         raise InputError(f"{here}: procedure: an ANP departure profile name (DEFAULT, ICAO_A, "
                          f"ICAO_B) for a departure route, got {procedure!r} on an {op}")
+    track = raw.get("track")
+    if track is not None:
+        if procedure is None:
+            raise InputError(f"{here}: track: the ground track a departure's procedure is flown "
+                             "along; it needs procedure:")
+        if isinstance(track, str) and track.strip():
+            track = str(Path(where.removeprefix("traffic file ")).parent / track) \
+                if not Path(track).is_absolute() else track
+        elif isinstance(track, list) and track and all(isinstance(w, dict) for w in track):
+            track = tuple(tuple((str(k), v) for k, v in w.items()) for w in track)
+        else:
+            raise InputError(f"{here}: track: a CSV file (relative to the traffic file) or a "
+                             "list of waypoints (x_m, y_m or latitude_deg, longitude_deg; radius_m)")
     moves = raw.get("movements")
     if not isinstance(moves, list) or not moves:
         raise InputError(f"{here}: has no movements (movements: a list of aircraft and count)")
@@ -273,4 +294,83 @@ def _route(raw, i: int, where: str, operations) -> Route:
     if sum(m.count for m in out) == 0:
         raise InputError(f"{here}: has no movements (every count is 0)")
     return Route(name=name.strip(), operation=op, point=values, movements=tuple(out),
-                 procedure=procedure)
+                 procedure=procedure, track=track)
+
+
+def split_movements(movements, shares) -> list[list[Movement]]:
+    """Each track's movements when ``movements`` are split in proportion to ``shares``: every
+    type's movements, line after line, one at a time to the track of the largest
+    share / (2 a + 1), a its movements so far (Sainte-Lague's divisor method, ties to the earlier
+    track), so a type's total is split in proportion and each movement keeps its line's hour."""
+    out: list[list[Movement]] = [[] for _ in shares]
+    given: dict[str, list[int]] = {}
+    for m in movements:
+        a = given.setdefault(m.aircraft, [0] * len(shares))
+        here = [0] * len(shares)
+        for _ in range(m.count):
+            k = max(range(len(shares)), key=lambda t: (float(shares[t]) / (2 * a[t] + 1), -t))
+            a[k] += 1
+            here[k] += 1
+        for k, c in enumerate(here):
+            if c:
+                out[k].append(Movement(m.aircraft, c, m.hour))
+    return out
+
+
+def _tracks(route: Route, raw: dict, where: str) -> tuple[Route, ...]:
+    """``route`` itself, or with ``share`` its tracks: ``tracks`` routes from the same point,
+    named <name>.1 ... <name>.N, that share its movements, each movement line split by ``split``
+    (shares, largest remainder; even by default) or flown on the track whose ``respite`` hours
+    hold the line's hour (a respite schedule)."""
+    share = raw.get("share")
+    if share is None:
+        return (route,)
+    here = f"{where}: route {route.name!r}: share"
+    if not isinstance(share, dict):
+        raise InputError(f"{here}: must be a mapping of tracks and split or respite")
+    _no_unknown(share, SHARE_KEYS, here)
+    if "tracks" not in share:
+        raise InputError(f"{here}.tracks is missing (how many tracks share the movements)")
+    n = _whole(share["tracks"], f"{here}.tracks", 2, MAX_TRACKS)
+    total = sum(m.count for m in route.movements)
+    if total > MAX_SHARED_MOVEMENTS:
+        raise InputError(f"{here}: {total} movements to share; a night's route shares at most "
+                         f"{MAX_SHARED_MOVEMENTS}")
+    if "split" in share and "respite" in share:
+        raise InputError(f"{here}: give split (each track's share) or respite (each track's hours), not both")
+    moves: list[list[Movement]] = [[] for _ in range(n)]
+    if "respite" in share:
+        hours = share["respite"]
+        if not isinstance(hours, list) or len(hours) != n or not all(isinstance(h, list) and h for h in hours):
+            raise InputError(f"{here}.respite: must list {n} lists of hours, one per track, got {hours!r}")
+        owner: dict[int, int] = {}
+        for k, hs in enumerate(hours):
+            for j, h in enumerate(hs):
+                hour = _whole(h, f"{here}.respite[{k}][{j}]", 0, 23)
+                if hour in owner:
+                    raise InputError(f"{here}.respite: hour {hour} is given to tracks {owner[hour] + 1} and {k + 1}")
+                owner[hour] = k
+        for j, m in enumerate(route.movements):
+            if m.hour is None:
+                raise InputError(f"{where}: route {route.name!r}: movements[{j}]: a respite schedule "
+                                 "needs every movement's hour")
+            if m.hour not in owner:
+                raise InputError(f"{where}: route {route.name!r}: movements[{j}]: hour {m.hour} is "
+                                 f"in no track's respite hours")
+            moves[owner[m.hour]].append(m)
+        setting = (("tracks", n), ("respite", tuple(tuple(int(h) for h in hs) for hs in hours)))
+    else:
+        split = share.get("split", [1.0] * n)
+        if (not isinstance(split, list) or len(split) != n or not all(_finite(w) and w >= 0 for w in split)
+                or sum(split) <= 0):
+            raise InputError(f"{here}.split: must list {n} shares >= 0 (not all 0), one per track, got {split!r}")
+        moves = split_movements(route.movements, split)
+        setting = (("tracks", n), ("split", tuple(float(w) / float(sum(split)) for w in split)))
+    out = []
+    for k, ms in enumerate(moves):
+        if sum(m.count for m in ms) == 0:
+            raise InputError(f"{here}: track {k + 1} of {n} gets no movements")
+        out.append(Route(name=f"{route.name}.{k + 1}", operation=route.operation, point=route.point,
+                         movements=tuple(ms), procedure=route.procedure, track=route.track,
+                         group=route.name, share=setting))
+    return tuple(out)

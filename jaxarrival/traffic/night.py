@@ -481,6 +481,16 @@ def night_report(flight_reports: list[FlightReport], residents: np.ndarray, para
         n_above=above, flights=tuple(flight_reports), residents=np.asarray(residents, np.float64))
 
 
+def route_track(f: Flight):
+    """The ground track a flight's route flies its procedure along (None: straight out)."""
+    from jaxarrival.operations.track import track_of
+    t = f.route.track
+    if t is None:
+        return None
+    value = t if isinstance(t, str) else [dict(w) for w in t]
+    return track_of(value, f"route {f.route.name!r}: track", f.model.frame)
+
+
 def evaluate_flights(flights: list[Flight], cps: list, observers: Observers, nodes: int,
                      sources: list[str], cache: dict | None = None) -> list[FlightReport]:
     """Each flight's float64 report: the given (3, n+1) control points, or, where ``cps[i]`` is
@@ -501,7 +511,7 @@ def evaluate_flights(flights: list[Flight], cps: list, observers: Observers, nod
             here = observers_of(f, obs, night)
             if isinstance(cp, str):
                 from jaxarrival.operations.profile import evaluate_procedure
-                rep, _ = evaluate_procedure(f.cfg, f.model, cp, here)
+                rep, _ = evaluate_procedure(f.cfg, f.model, cp, here, track=route_track(f))
             else:
                 cp = np.asarray(cp, np.float64)
                 key = (id(f.model), cp.shape[1])

@@ -76,6 +76,10 @@ def load_traffic(typed, base_overrides, schema, config_name: str):
     traffic = read_traffic(typed.traffic, operations())
     hours = night_hours(typed.night)
     for r in traffic.routes:
+        for h in sorted({h for key, v in r.share if key == "respite" for hs in v for h in hs} - set(hours)):
+            raise InputError(f"traffic file {typed.traffic}: route {r.group!r}: share.respite: hour {h} "
+                             f"is outside the night period (night.start_hour {typed.night.start_hour}, "
+                             f"night.period_h {typed.night.period_h}: hours {list(hours)})")
         for m in r.movements:
             if m.hour is not None and m.hour not in hours:
                 raise InputError(f"traffic file {typed.traffic}: route {r.name!r}: hour {m.hour} is "
@@ -433,7 +437,9 @@ def evaluate_night(typed, base_overrides, schema=None) -> tuple[NightReport, dic
             sources.append("given")
         elif f.route.procedure is not None:
             cps.append(f.route.procedure)
-            sources.append(f"procedure {f.route.procedure}")
+            sources.append(f"procedure {f.route.procedure}" + (
+                "" if f.route.track is None else " along its track" if not isinstance(f.route.track, str)
+                else f" along {f.route.track}"))
         else:
             cps.append(straight_line_control_points(f.model, int(typed.parameterization.order)))
             sources.append("straight line")
@@ -469,6 +475,7 @@ def flight_rows(rep: NightReport, flights) -> list[dict]:
         rows.append({
             "route": fr.route, "operation": f.route.operation, "aircraft": fr.aircraft,
             "movements": fr.count, "source": fr.source,
+            **({"shares_entry": f.route.group} if f.route.group else {}),
             "hours": sorted({m.hour for m in f.route.movements if m.aircraft == fr.aircraft
                              and m.hour is not None}),
             "awakenings_per_movement": r.awakenings, "awakenings": fr.count * r.awakenings,
@@ -484,6 +491,24 @@ def flight_rows(rep: NightReport, flights) -> list[dict]:
     return rows
 
 
+def shared_entries(traffic, per_route: dict) -> dict:
+    """Each shared entry (a route with ``share``): its setting and its tracks' movements and
+    awakenings, so that concentrating and spreading a night's movements can be compared."""
+    out = {}
+    for r in traffic.routes:
+        if r.group is None:
+            continue
+        g = out.setdefault(r.group, {**{k: (list(map(list, v)) if k == "respite" else list(v) if k == "split"
+                                            else v) for k, v in r.share}, "tracks_flown": {}})
+        row = per_route.get(r.name, {})
+        g["tracks_flown"][r.name] = {
+            "movements": {t: r.count(t) for t in r.types},
+            "awakenings": row.get("awakenings"),
+            "hours": sorted({m.hour for m in r.movements if m.hour is not None and m.count > 0}),
+        }
+    return out
+
+
 def night_result(rep: NightReport, traffic, flights, typed, pop, params, config_dict, inputs,
                  search=None, wall_time_s=None) -> dict:
     """The content of a traffic run's ``result.json`` (and of ``evaluate traffic= output=``)."""
@@ -491,6 +516,8 @@ def night_result(rep: NightReport, traffic, flights, typed, pop, params, config_
     for row in flight_rows(rep, flights):
         r = per_route.setdefault(row["route"], {"operation": row["operation"], "movements": 0,
                                                 "awakenings": 0.0, "fuel_kg": 0.0})
+        if row.get("shares_entry"):
+            r["shares_entry"] = row["shares_entry"]
         r["movements"] += row["movements"]
         r["awakenings"] += row["awakenings"]
         r["fuel_kg"] = None if r["fuel_kg"] is None or row["fuel_kg"] is None else r["fuel_kg"] + row["fuel_kg"]
@@ -502,7 +529,8 @@ def night_result(rep: NightReport, traffic, flights, typed, pop, params, config_
         "routes": per_route,
         "flights": flight_rows(rep, flights),
         "traffic": {"path": traffic.path, "routes": len(traffic.routes), "flights": len(flights),
-                    "movements": traffic.movements, "track": typed.night.track},
+                    "movements": traffic.movements, "track": typed.night.track,
+                    "shared_entries": shared_entries(traffic, per_route)},
         "metrics": {
             "period_h": float(typed.night.period_h), "start_hour": int(typed.night.start_hour),
             "hsd": dict(params.hsd._asdict()), "n_above_db": list(params.n_above_db),
