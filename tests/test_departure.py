@@ -363,6 +363,7 @@ def test_a_turn_banks_as_a_coordinated_turn_of_its_radius(dep_case1):
     assert ratio.max() <= 1.0 + 1e-9 and ratio.max() > 0.97
 
 
+@pytest.mark.slow
 def test_evaluate_flies_a_procedure_along_a_designed_procedure(tmp_path):
     """track= takes a procedure's waypoints.csv: the profile flies its TF and RF legs (each
     RF's fixes on the flown track), reported with the radii; a bad track is one line."""

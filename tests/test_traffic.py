@@ -194,6 +194,7 @@ def test_bad_shares_are_one_line(tmp_path, share, match):
     assert "\n" not in str(err.value) and str(err.value).startswith("traffic file ")
 
 
+@pytest.mark.slow
 def test_a_shared_night_is_evaluated_and_reported(night_dir, monkeypatch):
     """A shared entry's tracks are routes of the night: evaluate flies them, the report gives
     each track's movements and the shared entries; a respite hour outside the night is one line."""
@@ -219,6 +220,7 @@ def test_a_shared_night_is_evaluated_and_reported(night_dir, monkeypatch):
         load_traffic(typed, ["traffic=late.yaml", *SMALL], EvaluateConfig, "evaluate")
 
 
+@pytest.mark.slow
 def test_a_departure_route_flies_its_procedure_along_its_track(night_dir, monkeypatch):
     """A departure route's ``track:`` (waypoints, or a CSV beside the traffic file) is the
     ground track evaluate flies its procedure along: the same night as the single-flight
