@@ -411,7 +411,9 @@ def test_level_leg_flies_at_drag(dep_model):
 
 
 BAD = [
-    (["procedure=ICAO_A"], "^procedure: 'ICAO_A' is an ANP departure profile; it needs operation=departure$"),
+    (["procedure=ICAO_A"], "^procedure: 'ICAO_A' is an ANP procedural profile; it needs aircraft=anp"),
+    (["aircraft=anp", "aircraft.anp_id=737800", "procedure=ICAO_A"],
+     r"^procedure: '737800' has no approach profile 'ICAO_A' \(it has DEFAULT\)$"),
     (DEP + ["procedure=NADP9"], "^procedure: '737800' has no departure profile 'NADP9'"),
     (DEP + ["operation.stage_length=7"], "^operation.stage_length: .*got '7'$"),
     (["operation=departure"], "^aircraft: a departure flies an ANP jet's departure data"),

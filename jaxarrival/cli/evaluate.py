@@ -6,10 +6,13 @@ Usage::
         output=OUT.json [any override, e.g. noise.model=simple dose_response=ansi2008 \
         aircraft.wing_area_m2=541.2]
 
-A departure's ANP default profile instead of a trajectory (docs/departures.md)::
+An ANP procedural profile instead of a trajectory: a departure's (docs/departures.md), an
+arrival's approach (docs/ANP_MODEL.md section 8), straight or along ``track=`` waypoints::
 
     python -m jaxarrival.evaluate operation=departure procedure=ICAO_A aircraft=anp \
         aircraft.anp_id=737800 population=case1 output=OUT.json
+    python -m jaxarrival.evaluate procedure=DEFAULT aircraft=anp aircraft.anp_id=737800 \
+        population=case1 track=RUN_DIR/procedure/waypoints.csv output=OUT.json
 
 The trajectory file is ``{"x_m": [...], "y_m": [...], "h_m": [...]}``: n+1 control points each,
 end points included; the order n is the length minus one. Without ``trajectory=`` the default
@@ -199,14 +202,14 @@ def main(argv: list[str]) -> int:
     if typed.precision == "float64":
         jax.config.update("jax_enable_x64", True)
 
-    if typed.procedure is not None and model_operation(typed) != "departure":
-        raise InputError(f"procedure: {typed.procedure!r} is an ANP departure profile; it needs "
-                         "operation=departure")
+    if typed.procedure is not None and getattr(typed.aircraft, "kind", "table") != "anp":
+        raise InputError(f"procedure: {typed.procedure!r} is an ANP procedural profile; it needs "
+                         "aircraft=anp (aircraft.anp_id=...), a departure's with operation=departure")
     if typed.procedure is not None and cp is not None:
         raise InputError("procedure: give a trajectory file or a procedure, not both")
     if typed.track is not None and typed.procedure is None:
-        raise InputError(f"track: {typed.track!r} is the ground track an ANP departure profile is "
-                         "flown along; it needs procedure= (and operation=departure)")
+        raise InputError(f"track: {typed.track!r} is the ground track an ANP procedural profile is "
+                         "flown along; it needs procedure=")
     model = build_model(typed)
     pop = load_population(typed.population, model.frame, Limits.from_config(typed.limits))
     box = OmegaConf.to_container(OmegaConf.structured(typed.parameterization.box))
@@ -236,14 +239,22 @@ def model_operation(typed) -> str:
 
 
 def evaluate_procedure_cli(typed, model, pop, resolved: dict) -> int:
-    """``procedure=ICAO_A`` (with ``operation=departure``): the ANP default departure profile
-    flown straight out, evaluated by the same model (docs/departures.md)."""
+    """``procedure=``: an ANP procedural profile (a departure's, docs/departures.md; an
+    arrival's approach, docs/ANP_MODEL.md section 8), straight or along ``track=``, evaluated by
+    the same model."""
+    from jaxarrival.operations.approach import evaluate_approach
     from jaxarrival.operations.profile import evaluate_procedure, profile_table
+    from jaxarrival.operations.track import read_track, track_record
 
-    from jaxarrival.operations.track import read_track
     track = None if typed.track is None else read_track(typed.track, model.frame)
-    rep, segs = evaluate_procedure(typed, model, typed.procedure, as_observers(pop, jnp.float64),
-                                   track=track)
+    obs = as_observers(pop, jnp.float64)
+    if model.operation == "arrival":
+        rep, segs, flown = evaluate_approach(typed, model, typed.procedure, obs, track=track)
+        ground = track_record(track, flown, rep.states) if track is not None else \
+            "the straight line from the initial point to the final point"
+    else:
+        rep, segs = evaluate_procedure(typed, model, typed.procedure, obs, track=track)
+        ground = ground_track_record(typed, model, track, rep)
     warn_if_outside(pop, outside_data(pop, rep.states.t_s, rep.states.x_m, rep.states.y_m))
     print(SUMMARY_HEADER)
     print(summary_lines(population_label(pop.name), rep))
@@ -251,9 +262,12 @@ def evaluate_procedure_cli(typed, model, pop, resolved: dict) -> int:
         out = report_dict(rep, pop, model, resolved, input_digests(typed))
         for key in ("order", "control_points_m"):
             out.pop(key)
-        out["procedure"] = {"id": typed.procedure, "stage_length": str(typed.operation.stage_length),
-                            "ground_track": ground_track_record(typed, model, track, rep),
-                            "segments": profile_table(segs)}
+        out["procedure"] = {"id": typed.procedure, "ground_track": ground, "segments": profile_table(segs)}
+        if model.operation == "departure":
+            out["procedure"]["stage_length"] = str(typed.operation.stage_length)
+        else:
+            out["procedure"]["distances"] = "before the threshold, ft"
+            out["procedure"]["threshold_crossing_height_ft"] = float(typed.operation.threshold_crossing_height_ft)
         atomic_write_json(typed.output, out)
         print(f"wrote {typed.output}")
     return 0

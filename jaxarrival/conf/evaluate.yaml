@@ -24,10 +24,12 @@ limits:            # the largest inputs read; a bigger one is refused in one lin
   max_observers: 10000000     # observers of a population file: CSV rows, map cells, raster cells with residents
   max_raster_cells: 50000000  # rows x columns a raster's header declares, checked before its cells are read
 trajectory: null   # JSON {"x_m": [...], "y_m": [...], "h_m": [...]}; null: the straight-line default
-procedure: null    # operation=departure: an ANP default departure profile (DEFAULT, ICAO_A, ICAO_B)
-                   # flown straight out, instead of a trajectory (docs/departures.md)
+procedure: null    # aircraft=anp: an ANP procedural profile instead of a trajectory: an arrival's
+                   # approach (DEFAULT; docs/ANP_MODEL.md section 8), flown between its end points,
+                   # or with operation=departure a departure's (DEFAULT, ICAO_A, ICAO_B) flown
+                   # straight out (docs/departures.md)
 track: null        # with procedure: fly it along this ground track instead, a CSV of fly-by
                    # waypoints (x_m, y_m or latitude_deg, longitude_deg; radius_m) or a
-                   # procedure's waypoints.csv (docs/departures.md section 5)
+                   # procedure's waypoints.csv (docs/departures.md section 4)
 output: null       # where to write the JSON report; null: print the summary only
 precision: float64 # the CLI reports in float64

@@ -335,7 +335,7 @@ class EvaluateConfig(ModelConfig):
     """``python -m jaxarrival.evaluate`` (conf/evaluate.yaml)."""
 
     trajectory: Optional[str] = None
-    procedure: Optional[str] = None  # a departure: fly this ANP default profile (ICAO_A, ...) instead
+    procedure: Optional[str] = None  # an ANP procedural profile (DEFAULT, ICAO_A, ...) instead of a trajectory
     track: Optional[str] = None      # ... along this ground track (a waypoints CSV; None: straight out)
     output: Optional[str] = None
     precision: str = "float64"

@@ -111,6 +111,8 @@ def used_settings(config: dict) -> dict:
       ``enabled: false`` alone;
     * a departure on a real runway (``scenario.runway``) has its length: the paper frame's
       ``operation.runway_length_m`` goes;
+    * an arrival's ``operation.threshold_crossing_height_ft`` is read only where an ANP approach
+      profile is flown (``procedure=``, or a traffic file's routes);
     * the paper's aircraft table read with ``npd_thrust: plain`` never computes F_n/delta: the
       ISA pressure and temperature terms of ``atmosphere`` go.
 
@@ -142,6 +144,8 @@ def used_settings(config: dict) -> dict:
     operation = out.get("operation")
     if isinstance(operation, dict) and operation.get("kind") == "departure" and runway:
         operation.pop("runway_length_m", None)  # the paper frame's runway; a real one has its own
+    if isinstance(operation, dict) and not out.get("procedure") and not out.get("traffic"):
+        operation.pop("threshold_crossing_height_ft", None)  # only an approach profile reads it
     aircraft, atmosphere = out.get("aircraft"), out.get("atmosphere")
     if (isinstance(aircraft, dict) and aircraft.get("kind", "table") == "table"
             and aircraft.get("npd_thrust") == "plain" and isinstance(atmosphere, dict)):

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 from jaxarrival.config.schemas import OperationBaseCfg
 from jaxarrival.errors import InputError, require
+from jaxarrival.parsing import is_finite_number
 from jaxarrival.geo.scenario import check_end_in_box, scenario_end_points
 from jaxarrival.model.build import build_arrival_model
 from jaxarrival.registry import register_kind
@@ -20,11 +21,14 @@ class ArrivalCfg(OperationBaseCfg):
     """conf/operation/arrival.yaml: an arrival (its numbers are the scenario's and the constraints')."""
 
     kind: str = "arrival"
+    threshold_crossing_height_ft: float = 50.0  # an ANP approach profile (evaluate procedure=) crosses the threshold this high
 
 
 def check_arrival(op, cfg) -> None:
     """The arrival's checks (``operation=arrival``): its end points against the search box and
     an end speed below the start's (its flight-path angles: :func:`check_shared_settings`)."""
+    require(is_finite_number(op.threshold_crossing_height_ft) and 0 <= op.threshold_crossing_height_ft < 1000,
+            "operation.threshold_crossing_height_ft", op.threshold_crossing_height_ft, "must be in [0, 1000) ft")
     if cfg.constraints.departure is not None:
         raise InputError("constraints.departure: set, but it is a departure's (operation=departure); "
                          "an arrival takes constraints=default")

@@ -242,7 +242,7 @@ def sample(segs, per_segment: int = 16, extra_ft=None):
             s = sg.s1_ft + (sg.s2_ft - sg.s1_ft) * (v**2 - sg.v1_kt**2) / (sg.v2_kt**2 - sg.v1_kt**2)
             frac = (v - sg.v1_kt) / (sg.v2_kt - sg.v1_kt)
         else:
-            if extra_ft is not None and sg.s2_ft > sg.s1_ft:
+            if extra_ft is not None and sg.s2_ft != sg.s1_ft:
                 more = (np.asarray(extra_ft, float) - sg.s1_ft) / (sg.s2_ft - sg.s1_ft)
                 u = np.unique(np.concatenate([u, more[(more > 0.0) & (more < 1.0)]]))
             s = sg.s1_ft + u * (sg.s2_ft - sg.s1_ft)

@@ -79,10 +79,11 @@ def procedure_states(cfg, model: Model, procedure: str, per_segment: int = 16, t
         x, y = x_lift - s_air * FT_TO_M, np.zeros_like(s_air)
         chi, kappa = np.full(x.shape, math.pi), np.zeros_like(s_air)
     else:  # the radii from the profile, then nodes added on every arc (its ends and 16 pieces)
-        track = track_radii(track, x_lift, s_air * FT_TO_M, h, v_t, model.constraints, g)
-        extra = arc_distances_m(track, x_lift, 16) / FT_TO_M + segs[0].s2_ft
+        lift_off = np.array([x_lift, 0.0])
+        track = track_radii(track, lift_off, s_air * FT_TO_M, h, v_t, model.constraints, g)
+        extra = arc_distances_m(track, lift_off, 16) / FT_TO_M + segs[0].s2_ft
         pts, s_air, h, v_i, v_t = points(extra)
-        x, y, chi, kappa = along_track(track, x_lift, s_air * FT_TO_M)
+        x, y, chi, kappa = along_track(track, lift_off, s_air * FT_TO_M)
     delta = np.array([air.delta(v) for v in pts["h_ft"]])
     thrust = pts["thrust_lbf"] * delta * t.engines * LBF_TO_N
     ds, dh = np.diff(s_air) * FT_TO_M, np.diff(h)
@@ -114,17 +115,18 @@ def procedure_states(cfg, model: Model, procedure: str, per_segment: int = 16, t
     return st, segs, roll, track
 
 
-def track_radii(track, x_liftoff_m: float, s_m: np.ndarray, h_m: np.ndarray, v_t_ms: np.ndarray,
+def track_radii(track, start_m, s_m: np.ndarray, h_m: np.ndarray, v_t_ms: np.ndarray,
                 constraints, g: float):
     """``track`` with a radius at every turn. A turn without one gets the smallest radius whose
     coordinated turn stays within the departure's bank limit (by height) all along its arc at
-    the profile's height and true airspeed (K,) at ground distance ``s_m`` (K,) from lift-off:
+    the profile's height and true airspeed (K,) at ground distance ``s_m`` (K,) from the track's
+    start ``start_m`` (2,) (a departure's lift-off point, an arrival's initial point):
     r = max over the arc of V_T^2 / (g tan(phi_max(h))) (cos(gamma) taken as 1: a little larger),
     found by fixed-point iteration from the value at the waypoint's distance along the polyline
     (the arc moves as its radius grows)."""
     from jaxarrival.operations.track import bank_limit_rad
     from jaxarrival.procedure.legs import leg_table, make_path
-    start = np.array([x_liftoff_m, 0.0])
+    start = np.asarray(start_m, float)
     pts = np.asarray(track.points_m, float)
     poly = np.vstack([start, pts])
     at = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(poly, axis=0).T))])[1:-1]
@@ -148,21 +150,22 @@ def track_radii(track, x_liftoff_m: float, s_m: np.ndarray, h_m: np.ndarray, v_t
     return track._replace(radii_m=radii)
 
 
-def arc_distances_m(track, x_liftoff_m: float, pieces: int) -> np.ndarray:
-    """Ground distances from lift-off (M,) m that cut each turn's arc of ``track`` (radii all
-    given) into ``pieces``, its ends included, so that nodes fly every turn however short."""
+def arc_distances_m(track, start_m, pieces: int) -> np.ndarray:
+    """Ground distances (M,) m from the track's start ``start_m`` (2,) that cut each turn's arc
+    of ``track`` (radii all given) into ``pieces``, its ends included, so that nodes fly every
+    turn however short."""
     from jaxarrival.procedure.legs import leg_table, make_path
     pts = np.asarray(track.points_m, float)
-    path = make_path(np.array([x_liftoff_m, 0.0]), pts[:-1], pts[-1], np.asarray(track.radii_m, float))
+    path = make_path(np.asarray(start_m, float), pts[:-1], pts[-1], np.asarray(track.radii_m, float))
     bounds = leg_table(path)[3]
     u = np.linspace(0.0, 1.0, pieces + 1)
     return np.concatenate([bounds[2 * i + 1] + u * (bounds[2 * i + 2] - bounds[2 * i + 1])
                            for i in range(path.turns)] or [np.zeros(0)])
 
 
-def along_track(track, x_liftoff_m: float, s_m: np.ndarray):
-    """Positions, course and curvature (K,) at ground distances ``s_m`` (K,) from lift-off along
-    ``track`` (fly-by turns of its radii, every one given: :func:`track_radii`;
+def along_track(track, start_m, s_m: np.ndarray):
+    """Positions, course and curvature (K,) at ground distances ``s_m`` (K,) from ``start_m``
+    (2,) along ``track`` (fly-by turns of its radii, every one given: :func:`track_radii`;
     :func:`jaxarrival.procedure.legs.make_path`), straight on beyond its last waypoint.
 
     Raises:
@@ -170,7 +173,7 @@ def along_track(track, x_liftoff_m: float, s_m: np.ndarray):
     """
     from jaxarrival.errors import InputError
     from jaxarrival.procedure.legs import make_path, sample
-    start = np.array([x_liftoff_m, 0.0])
+    start = np.asarray(start_m, float)
     pts, radii = np.asarray(track.points_m, float), np.asarray(track.radii_m, float)
     path = make_path(start, pts[:-1], pts[-1], radii)
     if not path.valid:

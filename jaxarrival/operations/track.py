@@ -47,6 +47,8 @@ class GroundTrack(NamedTuple):
     points_m: np.ndarray   # (W, 2) x, y, m; the last is where the track ends
     radii_m: np.ndarray    # (W - 1,) radius of the turn at points_m[:-1], m (NaN: default)
     source: str            # what it was read from, for reports
+    last_radius_m: float = math.nan  # the radius given at the last waypoint: an arrival's track
+                                     # turns there toward its final point
 
 
 def _num(text, where: str) -> float:
@@ -101,7 +103,7 @@ def track_points(rows: list[dict], where: str, frame) -> GroundTrack:
             raise InputError(f"{at}.radius_m: must be > 0 m, got {rad}")
         pts.append(xy)
         radii.append(rad)
-    return GroundTrack(np.asarray(pts, float), np.asarray(radii[:-1], float), where)
+    return GroundTrack(np.asarray(pts, float), np.asarray(radii[:-1], float), where, float(radii[-1]))
 
 
 def _procedure_waypoints(rows: list[dict], where: str) -> list[dict]:
@@ -190,12 +192,13 @@ def bank_limit_rad(h_m, constraints):
 
 
 def track_record(given: GroundTrack, flown: GroundTrack, states) -> dict:
-    """A report's account of a track flown: its source, waypoints, each turn's radius (given,
-    or the bank limit's) and the largest bank flown (degrees)."""
+    """A report's account of a track flown: its source, the waypoints flown, each turn's radius
+    (given, or the bank limit's) and the largest bank flown (degrees)."""
     mu = np.abs(np.asarray(states.mu_rad, float))
-    return {"source": given.source, "waypoints_m": np.round(given.points_m, 3).tolist(),
+    radii = np.concatenate([given.radii_m, [given.last_radius_m]])[:flown.radii_m.shape[0]]
+    return {"source": given.source, "waypoints_m": np.round(flown.points_m, 3).tolist(),
             "turn_radii_m": [float(r) for r in flown.radii_m],
-            "turn_radius_given": [bool(np.isfinite(r)) for r in given.radii_m],
+            "turn_radius_given": [bool(np.isfinite(r)) for r in radii],
             "turn_radius_default": "a coordinated turn at the departure's bank limit, at the "
                                    "profile's height and true airspeed there: r = V^2 / (g tan phi)",
             "largest_bank_deg": float(np.degrees(mu.max())) if mu.size else 0.0}

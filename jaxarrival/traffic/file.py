@@ -72,7 +72,7 @@ class Route:
     operation: str                 # arrival or departure
     point: tuple                   # ((key, value), ...) of scenario.initial
     movements: tuple[Movement, ...]
-    procedure: str | None = None   # a departure: the ANP profile evaluate flies without a route
+    procedure: str | None = None   # the ANP procedural profile evaluate flies without a route
     track: object = None           # with procedure: its ground track (a CSV path, or waypoint
                                    # mappings as ((key, value), ...) tuples; None: straight out)
     group: str | None = None       # a shared entry's name: this is one of its tracks (``share``)
@@ -256,13 +256,13 @@ def _route(raw, i: int, where: str, operations) -> Route:
         raise InputError(f"{here}: point needs a position: x_m and y_m (paper frame), bearing_deg "
                          "and distance_nm, or latitude_deg and longitude_deg (runway scenario)")
     procedure = raw.get("procedure")
-    if procedure is not None and (not isinstance(procedure, str) or op != "departure"):
-        raise InputError(f"{here}: procedure: an ANP departure profile name (DEFAULT, ICAO_A, "
-                         f"ICAO_B) for a departure route, got {procedure!r} on an {op}")
+    if procedure is not None and (not isinstance(procedure, str) or not procedure.strip()):
+        raise InputError(f"{here}: procedure: an ANP procedural profile name (a departure's DEFAULT, "
+                         f"ICAO_A, ICAO_B; an approach's DEFAULT), got {procedure!r}")
     track = raw.get("track")
     if track is not None:
         if procedure is None:
-            raise InputError(f"{here}: track: the ground track a departure's procedure is flown "
+            raise InputError(f"{here}: track: the ground track the route's procedure is flown "
                              "along; it needs procedure:")
         if isinstance(track, str) and track.strip():
             track = str(Path(where.removeprefix("traffic file ")).parent / track) \

@@ -494,7 +494,9 @@ def route_track(f: Flight):
 def evaluate_flights(flights: list[Flight], cps: list, observers: Observers, nodes: int,
                      sources: list[str], cache: dict | None = None) -> list[FlightReport]:
     """Each flight's float64 report: the given (3, n+1) control points, or, where ``cps[i]`` is
-    a procedure name, the ANP departure profile (:func:`jaxarrival.operations.profile.evaluate_procedure`).
+    a procedure name, the ANP procedural profile (a departure's:
+    :func:`jaxarrival.operations.profile.evaluate_procedure`; an arrival's:
+    :func:`jaxarrival.operations.approach.evaluate_approach`), along the route's track if it has one.
 
     Args:
         cache: a dict the compiled float64 evaluators and the reports are kept in (pass the same
@@ -510,8 +512,12 @@ def evaluate_flights(flights: list[Flight], cps: list, observers: Observers, nod
         for f, cp, src in zip(flights, cps, sources):
             here = observers_of(f, obs, night)
             if isinstance(cp, str):
+                from jaxarrival.operations.approach import evaluate_approach
                 from jaxarrival.operations.profile import evaluate_procedure
-                rep, _ = evaluate_procedure(f.cfg, f.model, cp, here, track=route_track(f))
+                if f.model.operation == "arrival":
+                    rep = evaluate_approach(f.cfg, f.model, cp, here, track=route_track(f))[0]
+                else:
+                    rep, _ = evaluate_procedure(f.cfg, f.model, cp, here, track=route_track(f))
             else:
                 cp = np.asarray(cp, np.float64)
                 key = (id(f.model), cp.shape[1])
