@@ -246,7 +246,7 @@ def test_a_departure_route_flies_its_procedure_along_its_track(night_dir, monkey
     single = json.loads((night_dir / "dep_one.json").read_text())
     assert nights[1]["flights"][0]["awakenings_per_movement"] == pytest.approx(single["awakenings"], rel=1e-12)
     write(night_dir / "dep_bad.yaml", route.replace("    procedure: ICAO_B\n", "").replace("TRACK", "west.csv"))
-    with pytest.raises(InputError, match=r"route 'west': track: the ground track a departure's procedure"):
+    with pytest.raises(InputError, match=r"route 'west': track: the ground track the route's procedure"):
         read_traffic(night_dir / "dep_bad.yaml")
 
 
