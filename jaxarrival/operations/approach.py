@@ -242,7 +242,7 @@ def approach_states(cfg, model, procedure: str, per_segment: int = 16, track=Non
     from jaxarrival.model.anp import load_type
     from jaxarrival.model.dynamics import NodeStates
     from jaxarrival.operations.procedures import sample
-    from jaxarrival.operations.profile import along_track, arc_distances_m, track_radii
+    from jaxarrival.operations.profile import along_track, arc_distances_m, kinematics, track_radii
     from jaxarrival.operations.track import GroundTrack
 
     if getattr(cfg.aircraft, "kind", "table") != "anp":
@@ -310,18 +310,7 @@ def approach_states(cfg, model, procedure: str, per_segment: int = 16, track=Non
     h = p["h_ft"] * FT_TO_M
     delta = np.array([air.delta(v) for v in p["h_ft"]])
     thrust = p["thrust_lbf"] * delta * t.engines * LBF_TO_N
-    ds, dh = np.diff(s_m), np.diff(h)
-    length = np.hypot(ds, dh)
-    dt = np.where(length > 0, length / np.maximum(0.5 * (v_t[1:] + v_t[:-1]), 1e-9), 0.0)
-    t_s = np.concatenate([[0.0], np.cumsum(dt)])
-    gamma_seg = np.arctan2(dh, np.abs(ds))
-    for i in range(len(gamma_seg) - 2, -1, -1):
-        if length[i] == 0.0:
-            gamma_seg[i] = gamma_seg[i + 1]
-    gamma = np.concatenate([gamma_seg, gamma_seg[-1:]])
-    m = float(model.aircraft.mass_kg)
-    mu = np.arctan(v_t**2 * np.cos(gamma) * kappa / g)
-    lift = m * g * np.cos(gamma) / np.cos(mu)
+    t_s, gamma, mu, lift = kinematics(np.diff(s_m), h, v_t, kappa, float(model.aircraft.mass_kg), g)
     qs = 0.5 * float(at.rho0_kg_m3) * v_i**2 * float(model.aircraft.wing_area_m2)
     names = [n.removeprefix("flaps ") for n in model.configuration_names]
     conf = np.array([names.index(all_segs[i].flap_id) if all_segs[i].flap_id in names else -1

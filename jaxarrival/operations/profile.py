@@ -86,18 +86,7 @@ def procedure_states(cfg, model: Model, procedure: str, per_segment: int = 16, t
         x, y, chi, kappa = along_track(track, lift_off, s_air * FT_TO_M)
     delta = np.array([air.delta(v) for v in pts["h_ft"]])
     thrust = pts["thrust_lbf"] * delta * t.engines * LBF_TO_N
-    ds, dh = np.diff(s_air) * FT_TO_M, np.diff(h)
-    length = np.hypot(ds, dh)
-    dt = np.where(length > 0, length / np.maximum(0.5 * (v_t[1:] + v_t[:-1]), 1e-9), 0.0)
-    t_s = np.concatenate([[0.0], np.cumsum(dt)])
-    # each node's flight-path angle is its segment's (a joint's zero-length piece: the next one's)
-    gamma_seg = np.arctan2(dh, np.abs(ds))
-    for i in range(len(gamma_seg) - 2, -1, -1):
-        if length[i] == 0.0:
-            gamma_seg[i] = gamma_seg[i + 1]
-    gamma = np.concatenate([gamma_seg, gamma_seg[-1:]])
-    mu = np.arctan(v_t**2 * np.cos(gamma) * kappa / g)  # a coordinated turn (0 on straight legs)
-    lift = m * g * np.cos(gamma) / np.cos(mu)
+    t_s, gamma, mu, lift = kinematics(np.diff(s_air) * FT_TO_M, h, v_t, kappa, m, g)
     qs = 0.5 * float(model.atmosphere.rho0_kg_m3) * v_i**2 * float(model.aircraft.wing_area_m2)
     names = [n.removeprefix("flaps ") for n in model.configuration_names]
     conf = np.array([names.index(segs[1 + i].flap_id) if segs[1 + i].flap_id in names else -1
@@ -113,6 +102,26 @@ def procedure_states(cfg, model: Model, procedure: str, per_segment: int = 16, t
                                t.flaps[segs[-1].flap_id].r, int(conf[-1]), t0_s=float(t_s[-1]))
         st = NodeStates(*(np.concatenate([a, b]) if np.ndim(a) else b for a, b in zip(st, leg)))
     return st, segs, roll, track
+
+
+def kinematics(ds_m: np.ndarray, h_m: np.ndarray, v_t_ms: np.ndarray, kappa: np.ndarray,
+               m: float, g: float):
+    """A profile's time, flight-path angle, bank and lift at its nodes (K,), from the ground
+    distance between nodes ``ds_m`` (K-1,), heights, true airspeeds and the track's curvature:
+    time by the mean true airspeed over each piece; each node's flight-path angle its piece's (a
+    joint's zero-length piece takes the next one's); the bank of a coordinated turn,
+    tan(mu) = V_T^2 cos(gamma) kappa / g (0 on straight legs); lift m g cos(gamma) / cos(mu)."""
+    dh = np.diff(h_m)
+    length = np.hypot(ds_m, dh)
+    dt = np.where(length > 0, length / np.maximum(0.5 * (v_t_ms[1:] + v_t_ms[:-1]), 1e-9), 0.0)
+    t_s = np.concatenate([[0.0], np.cumsum(dt)])
+    gamma_seg = np.arctan2(dh, np.abs(ds_m))
+    for i in range(len(gamma_seg) - 2, -1, -1):
+        if length[i] == 0.0:
+            gamma_seg[i] = gamma_seg[i + 1]
+    gamma = np.concatenate([gamma_seg, gamma_seg[-1:]])
+    mu = np.arctan(v_t_ms**2 * np.cos(gamma) * kappa / g)
+    return t_s, gamma, mu, m * g * np.cos(gamma) / np.cos(mu)
 
 
 def track_radii(track, start_m, s_m: np.ndarray, h_m: np.ndarray, v_t_ms: np.ndarray,
