@@ -250,6 +250,71 @@ def test_a_departure_route_flies_its_procedure_along_its_track(night_dir, monkey
         read_traffic(night_dir / "dep_bad.yaml")
 
 
+def test_the_split_search_finds_the_best_whole_split():
+    """best_split's coordinate descent against brute force on a separable objective of the
+    counts (each type's share cost convex), and it starts from (never ends above) the even split."""
+    import itertools
+    from types import SimpleNamespace
+    from jaxarrival.traffic.split import best_split
+
+    share = (("tracks", 3), ("split", "optimise"))
+    routes = [SimpleNamespace(name=f"e.{k + 1}", group="e", share=share) for k in range(3)]
+    flights = [SimpleNamespace(route=routes[k], aircraft=a) for k in range(3) for a in ("A", "B")]
+    weights = {"A": (1.0, 2.1, 0.55), "B": (3.3, 1.0, 1.45)}  # one best split
+
+    def cost(counts):
+        return sum(weights[f.aircraft][int(f.route.name[-1]) - 1] * c**2 for f, c in zip(flights, counts))
+
+    def night(counts):
+        return SimpleNamespace(flights=tuple(SimpleNamespace(count=c) for c in counts), value=cost(counts))
+
+    start = [2, 1, 2, 1, 1, 1]  # 5 of A and 3 of B, evenly
+    rep, counts, record = best_split(night(start), flights, lambda r: r.value, lambda r, c: night(c))
+    brute = min((cost([a[0], b[0], a[1], b[1], a[2], b[2]]), a, b)
+                for a in itertools.product(range(6), repeat=3) if sum(a) == 5
+                for b in itertools.product(range(4), repeat=3) if sum(b) == 3)
+    assert rep.value == brute[0] <= cost(start)
+    assert sum(counts[0::2]) == 5 and sum(counts[1::2]) == 3
+    assert record["entries"]["e"]["even_split"] == {"A": [2, 2, 1], "B": [1, 1, 1]}
+    assert record["entries"]["e"]["split_found"] == {"A": list(brute[1]), "B": list(brute[2])}
+
+
+@pytest.mark.slow
+def test_an_optimised_split_is_never_worse_than_the_even_one(night_dir, monkeypatch):
+    """split: optimise designs the tracks for the even split, then splits anew: the night is at
+    least as good as the even split's on the objective, and evaluate takes the split back from
+    routes.json."""
+    from jaxarrival.cli.evaluate import main as evaluate_main
+    monkeypatch.chdir(night_dir)
+    write(night_dir / "opt.yaml", NIGHT.replace("    movements:\n      - {aircraft: b747_400",
+                                                "    share: {tracks: 2, split: optimise}\n    movements:\n"
+                                                "      - {aircraft: b747_400", 1))
+    argv = ["traffic=opt.yaml", *SMALL, "optimizer.max_evaluations=240", "figures=false",
+            "hydra.run.dir=opt"]
+    code, err = run_main(argv, night_dir)
+    assert code == 0, err
+    res = json.loads((night_dir / "opt" / "result.json").read_text())
+    split = res["search"]["split"]["entries"]["east"]
+    assert split["even_split"] == {"b747_400": [2, 1], "737800": [3, 2]}
+    found = res["traffic"]["shared_entries"]["east"]["tracks_flown"]
+    assert sum(t["movements"]["b747_400"] for t in found.values()) == 3
+    assert [found[f"east.{k}"]["movements"]["737800"] for k in (1, 2)] == split["split_found"]["737800"]
+    # the even split's night: the same routes without their movements
+    routes = json.loads((night_dir / "opt" / "routes.json").read_text())
+    even = {"routes": {r: {a: {k: v for k, v in cp.items() if k != "movements"} for a, cp in t.items()}
+                       for r, t in routes["routes"].items()}}
+    write(night_dir / "even_routes.json", json.dumps(even))
+    assert evaluate_main(["traffic=opt.yaml", *SMALL, "trajectory=even_routes.json", "output=even.json"]) == 0
+    assert evaluate_main(["traffic=opt.yaml", *SMALL, "trajectory=opt/routes.json", "output=again.json"]) == 0
+    even_night = json.loads((night_dir / "even.json").read_text())
+    again = json.loads((night_dir / "again.json").read_text())
+    assert res["objective_value"] <= even_night["objective_value"]
+    assert again["objective_value"] == pytest.approx(res["objective_value"], rel=1e-12)
+    assert again["traffic"]["shared_entries"] == res["traffic"]["shared_entries"]
+    code, err = run_main([*argv[:-1], "objectives=[hsd,fuel_kg]", "hydra.run.dir=opt_front"], night_dir)
+    assert code == 2 and "share.split: optimise chooses the split for one objective" in err
+
+
 def test_an_unknown_type_names_the_route(night_dir, monkeypatch):
     monkeypatch.chdir(night_dir)
     path = write(night_dir / "unknown.yaml", NIGHT.replace('"737800", count: 2', '"B999", count: 2'))

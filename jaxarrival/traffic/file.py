@@ -82,7 +82,9 @@ class Route:
     def types(self) -> tuple[str, ...]:
         """The route's aircraft types that fly in the night (count > 0), in order of first
         appearance; each flies its own profile."""
-        return tuple(t for t in dict.fromkeys(m.aircraft for m in self.movements) if self.count(t) > 0)
+        optimise = dict(self.share).get("split") == "optimise"  # every type flies every track
+        return tuple(t for t in dict.fromkeys(m.aircraft for m in self.movements)
+                     if self.count(t) > 0 or optimise)
 
     def count(self, aircraft: str) -> int:
         """Movements of ``aircraft`` on this route in the night."""
@@ -359,16 +361,24 @@ def _tracks(route: Route, raw: dict, where: str) -> tuple[Route, ...]:
                                  f"in no track's respite hours")
             moves[owner[m.hour]].append(m)
         setting = (("tracks", n), ("respite", tuple(tuple(int(h) for h in hs) for hs in hours)))
+    elif share.get("split") == "optimise":  # designed for the even split, then split anew
+        moves = split_movements(route.movements, [1.0] * n)
+        for ms in moves:  # every type on every track, so that the split can move any movement
+            for a in dict.fromkeys(m.aircraft for m in route.movements):
+                if not any(m.aircraft == a for m in ms):
+                    ms.append(Movement(a, 0, None))
+        setting = (("tracks", n), ("split", "optimise"))
     else:
         split = share.get("split", [1.0] * n)
         if (not isinstance(split, list) or len(split) != n or not all(_finite(w) and w >= 0 for w in split)
                 or sum(split) <= 0):
-            raise InputError(f"{here}.split: must list {n} shares >= 0 (not all 0), one per track, got {split!r}")
+            raise InputError(f"{here}.split: must list {n} shares >= 0 (not all 0), one per track, "
+                             f"or be optimise, got {split!r}")
         moves = split_movements(route.movements, split)
         setting = (("tracks", n), ("split", tuple(float(w) / float(sum(split)) for w in split)))
     out = []
     for k, ms in enumerate(moves):
-        if sum(m.count for m in ms) == 0:
+        if sum(m.count for m in ms) == 0 and dict(setting).get("split") != "optimise":
             raise InputError(f"{here}: track {k + 1} of {n} gets no movements")
         out.append(Route(name=f"{route.name}.{k + 1}", operation=route.operation, point=route.point,
                          movements=tuple(ms), procedure=route.procedure, track=route.track,

@@ -552,8 +552,10 @@ def rank_nights(reports: list[NightReport], objective: str, tie_break: float = 0
     """The best night by the feasibility rules, as one flight's finalists are ranked
     (:func:`jaxarrival.search.finalise.rank_finalists`): feasible first, an infeasible one by its
     violation, then the objective."""
-    def key(i):
-        r = reports[i]
-        return (not r.feasible, r.max_violation if not r.feasible else 0.0,
-                night_objective(r, objective, tie_break))
-    return min(range(len(reports)), key=key)
+    return min(range(len(reports)), key=lambda i: night_key(reports[i], objective, tie_break))
+
+
+def night_key(r: NightReport, objective: str, tie_break: float = 0.0) -> tuple:
+    """A night's place in :func:`rank_nights`' order (smaller is better)."""
+    return (not r.feasible, r.max_violation if not r.feasible else 0.0,
+            night_objective(r, objective, tie_break))

@@ -37,6 +37,7 @@ from jaxarrival.traffic.file import read_traffic
 from jaxarrival.traffic.metrics import NIGHT_OBJECTIVES
 from jaxarrival.traffic.night import (
     FlightReport,
+    night_key,
     night_objective,
     rank_nights,
     NightReport,
@@ -171,6 +172,11 @@ def optimize_night(typed, out_dir: Path, config_dict: dict, base_overrides, *, r
     layout = make_layout(flights, int(par.order), typed.night.track)
     objective = noise_objective(typed)
     front_run = len(typed.objectives) > 1
+    if front_run:
+        from jaxarrival.traffic.split import optimised_groups
+        for entry in optimised_groups(flights):
+            raise InputError(f"traffic file {typed.traffic}: route {entry!r}: share.split: optimise "
+                             "chooses the split for one objective; a front (objectives=...) takes a given split")
     tol = max(f.model.feasibility_tolerance for f in flights)
     night_strategy(opt, layout.n_free, tol)  # refine is refused
     obs = as_observers(pop)
@@ -273,6 +279,10 @@ def optimize_night(typed, out_dir: Path, config_dict: dict, base_overrides, *, r
                 search.update(best_restart=best, restarts=[night_totals(r) for r in reports],
                               search_objective_float32=float(np.asarray(elite.objective)[best]),
                               control_points_normalised=points[best].tolist())
+        if front is None:  # a shared entry's split (split: optimise) for the designed tracks
+            rep, flights, split = split_anew(rep, flights, pop, params, objective, tie)
+            if split is not None:
+                search["split"] = split
         result = night_result(rep, traffic, flights, typed, pop, params, config_dict, inputs, search,
                               wall_time_s=time.perf_counter() - t_start)
         if front is not None:
@@ -286,6 +296,21 @@ def optimize_night(typed, out_dir: Path, config_dict: dict, base_overrides, *, r
     log.info("night: %.1f people highly sleep disturbed, %.1f expected awakenings, feasible %s; "
              "wrote %s", rep.hsd, rep.awakenings, rep.feasible, out_dir)
     return result
+
+
+def split_anew(rep: NightReport, flights, pop, params, objective: str, tie: float):
+    """(the night, its flights, a record or None) after :func:`jaxarrival.traffic.split.best_split`
+    of every ``split: optimise`` entry's movements for its designed tracks."""
+    from jaxarrival.traffic.split import best_split
+    residents = np.asarray(pop.residents)
+
+    def rebuild(r, counts):
+        return night_report([fr._replace(count=c) for fr, c in zip(r.flights, counts)], residents, params, flights)
+
+    rep, counts, record = best_split(rep, flights, lambda r: night_key(r, objective, tie), rebuild)
+    if record is None:
+        return rep, flights, None
+    return rep, [f._replace(count=c) for f, c in zip(flights, counts)], record
 
 
 def night_rounds(typed, flights, layout, obs, pop, params, objective, tie, nights_of, out_dir: Path,
@@ -429,6 +454,15 @@ def evaluate_night(typed, base_overrides, schema=None) -> tuple[NightReport, dic
     schema = schema or EvaluateConfig
     traffic, flights, pop, params = load_traffic(typed, base_overrides, schema, "evaluate")
     given = read_routes(typed.trajectory, flights) if typed.trajectory else {}
+    if typed.trajectory and str(typed.trajectory).lower().endswith(".json"):
+        from jaxarrival.io.readers import read_json_object
+        from jaxarrival.traffic.split import counts_from_routes
+        data = read_json_object(Path(typed.trajectory), "trajectory file").get("routes") or {}
+        moves = {(r, a): cp.get("movements") for r, types in data.items() if isinstance(types, dict)
+                 for a, cp in types.items() if isinstance(cp, dict)}
+        counts = counts_from_routes(flights, moves, f"trajectory file {typed.trajectory}")
+        if counts is not None:  # a shared entry's split as the optimisation found it
+            flights = [f._replace(count=c) for f, c in zip(flights, counts)]
     cps, sources = [], []
     for f in flights:
         key = (f.route.name, f.aircraft)
@@ -491,18 +525,21 @@ def flight_rows(rep: NightReport, flights) -> list[dict]:
     return rows
 
 
-def shared_entries(traffic, per_route: dict) -> dict:
-    """Each shared entry (a route with ``share``): its setting and its tracks' movements and
-    awakenings, so that concentrating and spreading a night's movements can be compared."""
+def shared_entries(traffic, rep: NightReport, per_route: dict) -> dict:
+    """Each shared entry (a route with ``share``): its setting and its tracks' movements (as
+    flown: an optimised split's) and awakenings, so that concentrating and spreading a night's
+    movements can be compared."""
+    flown = {(fr.route, fr.aircraft): fr.count for fr in rep.flights}
     out = {}
     for r in traffic.routes:
         if r.group is None:
             continue
-        g = out.setdefault(r.group, {**{k: (list(map(list, v)) if k == "respite" else list(v) if k == "split"
-                                            else v) for k, v in r.share}, "tracks_flown": {}})
+        g = out.setdefault(r.group, {**{k: (list(map(list, v)) if k == "respite" else v if isinstance(v, str)
+                                            else list(v) if k == "split" else v) for k, v in r.share},
+                                     "tracks_flown": {}})
         row = per_route.get(r.name, {})
         g["tracks_flown"][r.name] = {
-            "movements": {t: r.count(t) for t in r.types},
+            "movements": {t: flown.get((r.name, t), r.count(t)) for t in r.types},
             "awakenings": row.get("awakenings"),
             "hours": sorted({m.hour for m in r.movements if m.hour is not None and m.count > 0}),
         }
@@ -530,7 +567,7 @@ def night_result(rep: NightReport, traffic, flights, typed, pop, params, config_
         "flights": flight_rows(rep, flights),
         "traffic": {"path": traffic.path, "routes": len(traffic.routes), "flights": len(flights),
                     "movements": traffic.movements, "track": typed.night.track,
-                    "shared_entries": shared_entries(traffic, per_route)},
+                    "shared_entries": shared_entries(traffic, rep, per_route)},
         "metrics": {
             "period_h": float(typed.night.period_h), "start_hour": int(typed.night.start_hour),
             "hsd": dict(params.hsd._asdict()), "n_above_db": list(params.n_above_db),
@@ -595,8 +632,9 @@ def routes_json(rep: NightReport) -> dict:
     for fr in rep.flights:
         cp = fr.report.control_points_m
         if cp.size:
-            out.setdefault(fr.route, {})[fr.aircraft] = {k: cp[i].tolist() for i, k in
-                                                         enumerate(("x_m", "y_m", "h_m"))}
+            out.setdefault(fr.route, {})[fr.aircraft] = {**{k: cp[i].tolist() for i, k in
+                                                            enumerate(("x_m", "y_m", "h_m"))},
+                                                         "movements": int(fr.count)}
     return {"routes": out}
 
 
