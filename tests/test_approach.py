@@ -127,4 +127,5 @@ def test_evaluate_an_arrival_procedure_and_a_night_of_them(tmp_path, monkeypatch
     night = json.loads((tmp_path / "n.json").read_text())
     flight = night["flights"][0]
     assert flight["source"].startswith("procedure DEFAULT along")
+    assert flight["threshold_crossing_height_ft"] == 50.0
     assert flight["awakenings_per_movement"] == pytest.approx(rep["awakenings"], rel=1e-12)

@@ -510,6 +510,8 @@ def flight_rows(rep: NightReport, flights) -> list[dict]:
             "route": fr.route, "operation": f.route.operation, "aircraft": fr.aircraft,
             "movements": fr.count, "source": fr.source,
             **({"shares_entry": f.route.group} if f.route.group else {}),
+            **({"threshold_crossing_height_ft": float(f.cfg.operation.threshold_crossing_height_ft)}
+               if fr.source.startswith("procedure") and f.model.operation == "arrival" else {}),
             "hours": sorted({m.hour for m in f.route.movements if m.aircraft == fr.aircraft
                              and m.hour is not None}),
             "awakenings_per_movement": r.awakenings, "awakenings": fr.count * r.awakenings,
