@@ -10,7 +10,9 @@ search at one route's size and still let every route see the others:
    exactly the search of a traffic file holding that route alone, with the same seed.
 2. **Against the others** (``night.rounds`` - 1 more rounds): route by route, the route is
    searched again with the rest of the night held fixed (its exposure joins the route's in
-   L_night, its awakenings are added: :class:`jaxarrival.traffic.night.Background`), starting
+   L_night; its awakenings, a constant, are left out of the search's values:
+   :class:`jaxarrival.traffic.night.Background`), drawing from the route's name
+   (:func:`route_key`: the same draws alone or in a night), starting
    at its current design with the step ``night.refine_sigma`` and no restarts in place (a local
    search; the current design is one of the first candidates), ``night.refine_share`` x
    ``optimizer.max_evaluations`` evaluations; each route's new design is in force for the routes
