@@ -113,6 +113,7 @@ def test_the_procedure_command_on_the_case1_optimum(case1_run):
     assert (d / "procedure.png").stat().st_size > 10000
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("args, needle", [
     (["pbn.tolerance_nm=0"], "pbn.tolerance_nm"),
     (["pbn.vertical=smooth"], "pbn.vertical"),

@@ -134,6 +134,7 @@ def test_a_night_states_each_flights_own_aircraft_not_the_base_one(reported):
     assert mixed["noise"]["npd"] == given["noise"]["npd"]  # the paper's table: read by a flight
 
 
+@pytest.mark.slow
 def test_a_record_rebuilds_the_model_it_describes(reported):
     for name, (_, record, rep, model, typed) in reported.items():
         for saved in (record, rep):
