@@ -129,3 +129,7 @@ def test_evaluate_an_arrival_procedure_and_a_night_of_them(tmp_path, monkeypatch
     assert flight["source"].startswith("procedure DEFAULT along")
     assert flight["threshold_crossing_height_ft"] == 50.0
     assert flight["awakenings_per_movement"] == pytest.approx(rep["awakenings"], rel=1e-12)
+    (tmp_path / "table.yaml").write_text((tmp_path / "night.yaml").read_text().replace('"737800"', "b747_400"))
+    with pytest.raises(InputError, match=r"^route 'east', aircraft 'b747_400': procedure: an approach "
+                                         r"profile flies an ANP jet's procedural steps"):
+        main(["traffic=table.yaml", "population=case1", "output=t.json"])
