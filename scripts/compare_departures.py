@@ -58,7 +58,7 @@ def procedures(acft: str, pop: str) -> dict:
     brake = dict(model.operation_info)["brake_release_x_m"]
     out = {"brake_release_x_m": brake}
     for proc in PROCEDURES:
-        rep, segs = evaluate_procedure(typed, model, proc, pop_)
+        rep, segs, _ = evaluate_procedure(typed, model, proc, pop_)
         cols = trajectory_columns(rep, model)
         out[proc] = {"awakenings": rep.awakenings, "fuel_kg": rep.fuel_kg,
                      "flight_time_s": rep.flight_time_s, "feasible": rep.feasible,

@@ -427,7 +427,7 @@ def test_departures_notebook_shows_the_procedures_as_the_package_evaluates_them(
     model = build_model(cfg)
     pop = load_population(cfg.population, model.frame)
     for proc in ("ICAO_A", "ICAO_B"):
-        rep, _ = evaluate_procedure(cfg, model, proc, pop)
+        rep, _, _ = evaluate_procedure(cfg, model, proc, pop)
         assert summary["procedures"][proc]["awakenings"] == pytest.approx(rep.awakenings, rel=1e-12)
         assert summary["procedures"][proc]["fuel_kg"] == pytest.approx(rep.fuel_kg, rel=1e-12)
     assert math.isfinite(summary["optimised"]["awakenings"])

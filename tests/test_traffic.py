@@ -588,7 +588,7 @@ def test_a_night_of_arrivals_and_departures_at_a_real_runway(tmp_path):
                                             "parameterization.order=4", "parameterization.nodes=41"])
         model = build_model(typed)
         from jaxarrival.operations.profile import evaluate_procedure
-        rep, _ = evaluate_procedure(typed, model, "ICAO_B", load_population(typed.population, model.frame))
+        rep, _, _ = evaluate_procedure(typed, model, "ICAO_B", load_population(typed.population, model.frame))
     assert west["awakenings_per_movement"] == pytest.approx(rep.awakenings, rel=1e-9)
 
 

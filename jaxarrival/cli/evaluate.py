@@ -234,10 +234,6 @@ def main(argv: list[str]) -> int:
     return 0
 
 
-def model_operation(typed) -> str:
-    return getattr(getattr(typed, "operation", None), "kind", "arrival")
-
-
 def evaluate_procedure_cli(typed, model, pop, resolved: dict) -> int:
     """``procedure=``: an ANP procedural profile (a departure's, docs/departures.md; an
     arrival's approach, docs/ANP_MODEL.md section 8), straight or along ``track=``, evaluated by
@@ -247,14 +243,14 @@ def evaluate_procedure_cli(typed, model, pop, resolved: dict) -> int:
     from jaxarrival.operations.track import read_track, track_record
 
     track = None if typed.track is None else read_track(typed.track, model.frame)
-    obs = as_observers(pop, jnp.float64)
-    if model.operation == "arrival":
-        rep, segs, flown = evaluate_approach(typed, model, typed.procedure, obs, track=track)
-        ground = track_record(track, flown, rep.states) if track is not None else \
-            "the straight line from the initial point to the final point"
+    arrival = model.operation == "arrival"
+    fly = evaluate_approach if arrival else evaluate_procedure
+    rep, segs, flown = fly(typed, model, typed.procedure, as_observers(pop, jnp.float64), track=track)
+    if track is not None:
+        ground = track_record(track, flown, rep.states)
     else:
-        rep, segs = evaluate_procedure(typed, model, typed.procedure, obs, track=track)
-        ground = ground_track_record(typed, model, track, rep)
+        ground = ("the straight line from the initial point to the final point" if arrival
+                  else "straight out along the runway course")
     warn_if_outside(pop, outside_data(pop, rep.states.t_s, rep.states.x_m, rep.states.y_m))
     print(SUMMARY_HEADER)
     print(summary_lines(population_label(pop.name), rep))
@@ -271,16 +267,6 @@ def evaluate_procedure_cli(typed, model, pop, resolved: dict) -> int:
         atomic_write_json(typed.output, out)
         print(f"wrote {typed.output}")
     return 0
-
-
-def ground_track_record(typed, model, track, rep) -> object:
-    """What a procedure was flown along, for its report."""
-    if track is None:
-        return "straight out along the runway course"
-    from jaxarrival.operations.profile import procedure_states
-    from jaxarrival.operations.track import track_record
-    flown = procedure_states(typed, model, typed.procedure, track=track)[3]
-    return track_record(track, flown, rep.states)
 
 
 def evaluate_traffic_cli(typed, argv: list[str], resolved: dict) -> int:

@@ -42,11 +42,11 @@ import numpy as np
 
 from jaxarrival.errors import InputError
 from jaxarrival.model.aircraft import rating_corrected_lbf
+from jaxarrival.model.anp import LB_TO_KG
 from jaxarrival.operations.procedures import G_FT_S2, KT_TO_FT_S, Air, ProfileSegment
 from jaxarrival.units import FT_TO_M, KT_TO_MS, LBF_TO_N
 
 AIRBORNE = ("Descend", "Descend-Decel", "Descend-Idle", "Level", "Level-Decel", "Level-Idle")
-LB_TO_KG = 0.45359237
 
 
 @dataclass(frozen=True)
@@ -242,7 +242,7 @@ def approach_states(cfg, model, procedure: str, per_segment: int = 16, track=Non
     from jaxarrival.model.anp import load_type
     from jaxarrival.model.dynamics import NodeStates
     from jaxarrival.operations.procedures import sample
-    from jaxarrival.operations.profile import along_track, arc_distances_m, kinematics, track_radii
+    from jaxarrival.operations.profile import airspeeds, along_track, arc_distances_m, kinematics, track_radii
     from jaxarrival.operations.track import GroundTrack
 
     if getattr(cfg.aircraft, "kind", "table") != "anp":
@@ -252,8 +252,7 @@ def approach_states(cfg, model, procedure: str, per_segment: int = 16, track=Non
     where = f"procedure: {t.acft_id} {procedure}"
     rows = approach_rows(t.acft_id, procedure)
     at = model.atmosphere
-    air = Air(float(at.pressure_lapse_per_ft), float(at.pressure_exponent), float(at.temperature_sl_c),
-              float(at.temperature_lapse_c_per_ft), float(at.elevation_m) / FT_TO_M)
+    air = Air.of(at)
     flaps = {k: (f.d_kt_per_sqrt_lb, f.r) for k, f in t.flaps.items()}
     land = next((s.flap_id for s in approach_profiles(t.acft_id)[procedure] if s.step_type == "Land"),
                 rows[-1].flap_id)
@@ -283,18 +282,16 @@ def approach_states(cfg, model, procedure: str, per_segment: int = 16, track=Non
                          np.asarray(tr.radii_m, float))
         return path.total_length_m / FT_TO_M + d_final
 
-    def profile(tr):
-        all_segs = cut_at(entry_segments(segs, place(tr), h_entry, v_entry, r_level, idle, weight_lb,
-                                         t.engines, air, where), d_final)
-        return all_segs
+    def profile(tr):  # the segments flown from the initial point along ``tr`` to the final point
+        return cut_at(entry_segments(segs, place(tr), h_entry, v_entry, r_level, idle, weight_lb,
+                                     t.engines, air, where), d_final)
 
-    # the turns' radii from the profile with the straight line's placing, then flown
     def nodes(all_segs, extra=None):
         p = sample(all_segs, per_segment, extra_ft=extra)
-        sigma = np.array([air.sigma(v) for v in p["h_ft"]])
-        v_i = p["v_cas_kt"] * KT_TO_MS
-        return p, v_i, v_i / np.sqrt(sigma)
+        return (p, *airspeeds(p, air))
 
+    # the turns' radii from the profile placed along the polyline (1 m turns where none is
+    # given), then the profile placed along the track with those radii and flown
     trial = flown._replace(radii_m=np.where(np.isfinite(flown.radii_m), flown.radii_m, 1.0))
     all_segs = profile(trial)
     p, v_i, v_t = nodes(all_segs)
@@ -334,11 +331,8 @@ def approach_violations(st, model, on_rating):
     against the model's idle and maximum ratings at each node."""
     from jaxarrival.model.dynamics import Violations
     from jaxarrival.operations.track import bank_limit_rad
+    from jaxarrival.operations.profile import outside
     ac, co = model.aircraft, model.constraints
-
-    def outside(v, lo, hi):
-        return np.maximum(lo - v, v - hi) / (hi - lo)
-
     conf = np.asarray(st.configuration)
     h = np.asarray(st.h_m)
     cl_max = np.where(conf >= 0, np.asarray(ac.alpha_max_deg)[np.maximum(conf, 0)], np.nan)

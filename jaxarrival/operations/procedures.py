@@ -41,6 +41,7 @@ import numpy as np
 
 from jaxarrival.errors import InputError
 from jaxarrival.model.aircraft import rating_corrected_lbf
+from jaxarrival.units import FT_TO_M
 
 KT_TO_FT_S = 1.688  # Doc 29 appendix B's k: knots to ft/s
 G_FT_S2 = 32.17     # gravitational acceleration, ft/s^2 (Doc 29 appendix B)
@@ -69,6 +70,14 @@ class Air:
 
     def sigma(self, h_ft):
         return self.delta(h_ft) / self.theta(h_ft)
+
+    @classmethod
+    def of(cls, atmosphere) -> "Air":
+        """The ISA of a model's atmosphere (:class:`jaxarrival.model.dynamics.Atmosphere`, its
+        aerodrome elevation included)."""
+        at = atmosphere
+        return cls(float(at.pressure_lapse_per_ft), float(at.pressure_exponent), float(at.temperature_sl_c),
+                   float(at.temperature_lapse_c_per_ft), float(at.elevation_m) / FT_TO_M)
 
     def tas_kt(self, cas_kt, h_ft):
         """True airspeed of a calibrated airspeed at h_ft above the field, V_T = V_C / sqrt(sigma)."""

@@ -43,8 +43,9 @@ def procedure_states(cfg, model: Model, procedure: str, per_segment: int = 16, t
             runway course). The profile's distance is flown along it from lift-off (beyond its
             last waypoint: straight on); in its turns the bank is a coordinated turn's,
             tan(mu) = V_T^2 cos(gamma) kappa / g (kappa the track's curvature), and the lift
-            m g cos(gamma) / cos(mu) (Doc 29 vol. 2 section 4.2; the procedural steps themselves
-            are computed in still air without the turns' effect on climb, as Doc 29's are).
+            m g cos(gamma) / cos(mu) (Doc 29 vol. 2's coordinated turn; the procedural steps
+            themselves are computed in still air without the turns' effect on climb, as Doc 29's
+            are).
 
     Returns:
         (NodeStates (M,), the profile's segments (ground roll first, cut at the exit altitude),
@@ -70,9 +71,7 @@ def procedure_states(cfg, model: Model, procedure: str, per_segment: int = 16, t
 
     def points(extra_ft=None):
         pts = sample(segs[1:], per_segment, extra_ft=extra_ft)
-        sigma = np.array([air.sigma(v) for v in pts["h_ft"]])
-        v_i = pts["v_cas_kt"] * KT_TO_MS
-        return pts, pts["s_ft"] - segs[0].s2_ft, pts["h_ft"] * FT_TO_M, v_i, v_i / np.sqrt(sigma)
+        return (pts, pts["s_ft"] - segs[0].s2_ft, pts["h_ft"] * FT_TO_M, *airspeeds(pts, air))
 
     pts, s_air, h, v_i, v_t = points()
     if track is None:  # straight out on the course, toward -x
@@ -104,6 +103,20 @@ def procedure_states(cfg, model: Model, procedure: str, per_segment: int = 16, t
     return st, segs, roll, track
 
 
+def airspeeds(pts: dict, air: Air):
+    """(V_I, V_T) (K,) m/s at a sampled profile's points (:func:`jaxarrival.operations.procedures.sample`):
+    V_I its CAS, V_T = V_I / sqrt(sigma) of the ISA at each point's altitude (Doc 29)."""
+    sigma = np.array([air.sigma(v) for v in pts["h_ft"]])
+    v_i = pts["v_cas_kt"] * KT_TO_MS
+    return v_i, v_i / np.sqrt(sigma)
+
+
+def outside(v, lo, hi):
+    """max(lo - v, v - hi) / (hi - lo) in NumPy: a profile's signed, normalised distance beyond
+    the nearer bound, as :func:`jaxarrival.model.dynamics.violations` normalises a route's."""
+    return np.maximum(lo - v, v - hi) / (hi - lo)
+
+
 def kinematics(ds_m: np.ndarray, h_m: np.ndarray, v_t_ms: np.ndarray, kappa: np.ndarray,
                m: float, g: float):
     """A profile's time, flight-path angle, bank and lift at its nodes (K,), from the ground
@@ -133,7 +146,6 @@ def track_radii(track, start_m, s_m: np.ndarray, h_m: np.ndarray, v_t_ms: np.nda
     r = max over the arc of V_T^2 / (g tan(phi_max(h))) (cos(gamma) taken as 1: a little larger),
     found by fixed-point iteration from the value at the waypoint's distance along the polyline
     (the arc moves as its radius grows)."""
-    from jaxarrival.operations.track import bank_limit_rad
     from jaxarrival.procedure.legs import leg_table, make_path
     start = np.asarray(start_m, float)
     pts = np.asarray(track.points_m, float)
@@ -212,8 +224,7 @@ def level_leg_states(model: Model, x0: float, y0: float, x1: float, y1: float, h
         v_cas_kt: its calibrated airspeed; r: the flap's drag/lift ratio (the clean one's).
     """
     at = model.atmosphere
-    air = Air(float(at.pressure_lapse_per_ft), float(at.pressure_exponent), float(at.temperature_sl_c),
-              float(at.temperature_lapse_c_per_ft), float(at.elevation_m) / FT_TO_M)
+    air = Air.of(at)
     u = np.linspace(0.0, 1.0, pieces + 1)
     x, y = x0 + u * (x1 - x0), y0 + u * (y1 - y0)
     v_i = v_cas_kt * KT_TO_MS
@@ -243,10 +254,6 @@ def procedure_violations(st: NodeStates, model: Model) -> Violations:
     one of the route's schedule (elsewhere: not checked, -inf).
     """
     ac, co = model.aircraft, model.constraints
-
-    def outside(v, lo, hi):
-        return np.maximum(lo - v, v - hi) / (hi - lo)
-
     conf = np.asarray(st.configuration)
     cl_max = np.where(conf >= 0, np.asarray(ac.alpha_max_deg)[np.maximum(conf, 0)], np.nan)
     alpha = np.where(conf >= 0, outside(np.asarray(st.cl), 0.0, cl_max), -np.inf)
@@ -307,7 +314,7 @@ def route_levels(st: NodeStates, model: Model, observers, observer_tile: int = 1
 
 
 def evaluate_procedure(cfg, model: Model, procedure: str, observers,
-                       observer_tile: int = 16384, track=None) -> tuple[TrajectoryReport, tuple]:
+                       observer_tile: int = 16384, track=None) -> tuple[TrajectoryReport, tuple, object]:
     """Evaluate an ANP default departure profile flown straight out (or along ``track``, a
     :class:`jaxarrival.operations.track.GroundTrack`), in float64: up to the exit's altitude,
     then direct to the exit fix level at that altitude (:func:`level_leg_states`), so that it
@@ -320,9 +327,10 @@ def evaluate_procedure(cfg, model: Model, procedure: str, observers,
 
     Returns:
         (TrajectoryReport with ``control_points_m`` of shape (3, 0): a profile has none; the
-        profile's segments).
+        profile's segments; the track flown with every turn's radius, None straight out), as
+        :func:`jaxarrival.operations.approach.evaluate_approach` returns an arrival's.
     """
-    st, segs, roll, _ = procedure_states(cfg, model, procedure, track=track)
+    st, segs, roll, flown = procedure_states(cfg, model, procedure, track=track)
     sel, lmax, fuel_kg, flow, j = route_levels(st, dataclasses.replace(model, roll=roll), observers,
                                                observer_tile)
     viol = procedure_violations(st, model)
@@ -331,7 +339,7 @@ def evaluate_procedure(cfg, model: Model, procedure: str, observers,
                            feasible=bool(worst <= model.feasibility_tolerance), max_violation=worst,
                            sel_db=sel, lamax_db=lmax, states=st, violations=viol,
                            control_points_m=np.zeros((3, 0)), fuel_kg=fuel_kg, fuel_flow_kg_s=flow)
-    return rep, segs
+    return rep, segs, flown
 
 
 

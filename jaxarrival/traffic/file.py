@@ -321,9 +321,10 @@ def split_movements(movements, shares) -> list[list[Movement]]:
 
 def _tracks(route: Route, raw: dict, where: str) -> tuple[Route, ...]:
     """``route`` itself, or with ``share`` its tracks: ``tracks`` routes from the same point,
-    named <name>.1 ... <name>.N, that share its movements, each movement line split by ``split``
-    (shares, largest remainder; even by default) or flown on the track whose ``respite`` hours
-    hold the line's hour (a respite schedule)."""
+    named <name>.1 ... <name>.N, that share its movements: split by ``split``'s shares
+    (:func:`split_movements`; even by default), evenly with every type on every track for
+    ``split: optimise`` (:mod:`jaxarrival.traffic.split` splits them anew), or each movement on
+    the track whose ``respite`` hours hold its hour (a respite schedule)."""
     share = raw.get("share")
     if share is None:
         return (route,)

@@ -514,11 +514,9 @@ def evaluate_flights(flights: list[Flight], cps: list, observers: Observers, nod
             if isinstance(cp, str):
                 from jaxarrival.operations.approach import evaluate_approach
                 from jaxarrival.operations.profile import evaluate_procedure
+                fly = evaluate_approach if f.model.operation == "arrival" else evaluate_procedure
                 try:
-                    if f.model.operation == "arrival":
-                        rep = evaluate_approach(f.cfg, f.model, cp, here, track=route_track(f))[0]
-                    else:
-                        rep, _ = evaluate_procedure(f.cfg, f.model, cp, here, track=route_track(f))
+                    rep = fly(f.cfg, f.model, cp, here, track=route_track(f))[0]
                 except InputError as err:
                     raise InputError(f"route {f.route.name!r}, aircraft {f.aircraft!r}: {err}") from None
             else:

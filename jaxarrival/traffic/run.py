@@ -386,9 +386,11 @@ def flight_reports_of(flights, layout, p, obs: Observers, nodes: int, source: st
 
 # --- evaluate ---------------------------------------------------------------------------------
 
-def read_routes(path: str, flights) -> dict:
+def read_routes(path: str, flights, with_movements: bool = False):
     """{(route, aircraft): (3, n+1) control points} from a ``routes.json`` (as a traffic run
-    writes it) or a ``routes.csv`` of control points (route, aircraft, x_m, y_m, h_m, in order).
+    writes it) or a ``routes.csv`` of control points (route, aircraft, x_m, y_m, h_m, in order);
+    with ``with_movements``, also {(route, aircraft): the movements a routes.json gives (None
+    where it gives none)}, read in the same pass.
 
     Raises:
         InputError: an unreadable or malformed file, or one naming a route or type the traffic
@@ -400,6 +402,7 @@ def read_routes(path: str, flights) -> dict:
     if not p.is_file():
         raise InputError(f"{where}: no such file")
     out: dict = {}
+    moves: dict = {}
     if p.suffix.lower() == ".csv":
         import csv
         try:
@@ -436,13 +439,14 @@ def read_routes(path: str, flights) -> dict:
                     raise InputError(f"{where}: routes.{rname}.{ac}: x_m, y_m, h_m must be finite "
                                      "lists of one length")
                 out[(rname, ac)] = arr
+                moves[(rname, ac)] = cp.get("movements")
     known = {(f.route.name, f.aircraft) for f in flights}
     for k, cp in out.items():
         if k not in known:
             raise InputError(f"{where}: route {k[0]!r}, aircraft {k[1]!r} is not in the traffic file")
         if cp.shape[1] < 3:
             raise InputError(f"{where}: route {k[0]!r}, aircraft {k[1]!r}: needs at least 3 control points")
-    return out
+    return (out, moves) if with_movements else out
 
 
 def evaluate_night(typed, base_overrides, schema=None) -> tuple[NightReport, dict]:
@@ -453,13 +457,9 @@ def evaluate_night(typed, base_overrides, schema=None) -> tuple[NightReport, dic
     from jaxarrival.evaluate import straight_line_control_points
     schema = schema or EvaluateConfig
     traffic, flights, pop, params = load_traffic(typed, base_overrides, schema, "evaluate")
-    given = read_routes(typed.trajectory, flights) if typed.trajectory else {}
-    if typed.trajectory and str(typed.trajectory).lower().endswith(".json"):
-        from jaxarrival.io.readers import read_json_object
+    given, moves = read_routes(typed.trajectory, flights, with_movements=True) if typed.trajectory else ({}, {})
+    if moves:
         from jaxarrival.traffic.split import counts_from_routes
-        data = read_json_object(Path(typed.trajectory), "trajectory file").get("routes") or {}
-        moves = {(r, a): cp.get("movements") for r, types in data.items() if isinstance(types, dict)
-                 for a, cp in types.items() if isinstance(cp, dict)}
         counts = counts_from_routes(flights, moves, f"trajectory file {typed.trajectory}")
         if counts is not None:  # a shared entry's split as the optimisation found it
             flights = [f._replace(count=c) for f, c in zip(flights, counts)]
@@ -527,6 +527,11 @@ def flight_rows(rep: NightReport, flights) -> list[dict]:
     return rows
 
 
+def _listed(value):
+    """A read setting's tuples as JSON lists (nested ones too)."""
+    return [_listed(v) for v in value] if isinstance(value, tuple) else value
+
+
 def shared_entries(traffic, rep: NightReport, per_route: dict) -> dict:
     """Each shared entry (a route with ``share``): its setting and its tracks' movements (as
     flown: an optimised split's) and awakenings, so that concentrating and spreading a night's
@@ -536,12 +541,10 @@ def shared_entries(traffic, rep: NightReport, per_route: dict) -> dict:
     for r in traffic.routes:
         if r.group is None:
             continue
-        g = out.setdefault(r.group, {**{k: (list(map(list, v)) if k == "respite" else v if isinstance(v, str)
-                                            else list(v) if k == "split" else v) for k, v in r.share},
-                                     "tracks_flown": {}})
+        g = out.setdefault(r.group, {**{k: _listed(v) for k, v in r.share}, "tracks_flown": {}})
         row = per_route.get(r.name, {})
         g["tracks_flown"][r.name] = {
-            "movements": {t: flown.get((r.name, t), r.count(t)) for t in r.types},
+            "movements": {t: flown[(r.name, t)] for t in r.types},
             "awakenings": row.get("awakenings"),
             "hours": sorted({m.hour for m in r.movements if m.hour is not None and m.count > 0}),
         }
@@ -551,8 +554,8 @@ def shared_entries(traffic, rep: NightReport, per_route: dict) -> dict:
 def night_result(rep: NightReport, traffic, flights, typed, pop, params, config_dict, inputs,
                  search=None, wall_time_s=None) -> dict:
     """The content of a traffic run's ``result.json`` (and of ``evaluate traffic= output=``)."""
-    per_route = {}
-    for row in flight_rows(rep, flights):
+    per_route, rows = {}, flight_rows(rep, flights)
+    for row in rows:
         r = per_route.setdefault(row["route"], {"operation": row["operation"], "movements": 0,
                                                 "awakenings": 0.0, "fuel_kg": 0.0})
         if row.get("shares_entry"):
@@ -566,7 +569,7 @@ def night_result(rep: NightReport, traffic, flights, typed, pop, params, config_
         "hsd_tie_break": float(typed.night.hsd_tie_break) if typed.objective == "hsd" else None,
         "night": night_totals(rep),
         "routes": per_route,
-        "flights": flight_rows(rep, flights),
+        "flights": rows,
         "traffic": {"path": traffic.path, "routes": len(traffic.routes), "flights": len(flights),
                     "movements": traffic.movements, "track": typed.night.track,
                     "shared_entries": shared_entries(traffic, rep, per_route)},

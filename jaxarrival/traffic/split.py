@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import itertools
 import logging
+import math
 
 from jaxarrival.errors import InputError
 
@@ -72,8 +73,7 @@ def best_split(report, flights, value, rebuild):
         for entry, types in groups.items():
             for aircraft, idx in types.items():
                 n = sum(counts[i] for i in idx)
-                ways = sum(1 for _ in itertools.islice(_compositions(n, len(idx)), MAX_WAYS + 1))
-                if ways <= MAX_WAYS:
+                if math.comb(n + len(idx) - 1, len(idx) - 1) <= MAX_WAYS:
                     options = _compositions(n, len(idx))
                 else:  # too many: one movement from one track to another
                     here = [counts[i] for i in idx]
