@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import math
+import re
 import shutil
 import subprocess
 import sys
@@ -111,6 +113,42 @@ def test_the_procedure_command_on_the_case1_optimum(case1_run):
     traj = (d / "trajectory.csv").read_text().splitlines()
     assert len(traj) == result["config"]["parameterization"]["nodes"] + 1
     assert (d / "procedure.png").stat().st_size > 10000
+    _check_paper_frame_files(d, summary)
+
+
+def _check_paper_frame_files(d, summary):
+    """The paper's frame drawn at pbn.paper_frame (0 N 0 E, x east): each file says so, and its
+    points are the fixes of waypoints.csv mapped there, the legs joining them."""
+    import csv
+    import xml.etree.ElementTree as ET
+
+    from jaxarrival.geo.frame import RunwayFrame
+    frame = RunwayFrame(latitude_deg=0.0, longitude_deg=0.0, elevation_m=0.0, course_true_deg=90.0)
+    fixes = list(csv.DictReader((d / "waypoints.csv").open()))
+    assert all(f["latitude_deg"] == "" for f in fixes)  # the CSV stays in the frame: no place on Earth
+    gj = json.loads((d / "legs.geojson").read_text())
+    assert gj["drawn_frame"]["setting"] == "pbn.paper_frame" and "no place on Earth" in gj["drawn_frame"]["name"]
+    lines = [f for f in gj["features"] if f["geometry"]["type"] == "LineString"]
+    points = [f for f in gj["features"] if f["geometry"]["type"] == "Point"]
+    assert len(points) == len(fixes) == summary["fix_count"] and len(lines) == len(fixes) - 1
+    lon = np.array([p["geometry"]["coordinates"][0] for p in points])
+    lat = np.array([p["geometry"]["coordinates"][1] for p in points])
+    x, y = frame.from_lonlat(lon, lat)
+    np.testing.assert_allclose(x, [float(f["x_m"]) for f in fixes], atol=0.01)
+    np.testing.assert_allclose(y, [float(f["y_m"]) for f in fixes], atol=0.01)
+    assert np.all(np.abs(lat) < 1.0) and np.all(np.abs(lon) < 1.0)  # near Null Island, x along the equator
+    for p, f in zip(points, fixes):
+        assert p["properties"]["name"] == f["name"] and p["properties"]["course_deg"] == float(f["course_deg"])
+        assert p["properties"]["altitude_max_ft"] == float(f["altitude_max_ft"])  # above the threshold
+    for line, p0, p1 in zip(lines, points[:-1], points[1:]):  # each leg from one fix to the next
+        np.testing.assert_allclose(line["geometry"]["coordinates"][0], p0["geometry"]["coordinates"], atol=1e-6)
+        np.testing.assert_allclose(line["geometry"]["coordinates"][-1], p1["geometry"]["coordinates"], atol=1e-6)
+    kml = ET.parse(d / "procedure.kml").getroot()
+    ns = {"k": "http://www.opengis.net/kml/2.2"}
+    assert "no place on Earth" in kml.find("k:Document/k:name", ns).text
+    assert len(kml.findall(".//k:Placemark", ns)) == len(lines) + len(points)
+    if importlib.util.find_spec("folium") is not None:
+        assert "no place on Earth" in (d / "map.html").read_text()
 
 
 @pytest.mark.slow
@@ -126,6 +164,33 @@ def test_bad_settings_are_one_line(case1_run, tmp_path, args, needle):
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and needle in out.stderr and len(out.stderr.strip().splitlines()) == 1, out.stderr
     assert not (run / "procedure").exists()
+
+
+@pytest.mark.parametrize("override, needle", [
+    ("pbn.paper_frame.latitude_deg=90", "pbn.paper_frame.latitude_deg: must be in (-90, 90) degrees"),
+    ("pbn.paper_frame.longitude_deg=181", "pbn.paper_frame.longitude_deg: must be in [-180, 180] degrees"),
+    ("pbn.paper_frame.course_true_deg=inf", "pbn.paper_frame.course_true_deg: must be a finite number"),
+])
+def test_a_bad_paper_frame_placement_is_one_line(override, needle):
+    from jaxarrival.config import load_config
+    from jaxarrival.errors import InputError
+    with pytest.raises(InputError, match=re.escape(needle)):
+        load_config("config", [override])
+
+
+def test_the_paper_frame_is_drawn_where_the_setting_puts_it():
+    """x along the setting's true course, y to its left, lengths kept (azimuthal equidistant)."""
+    from types import SimpleNamespace
+
+    from jaxarrival.procedure.export import paper_frame
+    f = paper_frame(SimpleNamespace(latitude_deg=0.0, longitude_deg=0.0, course_true_deg=90.0))
+    lon, lat = f.to_lonlat(np.array([10000.0, 0.0]), np.array([0.0, 10000.0]))
+    assert lat[0] == pytest.approx(0.0, abs=1e-9) and lon[0] > 0.08   # +x: east
+    assert lon[1] == pytest.approx(0.0, abs=1e-9) and lat[1] > 0.08   # +y (left of east): north
+    g = paper_frame(SimpleNamespace(latitude_deg=52.3, longitude_deg=4.76, course_true_deg=0.0))
+    x, y = g.from_lonlat(*g.to_lonlat(np.array([30000.0]), np.array([-20000.0])))
+    assert x[0] == pytest.approx(30000.0, abs=1e-6) and y[0] == pytest.approx(-20000.0, abs=1e-6)
+    assert "no place on Earth" in g.name and g.elevation_m == 0.0
 
 
 def test_not_a_run_directory_is_one_line(tmp_path):

@@ -158,6 +158,13 @@ def check_run_dir(run_dir: Path, allow_temporaries: bool = True) -> set[str]:
             yaml.safe_load(path.read_text())
         elif name.endswith(".json"):
             assert isinstance(json.loads(path.read_text()), dict), rel
+        elif name.endswith(".geojson"):
+            assert json.loads(path.read_text())["type"] == "FeatureCollection", rel
+        elif name.endswith(".kml"):
+            import xml.etree.ElementTree as ET
+            ET.parse(path)  # the whole document
+        elif name == "map.html":
+            assert path.read_text().rstrip().endswith("</html>"), rel
         elif name == "waypoints.csv":  # procedure/: fix names and kinds; a leg's empty fields
             _check_csv(path, WAYPOINT_TEXT, empty_ok=True)
         elif name.endswith(".csv"):

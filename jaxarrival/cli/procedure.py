@@ -91,7 +91,8 @@ def procedure_of_run(run_dir, overrides=(), *, figures: bool = True):
             raise InputError(f"{run_dir}: {err}") from None
         written = write_procedure(run_dir, proc, model, observers={"x_m": pop.x_m, "y_m": pop.y_m,
                                                                    "residents": pop.residents},
-                                  figures=figures, map_html=bool(typed.geo_outputs.map_html))
+                                  figures=figures, map_html=bool(typed.geo_outputs.map_html),
+                                  paper_at=typed.pbn.paper_frame)
     return proc, written
 
 
@@ -112,7 +113,8 @@ def write_run_procedure(out_dir, typed, model, pop, rep, *, figures: bool) -> di
             return {"error": str(err)}
         written = write_procedure(out_dir, proc, model,
                                   observers={"x_m": pop.x_m, "y_m": pop.y_m, "residents": pop.residents},
-                                  figures=figures, map_html=bool(typed.geo_outputs.map_html))
+                                  figures=figures, map_html=bool(typed.geo_outputs.map_html),
+                                  paper_at=typed.pbn.paper_frame)
     s = proc.summary
     log.info("procedure: %d legs, deviation %.3f NM, re-flown %.1f awakenings (optimum %.1f), feasible %s; wrote %s",
              s["legs"], s["deviation_nm"], s["procedure"]["awakenings"], s["optimum"]["awakenings"],

@@ -186,6 +186,13 @@ def check_pbn(pbn) -> None:
             "must be flyable, optimum or constraints")
     require(isinstance(pbn.name_prefix, str) and pbn.name_prefix.isalnum() and 1 <= len(pbn.name_prefix) <= 3,
             "pbn.name_prefix", pbn.name_prefix, "must be 1 to 3 letters or digits (fix names have five)")
+    at = pbn.paper_frame
+    require(is_finite_number(at.latitude_deg) and -90.0 < at.latitude_deg < 90.0, "pbn.paper_frame.latitude_deg",
+            at.latitude_deg, "must be in (-90, 90) degrees")
+    require(is_finite_number(at.longitude_deg) and -180.0 <= at.longitude_deg <= 180.0,
+            "pbn.paper_frame.longitude_deg", at.longitude_deg, "must be in [-180, 180] degrees")
+    require(is_finite_number(at.course_true_deg), "pbn.paper_frame.course_true_deg", at.course_true_deg,
+            "must be a finite number of degrees")
 
 
 def check_optimizer_config(opt: OptimizerCfg, cfg=None) -> None:

@@ -342,6 +342,15 @@ class EvaluateConfig(ModelConfig):
 
 
 @dataclass
+class PaperFrameCfg:
+    """pbn.paper_frame: where the geographic files draw a procedure of the paper's frame."""
+
+    latitude_deg: float = 0.0       # the threshold, WGS 84 degrees
+    longitude_deg: float = 0.0
+    course_true_deg: float = 90.0   # the frame's x axis, degrees clockwise from true north
+
+
+@dataclass
 class PBNCfg:
     """pbn: the optimum as a PBN procedure of TF and RF legs (conf/pbn, docs/procedures.md)."""
 
@@ -356,6 +365,7 @@ class PBNCfg:
     speed_step_kt: float = MISSING  # speed constraints rounded up to this
     vertical: str = MISSING         # flyable, optimum or constraints: the re-flown profile
     name_prefix: str = MISSING      # fix names
+    paper_frame: PaperFrameCfg = field(default_factory=PaperFrameCfg)  # the paper frame on a map
 
 
 @dataclass

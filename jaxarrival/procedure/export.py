@@ -10,8 +10,11 @@
   the optimum's, the settings) and the same fixes;
 - ``trajectory.csv``: the re-flown path's node columns (as a run's ``trajectory.csv``);
 - ``procedure.png``: the optimum and the procedure, ground track and profile;
-- a runway scenario also: ``legs.geojson`` (RFC 7946: each leg a LineString, each fix a Point),
-  ``procedure.kml`` and ``map.html`` (both routes on the map, needs folium).
+- ``legs.geojson`` (RFC 7946: each leg a LineString, each fix a Point), ``procedure.kml`` and
+  ``map.html`` (both routes on the map, needs folium). The paper's frame is no place on Earth:
+  these three draw it where ``pbn.paper_frame`` puts it (:func:`paper_frame`, by default its
+  threshold at 0 N 0 E, x toward the east), say so in their names, and give each fix's frame
+  x, y and altitude above the threshold as ``waypoints.csv`` does.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import csv
 import io
 import math
 from pathlib import Path as FsPath
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -28,6 +32,9 @@ from jaxarrival.io.report import TRAJECTORY_COLUMNS, trajectory_columns
 from jaxarrival.procedure.legs import leg_table, sample
 from jaxarrival.units import FT_TO_M, NM_TO_M
 
+if TYPE_CHECKING:
+    from jaxarrival.geo.frame import RunwayFrame
+
 DIR = "procedure"
 WAYPOINT_COLUMNS = (
     "name", "leg", "x_m", "y_m", "latitude_deg", "longitude_deg", "course_deg", "leg_length_nm",
@@ -35,6 +42,24 @@ WAYPOINT_COLUMNS = (
     "rf_radius_nm", "turn", "altitude_constraint", "altitude_min_ft", "altitude_max_ft",
     "speed_constraint", "speed_kt",
 )
+
+
+def paper_frame(at) -> RunwayFrame:
+    """The paper's frame drawn on the Earth for the geographic files (``pbn.paper_frame``).
+
+    Args:
+        at: ``pbn.paper_frame`` (latitude_deg, longitude_deg, course_true_deg).
+
+    Returns:
+        A :class:`jaxarrival.geo.RunwayFrame` at elevation 0 (altitudes are heights above the
+        threshold) whose name says that it is the paper's frame and where it is drawn.
+    """
+    from jaxarrival.geo.frame import RunwayFrame
+    lat, lon, course = float(at.latitude_deg), float(at.longitude_deg), float(at.course_true_deg)
+    return RunwayFrame(latitude_deg=lat, longitude_deg=lon, elevation_m=0.0, course_true_deg=course,
+                       name=(f"the paper's runway frame (no place on Earth: drawn at {lat:g}, {lon:g}, "
+                             f"x toward {course % 360.0:g} deg true)"),
+                       source="pbn.paper_frame")
 
 
 def _course_deg(course_rad: float, frame) -> float:
@@ -98,8 +123,14 @@ def leg_polylines(path, per_km: float = 2.0) -> list[np.ndarray]:
     return out
 
 
-def legs_geojson(proc, frame) -> dict:
-    """legs.geojson: each leg a LineString (lon, lat), each fix a Point with its constraints."""
+def legs_geojson(proc, frame, *, drawn_only: bool = False) -> dict:
+    """legs.geojson: each leg a LineString (lon, lat), each fix a Point with its constraints.
+
+    Args:
+        frame: the run's runway frame, or (``drawn_only``) the paper's frame where it is drawn
+            (:func:`paper_frame`): the fixes' properties are then those of the paper's frame
+            (frame courses, heights above the threshold) and the collection says where it is drawn.
+    """
     feats = []
     kinds = ["TF" if i % 2 == 0 else "RF" for i in range(len(proc.fit.path.lengths))]
     for i, (line, kind) in enumerate(zip(leg_polylines(proc.fit.path), kinds)):
@@ -108,16 +139,37 @@ def legs_geojson(proc, frame) -> dict:
                                                         "length_nm": float(proc.fit.path.lengths[i]) / NM_TO_M},
                       "geometry": {"type": "LineString", "coordinates": [[float(a), float(b)]
                                                                          for a, b in zip(lon, lat)]}})
-    for row in waypoint_rows(proc, frame):
+    for row in _drawn_rows(proc, frame, drawn_only):
         props = {k: (None if row[k] == "" else row[k]) for k in WAYPOINT_COLUMNS
                  if k not in ("latitude_deg", "longitude_deg")}
         feats.append({"type": "Feature", "properties": props,
                       "geometry": {"type": "Point", "coordinates": [row["longitude_deg"], row["latitude_deg"]]}})
-    return {"type": "FeatureCollection", "features": feats}
+    out = {"type": "FeatureCollection", "features": feats}
+    if drawn_only:  # a foreign member (RFC 7946 section 6.1): where the frame was put, and that it was
+        out["drawn_frame"] = {"name": frame.name, "latitude_deg": frame.latitude_deg,
+                              "longitude_deg": frame.longitude_deg, "x_axis_true_deg": frame.course_true_deg,
+                              "setting": frame.source}
+    return out
 
 
-def procedure_kml(proc, frame) -> str:
-    """procedure.kml: the legs clamped to the ground, one placemark per fix (KML 2.2)."""
+def _drawn_rows(proc, frame, drawn_only: bool) -> list[dict]:
+    """The fix rows of a geographic file: the run's own, or the paper frame's with the longitude
+    and latitude of where it is drawn."""
+    if not drawn_only:
+        return waypoint_rows(proc, frame)
+    rows = waypoint_rows(proc, None)
+    lon, lat = frame.to_lonlat(np.array([r["x_m"] for r in rows]), np.array([r["y_m"] for r in rows]))
+    for r, a, b in zip(rows, lon.tolist(), lat.tolist()):
+        r.update(longitude_deg=round(a, 8), latitude_deg=round(b, 8))
+        if r["rf_centre_x_m"] != "":
+            c_lon, c_lat = frame.to_lonlat(np.array([r["rf_centre_x_m"]]), np.array([r["rf_centre_y_m"]]))
+            r.update(rf_centre_longitude_deg=round(float(c_lon[0]), 8), rf_centre_latitude_deg=round(float(c_lat[0]), 8))
+    return rows
+
+
+def procedure_kml(proc, frame, *, drawn_only: bool = False) -> str:
+    """procedure.kml: the legs clamped to the ground, one placemark per fix (KML 2.2);
+    ``drawn_only`` as :func:`legs_geojson`."""
     from xml.sax.saxutils import escape
     parts = []
     for line in leg_polylines(proc.fit.path):
@@ -125,7 +177,7 @@ def procedure_kml(proc, frame) -> str:
         coords = " ".join(f"{a!r},{b!r},0" for a, b in zip(lon.tolist(), lat.tolist()))
         parts.append(f"  <Placemark><styleUrl>#leg</styleUrl><LineString><tessellate>1</tessellate>"
                      f"<coordinates>{coords}</coordinates></LineString></Placemark>\n")
-    for row in waypoint_rows(proc, frame):
+    for row in _drawn_rows(proc, frame, drawn_only):
         alt = row["altitude_constraint"]
         desc = escape(f"{row['leg']} {alt} {row['altitude_min_ft']}-{row['altitude_max_ft']} ft, "
                       f"{row['speed_constraint']} {row['speed_kt']} kt")
@@ -133,7 +185,7 @@ def procedure_kml(proc, frame) -> str:
                      f"<Point><coordinates>{row['longitude_deg']!r},{row['latitude_deg']!r},0</coordinates>"
                      f"</Point></Placemark>\n")
     return ("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<kml xmlns=\"http://www.opengis.net/kml/2.2\">\n"
-            f"<Document>\n  <name>{escape('procedure to ' + frame.name)}</name>\n"
+            f"<Document>\n  <name>{escape(('procedure in ' if drawn_only else 'procedure to ') + frame.name)}</name>\n"
             "  <Style id=\"leg\"><LineStyle><color>ffff7f00</color><width>3</width></LineStyle></Style>\n"
             + "".join(parts) + "</Document>\n</kml>\n")
 
@@ -142,11 +194,14 @@ def _fmt(v) -> str:
     return "-" if v is None else f"{v:,.0f}".replace(",", " ")
 
 
-def write_procedure(out_dir, proc, model, *, observers=None, figures: bool = True, map_html: bool = True) -> list[str]:
+def write_procedure(out_dir, proc, model, *, observers=None, figures: bool = True, map_html: bool = True,
+                    paper_at=None) -> list[str]:
     """Write ``out_dir/procedure/`` (module docstring), each file atomically; the names written.
 
     Args:
-        observers: x_m, y_m, residents (N,) for map.html (a runway scenario).
+        observers: x_m, y_m, residents (N,) for map.html.
+        paper_at: ``pbn.paper_frame``: where the paper's frame is drawn in legs.geojson,
+            procedure.kml and map.html (None: they are written in a runway scenario only).
     """
     d = FsPath(out_dir) / DIR
     d.mkdir(parents=True, exist_ok=True)
@@ -158,17 +213,20 @@ def write_procedure(out_dir, proc, model, *, observers=None, figures: bool = Tru
     atomic_write_text(d / "trajectory.csv", _csv(
         [{k: cols[k][i] for k in TRAJECTORY_COLUMNS} for i in range(cols["x_m"].shape[0])], TRAJECTORY_COLUMNS))
     written = ["waypoints.csv", "procedure.json", "trajectory.csv"]
-    if frame is not None:
-        atomic_write_json(d / "legs.geojson", legs_geojson(proc, frame))
-        atomic_write_text(d / "procedure.kml", procedure_kml(proc, frame))
+    drawn_only = frame is None
+    drawn = paper_frame(paper_at) if drawn_only and paper_at is not None else frame
+    if drawn is not None:
+        atomic_write_json(d / "legs.geojson", legs_geojson(proc, drawn, drawn_only=drawn_only))
+        atomic_write_text(d / "procedure.kml", procedure_kml(proc, drawn, drawn_only=drawn_only))
         written += ["legs.geojson", "procedure.kml"]
         if map_html and observers is not None:
             from jaxarrival.errors import InputError
             from jaxarrival.geo.webmap import make_map
+            title = f"optimum and procedure ({proc.summary['legs']} legs)"
             try:
-                html = make_map(frame, [("optimum", trajectory_columns(proc.optimum_report, model)),
+                html = make_map(drawn, [("optimum", trajectory_columns(proc.optimum_report, model)),
                                         ("procedure", cols)], observers,
-                                title=f"optimum and procedure ({proc.summary['legs']} legs)")
+                                title=title + (f" in {drawn.name}" if drawn_only else ""))
             except InputError:  # folium is not installed: the other files need nothing extra
                 html = None
             if html is not None:

@@ -29,3 +29,13 @@ vertical: flyable      # the re-flown height and speed: flyable (the optimum's a
                        # through the fixes' values alone; may fail where the cubic's slope
                        # vanishes: one line, exit 2)
 name_prefix: JA        # fix names: JA00, JA01, ... (five characters, as ICAO names fixes)
+paper_frame:           # where legs.geojson, procedure.kml and map.html draw a procedure of the paper's
+                       # frame, which is no place on Earth: its threshold at 0 N 0 E by default
+                       # (GIS's mark for "no real place"), its x axis toward course_true_deg (90:
+                       # east, so y, to the left, is north and the map reads as the paper's figures),
+                       # heights above the threshold as altitudes (elevation 0). An azimuthal
+                       # equidistant projection at the threshold: shapes and lengths are the
+                       # frame's to 1 part in 10^5 within 50 km. waypoints.csv stays in the frame
+  latitude_deg: 0.0
+  longitude_deg: 0.0
+  course_true_deg: 90.0
