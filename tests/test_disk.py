@@ -252,8 +252,9 @@ def test_evaluate_output_under_a_file_size_limit_one_line(work, tmp_path):
         resource.setrlimit(resource.RLIMIT_FSIZE, (200, 200))
 
     out = tmp_path / "out.json"
-    # the suite's JAX compilation cache (conftest.py) would meet the limit too, and warn
+    # the suite's JAX compilation cache (conftest.py), or the commands' own, would meet the limit too
     env = {k: v for k, v in os.environ.items() if not k.startswith("JAX_COMPILATION_CACHE")}
+    env["JAXARRIVAL_COMPILATION_CACHE"] = "off"
     res = subprocess.run([sys.executable, "-m", "jaxarrival.evaluate", "population=file",
                           "population.path=grid.csv", f"output={out}"], cwd=work, capture_output=True,
                          text=True, timeout=300, preexec_fn=limit, env=env)

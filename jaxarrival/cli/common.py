@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Callable, Iterator
 
 from jaxarrival.cli.interrupt import Interrupted, InterruptGuard
+from jaxarrival.cli.xla_cache import CACHE_ENV, compilation_cache_dir, use_compilation_cache  # noqa: F401
 from jaxarrival.errors import InputError
 from jaxarrival.io.atomic import atomic_write_text, is_write_error, write_error_words
 from jaxarrival.io.readers import CHECKPOINT
@@ -87,57 +88,6 @@ def quiet_log_write_errors() -> None:
 
             handler.handleError = handle_error
             handler._quiet_writes = True
-
-
-CACHE_ENV = "JAXARRIVAL_COMPILATION_CACHE"
-"""The environment variable naming the folder of compiled kernels (unset, ``0``, ``off``: none)."""
-
-
-def compilation_cache_dir() -> str | None:
-    """The folder in which the commands keep XLA's compiled kernels between runs, or None.
-
-    ``JAXARRIVAL_COMPILATION_CACHE=DIR`` asks for it (``0``, ``off``, ``false`` or empty: none);
-    unset, there is none (JAX's own ``JAX_COMPILATION_CACHE_DIR``, if set, JAX reads itself).
-    Off unless asked: JAX writes a cache entry in place, not through a temporary file, so a full
-    disk or a kill in the middle of one leaves an entry that warns at every later start until
-    the folder is deleted; a run's own files never are at risk.
-    """
-    value = os.environ.get(CACHE_ENV)
-    if value is None:
-        return None
-    value = value.strip()
-    return None if value.lower() in ("", "0", "off", "false", "none", "no") else value
-
-
-def use_compilation_cache() -> str | None:
-    """Keep compiled kernels on disk when asked (:func:`compilation_cache_dir`): a later run, a
-    resume, a study's next job or the procedure of a finished run loads them instead of
-    compiling again.
-
-    A kernel loaded from the cache is the executable XLA compiled for the same program, flags
-    (``XLA_FLAGS``, so the vector width too), JAX version and device, so results are bit-identical
-    with and without it (docs/reliability.md). A folder that cannot be made or written means
-    compiling every time; an entry that cannot be written (a full disk) is compiled again next
-    time, without a word (:func:`one_line_warnings`); neither stops a run.
-
-    Returns:
-        The folder used, or None.
-    """
-    path = compilation_cache_dir()
-    if path is None:
-        return None
-    try:
-        os.makedirs(path, exist_ok=True)
-    except OSError:
-        return None
-    if not os.access(path, os.W_OK | os.X_OK):
-        return None
-    import jax
-
-    jax.config.update("jax_compilation_cache_dir", path)
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
-    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
-    return path
 
 
 @contextlib.contextmanager
