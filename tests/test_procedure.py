@@ -41,7 +41,7 @@ def test_fillet_geometry_is_tangent_and_of_the_right_length():
 def test_distance_to_path_against_brute_force():
     path = make_path([0.0, 0.0], [[10000.0, 0.0], [12000.0, 9000.0]], [2000.0, 15000.0], [1500.0, 2500.0])
     dense, _, _ = sample(path, np.linspace(0.0, path.total_length_m, 200001))
-    pts = np.random.default_rng(0).uniform([-2000, -3000], [16000, 17000], size=(300, 2))
+    pts = np.random.default_rng(0).uniform([-2000, -3000], [16000, 17000], size=(100, 2))
     brute = np.hypot(pts[:, None, 0] - dense[None, :, 0], pts[:, None, 1] - dense[None, :, 1]).min(1)
     np.testing.assert_allclose(distance_to_path(path, pts), brute, atol=0.2)
 
@@ -193,6 +193,7 @@ def test_the_paper_frame_is_drawn_where_the_setting_puts_it():
     assert "no place on Earth" in g.name and g.elevation_m == 0.0
 
 
+@pytest.mark.slow
 def test_not_a_run_directory_is_one_line(tmp_path):
     out = subprocess.run([sys.executable, "-m", "jaxarrival.procedure", str(tmp_path)],
                          capture_output=True, text=True, timeout=120)

@@ -285,9 +285,12 @@ def _optimize_cli(args, cwd):
 
 
 @pytest.mark.parametrize("args, line", [
-    (["noise.indoor_reduction_db=-1"], "error: noise.indoor_reduction_db: must be >= 0, got -1.0"),
+    # a subprocess each (4-5 s): two run in the slow tier, the file's in both
+    pytest.param(["noise.indoor_reduction_db=-1"], "error: noise.indoor_reduction_db: must be >= 0, got -1.0",
+                 marks=pytest.mark.slow),
     # was an OverflowError traceback from jax.random.PRNGKey
-    ([f"optimizer.seed={2**63}"], f"error: optimizer.seed: must be an integer in [0, 2**63), got {2**63}"),
+    pytest.param([f"optimizer.seed={2**63}"], f"error: optimizer.seed: must be an integer in [0, 2**63), got {2**63}",
+                 marks=pytest.mark.slow),
     (["population=file", "population.path=bad.csv"],
      "error: {cwd}/bad.csv line 3, column residents: 'nan' is not finite"),
 ], ids=["indoor_reduction", "seed_overflow", "population_nan_residents"])
