@@ -152,6 +152,27 @@ def _check_paper_frame_files(d, summary):
 
 
 @pytest.mark.slow
+def test_without_folium_map_html_is_named_not_written(case1_run, tmp_path, monkeypatch, caplog):
+    """folium is an optional extra: the other files are written, and the log says map.html was not."""
+    import logging
+
+    import jaxarrival.geo.webmap as webmap
+    from jaxarrival.cli.procedure import procedure_of_run
+    from jaxarrival.errors import InputError
+
+    def no_folium():
+        raise InputError("map.html needs folium, which is not installed")
+    monkeypatch.setattr(webmap, "_folium", no_folium)
+    run = tmp_path / "run"
+    shutil.copytree(case1_run, run, ignore=shutil.ignore_patterns("procedure"))
+    with caplog.at_level(logging.WARNING, logger="jaxarrival.procedure"):
+        _, written = procedure_of_run(run, figures=False)
+    assert "procedure/legs.geojson" in written and "procedure/map.html" not in written
+    assert not (run / "procedure" / "map.html").exists()
+    assert any("map.html not written" in r.getMessage() and "folium" in r.getMessage() for r in caplog.records)
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("args, needle", [
     (["pbn.tolerance_nm=0"], "pbn.tolerance_nm"),
     (["pbn.vertical=smooth"], "pbn.vertical"),

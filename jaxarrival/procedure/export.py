@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import csv
 import io
+import logging
 import math
 from pathlib import Path as FsPath
 from typing import TYPE_CHECKING
@@ -227,7 +228,8 @@ def write_procedure(out_dir, proc, model, *, observers=None, figures: bool = Tru
                 html = make_map(drawn, [("optimum", trajectory_columns(proc.optimum_report, model)),
                                         ("procedure", cols)], observers,
                                 title=title + (f" in {drawn.name}" if drawn_only else ""))
-            except InputError:  # folium is not installed: the other files need nothing extra
+            except InputError as err:  # folium is not installed: the other files need nothing extra
+                logging.getLogger("jaxarrival.procedure").warning("procedure/map.html not written: %s", err)
                 html = None
             if html is not None:
                 atomic_write_text(d / "map.html", html)
