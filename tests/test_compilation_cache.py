@@ -56,6 +56,9 @@ def test_an_entry_is_written_whole_or_not_at_all(tmp_path, monkeypatch):
     cache = _lru(tmp_path)
     cache.put("k1", b"x" * 1000)
     assert cache.get("k1") == b"x" * 1000 and sorted(p.name for p in tmp_path.iterdir()) == ["k1-cache"]
+    umask = os.umask(0)
+    os.umask(umask)
+    assert (tmp_path / "k1-cache").stat().st_mode & 0o777 == 0o666 & ~umask  # as JAX's own entries
 
     real = os.fdopen
 

@@ -23,7 +23,7 @@ Temporaries left by a kill are removed at the next start.
 from __future__ import annotations
 
 import os
-import tempfile
+import secrets
 import time
 from pathlib import Path
 
@@ -110,7 +110,15 @@ def remove_stale_temporaries(path: str) -> None:
 
 
 def _write_atomically(target: Path, value: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=TEMPORARY, suffix=".tmp", dir=str(target.parent))
+    """Write ``value`` to a new temporary beside ``target`` (mode 0666 less the umask, as JAX's
+    own entries: a folder shared among a group stays readable) and rename it into place."""
+    while True:
+        tmp = str(target.parent / f"{TEMPORARY}{secrets.token_hex(8)}.tmp")
+        try:
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+            break
+        except FileExistsError:
+            continue
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(value)
