@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from jaxarrival.cli.common import CACHE_ENV, compilation_cache_dir, use_compilation_cache
-from jaxarrival.cli.xla_cache import write_entries_atomically
+from jaxarrival.cli.xla_cache import (CACHE_ENV, compilation_cache_dir, use_compilation_cache,
+                                      write_entries_atomically)
 
 REPO = Path(__file__).resolve().parent.parent
 TRAJ = {"x_m": [-57869.0, -45000.0, -30000.0, -20000.0, -11341.0],

@@ -4,14 +4,12 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import os
 import sys
 import warnings
 from pathlib import Path
 from typing import Callable, Iterator
 
 from jaxarrival.cli.interrupt import Interrupted, InterruptGuard
-from jaxarrival.cli.xla_cache import CACHE_ENV, compilation_cache_dir, use_compilation_cache  # noqa: F401
 from jaxarrival.errors import InputError
 from jaxarrival.io.atomic import atomic_write_text, is_write_error, write_error_words
 from jaxarrival.io.readers import CHECKPOINT

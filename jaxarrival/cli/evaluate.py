@@ -40,7 +40,8 @@ import jax.numpy as jnp
 import numpy as np
 from omegaconf import OmegaConf
 
-from jaxarrival.cli.common import one_line_warnings, run_cli, use_compilation_cache
+from jaxarrival.cli.common import one_line_warnings, run_cli
+from jaxarrival.cli.xla_cache import use_compilation_cache
 from jaxarrival.config import EvaluateConfig, check_model_config, compose_config, typed_config
 from jaxarrival.errors import InputError
 from jaxarrival.parsing import is_finite_number

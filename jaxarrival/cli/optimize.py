@@ -40,10 +40,10 @@ from jaxarrival.cli.common import (
     atomic_hydra_files,
     one_line_warnings,
     quiet_log_write_errors,
-    use_compilation_cache,
     write_error_line,
 )
 from jaxarrival.cli.interrupt import InterruptGuard, Interrupted
+from jaxarrival.cli.xla_cache import use_compilation_cache
 from jaxarrival.cli.precheck import precheck
 from jaxarrival.cli.progress import search_progress
 from jaxarrival.config import CONF_PATH, OptimizeConfig, check_config, typed_config

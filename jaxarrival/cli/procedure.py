@@ -15,7 +15,8 @@ import json
 import logging
 from pathlib import Path
 
-from jaxarrival.cli.common import one_line_warnings, run_cli, use_compilation_cache
+from jaxarrival.cli.common import one_line_warnings, run_cli
+from jaxarrival.cli.xla_cache import use_compilation_cache
 from jaxarrival.config import OptimizeConfig, compose_config, config_from_record
 from jaxarrival.errors import InputError
 from jaxarrival.limits import Limits

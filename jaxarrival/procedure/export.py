@@ -74,8 +74,16 @@ def _up(ft, by):
     return None if ft is None else round(ft + by, 1)
 
 
-def waypoint_rows(proc, frame) -> list[dict]:
-    """The fixes as rows of :data:`WAYPOINT_COLUMNS` (module docstring)."""
+def waypoint_rows(proc, frame, place=None) -> list[dict]:
+    """The fixes as rows of :data:`WAYPOINT_COLUMNS` (module docstring).
+
+    Args:
+        frame: the run's runway frame (true courses, altitudes above mean sea level), or None:
+            the paper's frame (frame courses, heights above the threshold).
+        place: the frame whose longitudes and latitudes the rows give; None: ``frame``. The
+            paper's frame drawn on the Earth (:func:`paper_frame`) for its geographic files.
+    """
+    place = frame if place is None else place
     path = proc.fit.path
     rows = []
     # altitudes above mean sea level in a runway scenario (as published), else above the threshold
@@ -88,8 +96,8 @@ def waypoint_rows(proc, frame) -> list[dict]:
                    altitude_constraint=f.alt_kind, altitude_min_ft=_up(f.alt_lo_ft, up_ft),
                    altitude_max_ft=_up(f.alt_hi_ft, up_ft),
                    speed_constraint=f.speed_kind, speed_kt=f.speed_kt)
-        if frame is not None:
-            lon, lat = frame.to_lonlat(np.array([f.xy[0]]), np.array([f.xy[1]]))
+        if place is not None:
+            lon, lat = place.to_lonlat(np.array([f.xy[0]]), np.array([f.xy[1]]))
             row.update(latitude_deg=round(float(lat[0]), 8), longitude_deg=round(float(lon[0]), 8))
         if f.leg == "RF":
             i = (j - 2) // 2  # fixes: IF, TF(A_1), RF(B_1), TF(A_2), RF(B_2), ...
@@ -97,8 +105,8 @@ def waypoint_rows(proc, frame) -> list[dict]:
             row.update(rf_centre_x_m=round(float(cx), 2), rf_centre_y_m=round(float(cy), 2),
                        rf_radius_nm=round(float(path.radii[i]) / NM_TO_M, 4),
                        turn="L" if path.turn[i] > 0 else "R")
-            if frame is not None:
-                lon, lat = frame.to_lonlat(np.array([cx]), np.array([cy]))
+            if place is not None:
+                lon, lat = place.to_lonlat(np.array([cx]), np.array([cy]))
                 row.update(rf_centre_latitude_deg=round(float(lat[0]), 8),
                            rf_centre_longitude_deg=round(float(lon[0]), 8))
         rows.append(row)
@@ -140,7 +148,7 @@ def legs_geojson(proc, frame, *, drawn_only: bool = False) -> dict:
                                                         "length_nm": float(proc.fit.path.lengths[i]) / NM_TO_M},
                       "geometry": {"type": "LineString", "coordinates": [[float(a), float(b)]
                                                                          for a, b in zip(lon, lat)]}})
-    for row in _drawn_rows(proc, frame, drawn_only):
+    for row in waypoint_rows(proc, None if drawn_only else frame, place=frame):
         props = {k: (None if row[k] == "" else row[k]) for k in WAYPOINT_COLUMNS
                  if k not in ("latitude_deg", "longitude_deg")}
         feats.append({"type": "Feature", "properties": props,
@@ -153,21 +161,6 @@ def legs_geojson(proc, frame, *, drawn_only: bool = False) -> dict:
     return out
 
 
-def _drawn_rows(proc, frame, drawn_only: bool) -> list[dict]:
-    """The fix rows of a geographic file: the run's own, or the paper frame's with the longitude
-    and latitude of where it is drawn."""
-    if not drawn_only:
-        return waypoint_rows(proc, frame)
-    rows = waypoint_rows(proc, None)
-    lon, lat = frame.to_lonlat(np.array([r["x_m"] for r in rows]), np.array([r["y_m"] for r in rows]))
-    for r, a, b in zip(rows, lon.tolist(), lat.tolist()):
-        r.update(longitude_deg=round(a, 8), latitude_deg=round(b, 8))
-        if r["rf_centre_x_m"] != "":
-            c_lon, c_lat = frame.to_lonlat(np.array([r["rf_centre_x_m"]]), np.array([r["rf_centre_y_m"]]))
-            r.update(rf_centre_longitude_deg=round(float(c_lon[0]), 8), rf_centre_latitude_deg=round(float(c_lat[0]), 8))
-    return rows
-
-
 def procedure_kml(proc, frame, *, drawn_only: bool = False) -> str:
     """procedure.kml: the legs clamped to the ground, one placemark per fix (KML 2.2);
     ``drawn_only`` as :func:`legs_geojson`."""
@@ -178,7 +171,7 @@ def procedure_kml(proc, frame, *, drawn_only: bool = False) -> str:
         coords = " ".join(f"{a!r},{b!r},0" for a, b in zip(lon.tolist(), lat.tolist()))
         parts.append(f"  <Placemark><styleUrl>#leg</styleUrl><LineString><tessellate>1</tessellate>"
                      f"<coordinates>{coords}</coordinates></LineString></Placemark>\n")
-    for row in _drawn_rows(proc, frame, drawn_only):
+    for row in waypoint_rows(proc, None if drawn_only else frame, place=frame):
         alt = row["altitude_constraint"]
         desc = escape(f"{row['leg']} {alt} {row['altitude_min_ft']}-{row['altitude_max_ft']} ft, "
                       f"{row['speed_constraint']} {row['speed_kt']} kt")
