@@ -463,3 +463,50 @@ def test_ipop_restarts_double_lambda_up_to_the_cap():
     with pytest.raises(ValueError):
         cm.make_cmaes(restarts=1, population_size=4, n_free=2, population_growth=2,
                       max_population_size=2)
+
+
+# --------------------------------------------------------------------------------------------
+# The eigendecompositions of the restarts, one after another (no deadlock on two CPU devices)
+
+
+def test_eigen_all_is_vmap_of_eigen_bit_for_bit():
+    a = jax.random.normal(jax.random.PRNGKey(3), (5, 7, 7))
+    C = a @ jnp.swapaxes(a, -1, -2) + 1e-3 * jnp.eye(7)
+    C = C.at[2].set(jnp.diag(jnp.array([1.0, 1e-20, 1, 1, 1, 1, 1])))  # one floored
+    for got, want in zip(jax.jit(cm.eigen_all)(C), jax.jit(jax.vmap(cm.eigen))(C)):
+        np.testing.assert_array_equal(np.asarray(got), np.asarray(want))
+
+
+_TWO_DEVICES = """
+import jaxarrival, jax
+from jaxarrival.config import load_config
+from jaxarrival.model import build_model
+from jaxarrival.populations import load_population
+from jaxarrival.search.assemble import plan_search, run_plan
+assert len(jax.devices()) == 2
+typed, _ = load_config("config", ["population=case2", "parameterization.nodes=51",
+                                  "optimizer.max_evaluations=2560", "optimizer.checkpoint_every=5"])
+model = build_model(typed)
+run = run_plan(plan_search(typed, model=model, pop=load_population(typed.population, model.frame)))
+print("done", run.stop_reason)
+"""
+
+
+@pytest.mark.slow
+def test_search_on_two_cpu_devices_does_not_deadlock(tmp_path):
+    # Before eigen_all, the replicated CMA-ES update ran a batched eigh on each device at once;
+    # each waited for intra-op threads the other held, and at 51 nodes the search hung at once
+    # (every try). A hang is the failure this checks; the limit is far above the ~15 s it takes.
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, JAXARRIVAL_CPU_DEVICES="2", JAXARRIVAL_COMPILATION_CACHE="off")
+    env.pop("XLA_FLAGS", None)
+    try:
+        out = subprocess.run([sys.executable, "-c", _TWO_DEVICES], capture_output=True, text=True,
+                             timeout=300, env=env, cwd=tmp_path)
+    except subprocess.TimeoutExpired:
+        pytest.fail("the search on two CPU devices did not finish in 300 s (deadlock)")
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "done 2560 evaluations" in out.stdout

@@ -227,19 +227,33 @@ def inject(points, mean, sigma, B, d, active=None, n_dim=None) -> jax.Array:
     return mean + sigma * y * jnp.minimum(1.0, c_y / jnp.maximum(length, 1e-30))[:, None]
 
 
-def eigen(C):
+def eigen(C, eigh=jnp.linalg.eigh):
     """Symmetrise C, eigendecompose it, floor the eigenvalues at max / MAX_CONDITION.
 
     Returns:
         (C (D, D), B (D, D), d (D,), condition ()); condition is inf if an eigenvalue is <= 0.
     """
     C = 0.5 * (C + C.T)
-    ev, B = jnp.linalg.eigh(C)
+    ev, B = eigh(C)
     top, low = jnp.max(ev), jnp.min(ev)
     floor = top / MAX_CONDITION
     floored = jnp.maximum(ev, floor)
     C = jnp.where(low < floor, (B * floored) @ B.T, C)
     return C, B, jnp.sqrt(floored), jnp.where(low > 0, top / low, jnp.inf)
+
+
+def eigen_all(C):
+    """:func:`eigen` of each restart's C (R, D, D), one matrix after another.
+
+    The same numbers as ``jax.vmap(eigen)``, but the eigendecompositions run one at a time: on
+    the CPU a batched ``eigh`` splits its batch over XLA's intra-op threads and waits for them,
+    and with one JAX device per core every device's copy of the (replicated) update does so at
+    once: each holds a thread the other's batch waits for, and the search deadlocks. One matrix
+    at a time runs in the calling thread.
+    """
+    sym = 0.5 * (C + jnp.swapaxes(C, -1, -2))
+    ev, B = jax.lax.map(jnp.linalg.eigh, sym)
+    return jax.vmap(lambda c, e, b: eigen(c, eigh=lambda _: (e, b)))(C, ev, B)
 
 
 def update(params: CMAParams, mean, sigma, C, B, d, p_sigma, p_c, run_generation, genotypes,
@@ -468,7 +482,7 @@ def make_cmaes(*, restarts: int, population_size: int, n_free: int, sigma0: floa
                            buffer_objective=jnp.where(due[:, None], jnp.inf, o_buf),
                            buffer_violation=jnp.where(due[:, None], jnp.inf, v_buf))
             stall_window = jnp.asarray(run_stall)[state.level]
-        C, B, d, cond = jax.vmap(eigen)(C)
+        C, B, d, cond = eigen_all(C)
         new = dict(mean=_wrap(mean), sigma=sigma, C=C, B=B, d=d, p_sigma=p_sigma, p_c=p_c)
         finite = (sigma > 0) & jnp.all(jnp.stack(
             [jnp.all(jnp.isfinite(a).reshape(R, -1), -1) for a in new.values()]), 0)

@@ -60,7 +60,7 @@ from jaxarrival.search.cmaes import (
     _where,
     _wrap,
     best,
-    eigen,
+    eigen_all,
     improved,
     inject,
     inverse_transform,
@@ -403,7 +403,7 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
         mean, sigma, C, p_sigma, p_c = jax.vmap(
             lambda *a: update(prm, *a, mu=mu, n_dim=dims_a[lvl]))(*dist, state.genotypes, order)
         C = jnp.where(on2, C, eye)
-        C, B, d, cond = jax.vmap(eigen)(C)
+        C, B, d, cond = eigen_all(C)
         new = dict(mean=jnp.where(on, _wrap(mean), 0.0), sigma=sigma, C=C, B=B, d=d,
                    p_sigma=jnp.where(on, p_sigma, 0.0), p_c=jnp.where(on, p_c, 0.0))
         finite = (sigma > 0) & jnp.all(jnp.stack(
