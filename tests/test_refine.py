@@ -18,7 +18,9 @@ from jaxarrival.model.bernstein import basis_matrices, elevation_matrix
 from jaxarrival.search.base import Fitness
 from jaxarrival.search.driver import StopRule, run_search
 from jaxarrival.search.refine import (
+    level_fidelity,
     level_orders,
+    level_shares,
     level_space,
     levels_of,
     make_refine,
@@ -307,6 +309,12 @@ def test_refine_in_a_front_run(tmp_path):
     (["optimizer.sigma_ratio=0.5"], "optimizer.sigma_ratio"),
     (["optimizer.keep_within=-1"], "optimizer.keep_within"),
     (["optimizer.corridor_seeds=9"], "optimizer.corridor_seeds"),
+    (["optimizer.coarse_nodes=13"], "optimizer.coarse_nodes"),
+    (["optimizer.coarse_nodes=202"], "optimizer.coarse_nodes"),
+    (["optimizer.coarse_nodes=true"], "optimizer.coarse_nodes"),
+    (["optimizer.last_share=0"], "optimizer.last_share"),
+    (["objectives=[awakenings,fuel_kg]", "optimizer.coarse_nodes=51"], "optimizer.coarse_nodes"),
+    (["optimizer.first_share=0.7", "optimizer.last_share=0.4"], "optimizer.last_share"),
     (["objectives=[awakenings,fuel_kg]", "optimizer.share_routes=true"], "optimizer.share_routes"),
 ])
 def test_refine_settings_are_checked(overrides, setting):
@@ -316,3 +324,85 @@ def test_refine_settings_are_checked(overrides, setting):
     with pytest.raises(InputError, match=setting.replace(".", r"\.")):
         typed, _ = load_config("config", ["optimizer=refine", *overrides])
         check_config(typed)
+
+
+# --------------------------------------------------------------------------------------------
+# Coarse levels on their own evaluator (optimizer.coarse_nodes)
+
+
+def _fidelity_run(checkpoint_every):
+    """The toy search with its first two levels on a biased 'coarse' evaluator (index 1)."""
+    space = level_space((3, 4, 5), ENDS, LO, HI)
+    strategy = make_refine(space=space, restarts=2, population_size=8, shares=(0.5, 0.25, 0.25),
+                           fidelity=level_fidelity(3))
+    fine = _quadratic(np.full(space.dims[-1], 0.5))
+    calls = []
+
+    def coarse(x):  # a different objective: its values must never be compared with fine ones
+        obj, viol, ft = fine(x)
+        calls.append(("coarse", x.shape))
+        return 0.5 * obj, viol, ft
+
+    def fine_counted(x):
+        calls.append(("fine", x.shape))
+        return fine(x)
+
+    run = run_search(strategy, (fine_counted, coarse), StopRule(96, None, None, None, 1e-4),
+                     jax.random.PRNGKey(0), checkpoint_every=checkpoint_every)
+    return strategy, run, calls
+
+
+@pytest.fixture(scope="module")
+def fidelity_runs():
+    return _fidelity_run(8), _fidelity_run(5)
+
+
+def test_coarse_levels_use_their_evaluator_and_the_last_the_fine_one(fidelity_runs):
+    (strategy, run, calls), _ = fidelity_runs
+    assert {c[0] for c in calls} == {"coarse", "fine"}  # one trace of each (chunk functions)
+    state = jax.device_get(run.carry.state)
+    assert int(state.level) == 2 and int(np.asarray(strategy.fidelity(state))) == 0
+    ends = np.asarray(state.level_end)
+    # the convergence rows cover every generation once, chunks cut where the fidelity changes
+    gens = run.convergence[:, 0].astype(int)
+    assert gens.max() == 96 and len(gens) == 96 * 2
+    np.testing.assert_array_equal(np.unique(gens), np.arange(1, 97))
+    # the last level's bests are fine values: the elevated start was scored first, and the
+    # best is at most the fine value of the best route of level 2 (never its halved coarse one)
+    fine_obj = np.asarray(_quadratic(np.full(12, 0.5))(jnp.asarray(state.best_x))[0])
+    np.testing.assert_allclose(np.asarray(state.best_objective), fine_obj, rtol=1e-5)
+    level2_fine = float(_quadratic(np.full(12, 0.5))(jnp.asarray(state.level_best_x[1:2]))[0][0])
+    assert float(np.min(state.best_objective)) <= level2_fine * (1 + 1e-6)
+    assert ends[1] > ends[0] > 0
+
+
+def test_coarse_levels_do_not_depend_on_the_chunking(fidelity_runs):
+    (_, a, _), (_, b, _) = fidelity_runs
+    for x, y in zip(jax.tree.leaves(jax.device_get(a.carry)), jax.tree.leaves(jax.device_get(b.carry))):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+    np.testing.assert_array_equal(a.convergence, b.convergence)
+
+
+def test_level_shares():
+    assert level_shares(3, 0.4) == pytest.approx([0.4, 0.3, 0.3])
+    assert level_shares(3, 0.5, 0.14) == pytest.approx([0.5, 0.36, 0.14])
+    assert level_shares(2, 0.6, 0.4) == [0.6, 0.4]
+    assert level_shares(1, 0.4, 0.2) == [1.0]
+    assert level_fidelity(3) == (1, 1, 0)
+
+
+def test_coarse_evaluator_checks_the_constraints_on_the_fine_nodes():
+    from jaxarrival.config import load_config
+    from jaxarrival.evaluate import make_batch_evaluator
+    from jaxarrival.model import build_model
+    from jaxarrival.populations import load_population
+
+    typed, _ = load_config("evaluate", ["population=case1"])
+    model = build_model(typed)
+    pop = load_population(typed.population, model.frame)
+    p = jax.random.uniform(jax.random.PRNGKey(1), (4, 15), minval=0.3, maxval=0.7)
+    fine = make_batch_evaluator(6, 41, pop, model).evaluate(p)
+    coarse = make_batch_evaluator(6, 14, pop, model).evaluate(p)
+    checked = make_batch_evaluator(6, 14, pop, model, check_nodes=41).evaluate(p)
+    np.testing.assert_array_equal(np.asarray(checked[1]), np.asarray(fine[1]))   # fine limits
+    np.testing.assert_array_equal(np.asarray(checked[0]), np.asarray(coarse[0]))  # coarse noise

@@ -12,6 +12,7 @@ from jaxarrival.errors import InputError
 from jaxarrival.evaluate.kernel import (
     Observers,
     as_observers,
+    constraint_checks,
     control_points_from_normalised,
     finish,
     fuel,
@@ -52,7 +53,8 @@ class BatchEvaluator(NamedTuple):
 def make_batch_evaluator(order: int, nodes: int, observers, model: Model, dtype=jnp.float32,
                          chunk: int = 2, observer_tile: int = 2048, devices=None,
                          segment_block: int = SEARCH_SEGMENT_BLOCK,
-                         kernel: NoiseKernel | str = NoiseKernel.SEARCH) -> BatchEvaluator:
+                         kernel: NoiseKernel | str = NoiseKernel.SEARCH,
+                         check_nodes: int | None = None) -> BatchEvaluator:
     """Build the batched population evaluator once; every call is ONE jitted call.
 
     The population axis is sharded over ``devices`` (default: every JAX device of the default
@@ -74,6 +76,10 @@ def make_batch_evaluator(order: int, nodes: int, observers, model: Model, dtype=
             float64 awakenings; ``REFERENCE``: :func:`jaxarrival.model.noise.sel_db` in either
             precision (the earlier float32 kernel, for benchmarks). In float64 both are the
             exact reference kernel, so every reported number is the same.
+        check_nodes: the constraints (and finiteness) are checked on this many nodes instead of
+            ``nodes`` (None: on ``nodes``): a coarse evaluator (few noise segments, for a
+            multilevel search's first levels) that still keeps to the limits between its nodes
+            as the fine one checks them.
 
     Returns:
         :class:`BatchEvaluator`. ``evaluate(p)`` takes any P >= 1 (padded internally to a multiple
@@ -82,6 +88,8 @@ def make_batch_evaluator(order: int, nodes: int, observers, model: Model, dtype=
         same node states in the same call (a front run that minimises fuel uses it).
     """
     k = make_kernel(model, order, nodes, dtype)
+    k_check = (None if check_nodes is None or int(check_nodes) == int(nodes)
+               else make_kernel(model, order, int(check_nodes), dtype))
     obs = observers if isinstance(observers, Observers) else as_observers(observers, dtype)
     obs = Observers(*(jnp.asarray(a, dtype) for a in obs))
     opts = model.noise_options
@@ -104,6 +112,9 @@ def make_batch_evaluator(order: int, nodes: int, observers, model: Model, dtype=
     def one_states(p):
         cp = control_points_from_normalised(p, model, order)
         st, viol, finite, seg = physics(k, cp)
+        if k_check is not None:
+            viol, finite_check = constraint_checks(k_check, cp)
+            finite = finite & finite_check
         # observer tiles keep the (segments x tile) intermediates in cache
         sel = jax.lax.map(lambda xy: levels(seg, xy[0], xy[1]), (tiles_x, tiles_y)).reshape(-1)
         if roll is not None:

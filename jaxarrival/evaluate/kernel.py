@@ -134,6 +134,14 @@ def physics(k: Kernel, control_points_m: jax.Array):
     return physics_of_states(k, st)
 
 
+def constraint_checks(k: Kernel, control_points_m: jax.Array):
+    """(signed violations, finiteness) of one trajectory (3, n+1) m at ``k``'s nodes, without its
+    noise segments (a coarse evaluator checks the constraints on the fine nodes)."""
+    m = k.model
+    st = node_states(control_points_m, k.basis, k.grid, m.aircraft, m.atmosphere)
+    return violations(st, k.grid, m.aircraft, m.constraints, m.atmosphere), states_finite(st)
+
+
 def physics_of_path(k: Kernel, r: jax.Array, r1: jax.Array, r2: jax.Array):
     """:func:`physics` of any path given at the nodes: position, dr/dtau, d2r/dtau2 (3, K) m."""
     m = k.model

@@ -85,7 +85,8 @@ def search_space(cfg, model, pop=None) -> SearchSpace:
         if is_front_run(cfg):
             count = min(count, int(cfg.pareto.slots))
         starts = corridor_seeds(pop, ends, lo, hi, order, count)
-    return SearchSpace(order=order, ends_m=ends, lo=lo, hi=hi, starts=starts)
+    return SearchSpace(order=order, ends_m=ends, lo=lo, hi=hi, starts=starts,
+                       nodes=int(cfg.parameterization.nodes))
 
 
 def make_search_strategy(cfg, n_free: int, tol: float, space: Optional[SearchSpace] = None) -> Strategy:
@@ -169,6 +170,12 @@ def plan_search(cfg, pop, model) -> SearchPlan:
                 run, strategy, cfg.objectives, reevaluate,
                 straight_line_objectives(cfg, pop, model), cfg.pareto.chosen_points))
     polish = make_polish(cfg, pop, model, ev)
+    evaluate = ev.evaluate
+    if strategy.fidelity is not None:  # refine's coarse levels: scored on fewer nodes
+        coarse = min(opt.level_nodes(par.order, par.nodes))
+        evaluate = (ev.evaluate, make_batch_evaluator(order, coarse, pop, model, chunk=opt.eval_chunk,
+                                                      observer_tile=opt.observer_tile,
+                                                      check_nodes=par.nodes).evaluate)
     stage = levels = None
     if hasattr(opt, "levels"):  # a multilevel search (search.refine): the level in the progress
         orders = opt.levels(par.order)
@@ -178,7 +185,7 @@ def plan_search(cfg, pop, model) -> SearchPlan:
     straight = np.clip(normalised_from_control_points(straight_line_control_points(model, order), model),
                        0.0, 1.0)
     return SearchPlan(
-        evaluate=ev.evaluate, rule=stop_rule(opt), monitor=single_objective_monitor(stage),
+        evaluate=evaluate, rule=stop_rule(opt), monitor=single_objective_monitor(stage),
         **common, finalise=lambda run: finalise(run, strategy, reevaluate, polish=polish,
                                                 fuel=ev.fuel, levels=levels, reference=straight))
 

@@ -13,6 +13,9 @@ A strategy is a :class:`Strategy` of pure functions over a NamedTuple state, wit
 - ``set_budget(state, generations) -> state`` (optional, None for most): a strategy that spends
   its budget in stages (the multilevel :mod:`jaxarrival.search.refine`) is told the total
   number of generations by the driver, from the stop rule.
+- ``fidelity(state) -> int32 index`` (optional, None for most): a strategy whose stages are
+  searched at several fidelities (refine's coarse levels on fewer nodes) says which of the
+  evaluators the driver was given scores the candidates its last ``ask`` returned.
 
 The driver (``jaxarrival.search.driver``) fuses ask -> evaluate -> tell in one ``lax.scan`` per
 chunk; a strategy never sees the evaluator. Structural settings (R, P, D) are static Python
@@ -73,6 +76,8 @@ class Strategy(NamedTuple):
     fitness_type: type = Fitness  # what tell takes (search.pareto.MOFitness: with fuel)
     set_budget: Callable | None = None  # (state, generations) -> state: a strategy that plans
     #                                     its budget (search.refine) is told it by the driver
+    fidelity: Callable | None = None  # state -> () int32: which of the driver's evaluators scores
+    #                                   the last ask's candidates (search.refine's coarse levels)
 
 
 class SearchSpace(NamedTuple):
@@ -85,3 +90,4 @@ class SearchSpace(NamedTuple):
     lo: object            # (3,) box minimum per coordinate x, y, h, metres
     hi: object            # (3,)
     starts: object = None  # (S, 3(order-1)) starting routes, normalised (search.tracks), or None
+    nodes: object = None   # parameterization.nodes K (the reports'; refine's coarse levels may use fewer)

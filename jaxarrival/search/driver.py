@@ -52,7 +52,7 @@ class Runner(NamedTuple):
     """A strategy fused with the batched evaluator (see :func:`make_runner`)."""
 
     init: Callable       # (key (2,) uint32, seeds (S, D) or None) -> Carry
-    run_chunk: Callable  # (Carry, n_generations) -> (Carry, Metrics with a leading axis n)
+    run_chunk: Callable  # (Carry, n_generations) -> (Carry, Metrics with a leading axis <= n)
     place: Callable      # Carry (NumPy, from a checkpoint) -> Carry on the devices
 
 
@@ -63,7 +63,10 @@ def make_runner(strategy: Strategy, evaluate: Callable, dtype=jnp.float32, devic
         strategy: a :class:`jaxarrival.search.base.Strategy`.
         evaluate: (M, D) -> (objective, max_violation, flight_time), each (M,), jit-safe
             (``BatchEvaluator.evaluate``); called once per generation with all restarts'
-            candidates, M = R * P.
+            candidates, M = R * P. For a strategy with ``fidelity``: a tuple of them, one per
+            fidelity; each chunk runs on the one the state names at its start, and ends its
+            generations early where the state moves to another (run_chunk's metrics then have
+            fewer rows than asked).
         dtype: the search precision.
         devices: the devices the evaluator shards over; the carry stays replicated over them, so
             a carry from init, a chunk or a checkpoint never triggers a recompile.
@@ -79,19 +82,31 @@ def make_runner(strategy: Strategy, evaluate: Callable, dtype=jnp.float32, devic
     def place(tree):
         return jax.tree.map(lambda a: jax.device_put(jnp.asarray(a), home), tree)
 
-    def evaluate_all(x):  # (R, P, D) -> Fitness of (R, P)
-        out = evaluate(x.reshape(R * P, D))
+    evaluators = tuple(evaluate) if isinstance(evaluate, (tuple, list)) else (evaluate,)
+    staged = strategy.fidelity is not None
+    if len(evaluators) > 1 and not staged:
+        raise ValueError(f"make_runner: {len(evaluators)} evaluators for a strategy of one fidelity")
+
+    def evaluate_all(x, fid):  # (R, P, D) -> Fitness of (R, P)
+        out = evaluators[fid](x.reshape(R * P, D))
         return strategy.fitness_type(*(clean(jnp.asarray(a, dtype).reshape(R, P)) for a in out))
 
-    def generation(carry: Carry, _):
+    def generation(carry: Carry, _, fid: int = 0):
         key, ask_key = jax.random.split(carry.key)
         x, state = strategy.ask(ask_key, carry.state)
-        state = strategy.tell(state, x, evaluate_all(x))
-        return Carry(state, key), strategy.metrics(state)
+        state = strategy.tell(state, x, evaluate_all(x, fid))
+        new = Carry(state, key)
+        if not staged:
+            return new, strategy.metrics(state)
+        # a generation of another fidelity than this chunk's is left undone (the carry as it
+        # was): the chunk's remaining generations wait for the next chunk, on their evaluator
+        done = strategy.fidelity(carry.state) == fid
+        new = jax.tree.map(lambda a, b: jnp.where(done, a, b), new, carry)
+        return new, (strategy.metrics(new.state), done)
 
-    @partial(jax.jit, static_argnums=1, out_shardings=home)
-    def _chunk(carry, n):
-        return jax.lax.scan(generation, carry, None, length=n)
+    @partial(jax.jit, static_argnums=(1, 2), out_shardings=home)
+    def _chunk(carry, n, fid):
+        return jax.lax.scan(partial(generation, fid=fid), carry, None, length=n)
 
     @partial(jax.jit, out_shardings=home)
     def _init(key, seeds):
@@ -105,7 +120,15 @@ def make_runner(strategy: Strategy, evaluate: Callable, dtype=jnp.float32, devic
         n_generations = int(n_generations)
         if n_generations < 1:
             raise ValueError(f"n_generations: must be at least 1, got {n_generations}")
-        return _chunk(place(Carry(*carry)), n_generations)
+        carry = place(Carry(*carry))
+        if not staged:
+            return _chunk(carry, n_generations, 0)
+        fid = int(np.asarray(strategy.fidelity(carry.state)))
+        if not 0 <= fid < len(evaluators):
+            raise ValueError(f"fidelity {fid}: the runner has {len(evaluators)} evaluators")
+        carry, (metrics, done) = _chunk(carry, n_generations, fid)
+        k = int(np.sum(np.asarray(done)))  # a prefix: once undone, the carry no longer moves
+        return carry, jax.tree.map(lambda a: a[:k], metrics)
 
     return Runner(init=init, run_chunk=run_chunk, place=place)
 
@@ -238,6 +261,8 @@ def run_search(strategy: Strategy, evaluate: Callable, rule: StopRule, key: jax.
         strategy: the :class:`jaxarrival.search.base.Strategy` (R restarts of P candidates).
         evaluate: (M, D) -> the fitness arrays, each (M,), jit-safe (``BatchEvaluator.evaluate``
             or a front's evaluator); called once per generation with all restarts' candidates.
+            For a strategy with ``fidelity``, a tuple of them, one per fidelity (see
+            :func:`make_runner`).
         rule: the :class:`StopRule`.
         key: (2,) uint32, the run's key (``jax.random.PRNGKey(seed)``); unused when resuming.
         seeds: (S, D) points the first candidates contain (e.g. the straight line), or None.
@@ -285,6 +310,7 @@ def run_search(strategy: Strategy, evaluate: Callable, rule: StopRule, key: jax.
         carry, metrics = runner.run_chunk(carry, n)
         jax.block_until_ready(carry)
         dt = time.perf_counter() - t0
+        n = int(np.shape(jax.tree.leaves(metrics)[0])[0])  # fewer where a stage ended early
         if strategy.set_budget is not None and rule.seconds is not None and gens_here > 0:
             # a time budget: re-plan the stages from the speed of the last chunk (not from a
             # process's first one, which includes the compilation)

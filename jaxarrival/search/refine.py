@@ -251,7 +251,7 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
                 mean_low: float = 0.2, mean_high: float = 0.8,
                 starts=None, start_sigma: float = 0.1,
                 tol: float = FEASIBILITY_TOLERANCE, tol_fun: Optional[float] = None,
-                tol_x: Optional[float] = None, dtype=jnp.float32) -> Strategy:
+                tol_x: Optional[float] = None, fidelity=None, dtype=jnp.float32) -> Strategy:
     """Build the multilevel CMA-ES (pure, jit/vmap/scan-safe; see the module docstring).
 
     Args:
@@ -276,9 +276,15 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
         start_sigma: those slots' initial step.
         tol: feasibility tolerance on max_violation.
         tol_fun, tol_x: as :func:`jaxarrival.search.cmaes.make_cmaes`.
+        fidelity: (L,) ints, the index of the evaluator that scores each level's candidates
+            (the driver is given one evaluator per index; e.g. coarse levels on fewer nodes), or
+            None: one evaluator for every level. Where it changes from one level to the next,
+            the slots' bests are scored afresh at the new level (values of two fidelities are
+            not compared); each level's own record keeps the best it found.
 
     Returns:
-        :class:`Strategy` with ``set_budget``; candidates (R, P, D) in the finest order's box.
+        :class:`Strategy` with ``set_budget`` (and ``fidelity`` where given); candidates
+        (R, P, D) in the finest order's box.
     """
     R, P = int(restarts), int(population_size)
     dims, L = space.dims, len(space.orders)
@@ -305,6 +311,10 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
     cum_a = jnp.asarray(cum, dtype)
     eye = jnp.eye(D, dtype=dtype)
     refine_sigma = jnp.asarray(sigma_refine / float(sigma_ratio) ** (np.arange(R) / max(R - 1, 1)), dtype)
+    fid = np.zeros(L, np.int32) if fidelity is None else np.asarray(fidelity, np.int32)
+    if fid.shape != (L,) or np.any(fid < 0):
+        raise ValueError(f"fidelity: need {L} indices >= 0 (one per level), got {fid.tolist()}")
+    fid_a = jnp.asarray(fid)
     # least-squares reduction of finest-order seeds to the first level
     A0 = space.to_top[0][:, :dims[0]]
     reduce0 = np.zeros((D, D))
@@ -381,6 +391,12 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
             state.seed_points, *dist)
         use = ((state.generation == 0) & (jnp.arange(P) < state.seed_count))[None, :, None]
         geno = jnp.where(use, seeded, geno)
+        # the first generation of a level at another fidelity scores each slot's start (the
+        # elevated best of the level before) as its first candidate, so that no slot loses it
+        prev = jnp.maximum(lvl - 1, 0)
+        rescore = ((lvl > 0) & (state.generation == state.level_end[prev]) & (fid_a[lvl] != fid_a[prev]))
+        first = rescore & (jnp.arange(P) == 0)[None, :, None]
+        geno = jnp.where(first, state.mean[:, None], geno)
         z = jnp.where(on, transform(geno), 0.0)
         cand = jnp.where(use, state.seeds[None], to_finest(z, lvl))
         return cand, state._replace(genotypes=geno, fresh_mean=fresh(k_fresh))
@@ -463,6 +479,12 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
         b_obj, b_viol, b_ft, b_x = src(b_obj), src(b_viol), src(b_ft), src(b_x)
         b_lvl = src(b_lvl)
         b_z = _where(adv_r, z_next, b_z)
+        # a level at another fidelity scores its slots' routes afresh (its first ask puts each
+        # slot's start among the candidates, its first tell sets the bests)
+        rescore = advance & (fid_a[nxt] != fid_a[lvl])
+        b_obj = jnp.where(rescore, jnp.inf, b_obj)
+        b_viol = jnp.where(rescore, jnp.inf, b_viol)
+        b_ft = jnp.where(rescore, jnp.inf, b_ft)
         restarted = stop | adv_r
         ok = viol <= tol
         return state._replace(
@@ -486,7 +508,8 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
     # best and metrics read the same fields as CMA-ES's (best_x in the finest order's space)
     return Strategy(name="refine", init=init, ask=ask, tell=tell, best=best,
                     metrics=partial(metrics, tol=tol), restarts=R, population_size=P, n_free=D,
-                    state_type=RefineState, set_budget=set_budget)
+                    state_type=RefineState, set_budget=set_budget,
+                    fidelity=None if fidelity is None else (lambda state: fid_a[state.level]))
 
 
 def level_orders(start: int, step: int, finest: int) -> tuple:
@@ -508,15 +531,37 @@ def from_config(opt, n_free: int, tol: float, space=None) -> Strategy:
     if levels.dims[-1] != n_free:
         raise ValueError(f"optimizer=refine: the evaluator has {n_free} free parameters, the finest "
                          f"level {levels.dims[-1]}")
-    shares = [opt.first_share] + [(1.0 - opt.first_share) / max(len(orders) - 1, 1)] * (len(orders) - 1)
+    shares = level_shares(len(orders), opt.first_share, opt.last_share)
     starts = getattr(space, "starts", None)
+    nodes = getattr(space, "nodes", None)
+    fidelity = None
+    if opt.coarse_nodes is not None and nodes is not None and int(opt.coarse_nodes) != int(nodes):
+        fidelity = level_fidelity(len(orders))
     return make_refine(space=levels, restarts=opt.restarts, population_size=opt.population_size,
                        shares=shares, sigma0=opt.sigma0, sigma_refine=opt.sigma_refine,
                        sigma_ratio=opt.sigma_ratio,
                        keep_within=opt.keep_within, share=opt.share_routes is not False,
                        mean_low=opt.mean_low, mean_high=opt.mean_high,
                        starts=starts, start_sigma=opt.corridor_sigma,
-                       tol=tol, tol_fun=opt.tol_fun, tol_x=opt.tol_x)
+                       tol=tol, tol_fun=opt.tol_fun, tol_x=opt.tol_x, fidelity=fidelity)
+
+
+def level_shares(n_levels: int, first: float, last: Optional[float] = None) -> list:
+    """Each level's share of the budget: ``first`` to the first level, ``last`` to the last (None:
+    as a middle one), the middle levels evenly what is left (with one level: all of it)."""
+    if n_levels == 1:
+        return [1.0]
+    if last is None:
+        return [first] + [(1.0 - first) / (n_levels - 1)] * (n_levels - 1)
+    if n_levels == 2:
+        return [first, last]
+    return [first] + [(1.0 - first - last) / (n_levels - 2)] * (n_levels - 2) + [last]
+
+
+def level_fidelity(n_levels: int) -> tuple:
+    """Which evaluator scores each level where the coarse levels have their own: every level but
+    the last on evaluator 1 (``optimizer.coarse_nodes``), the last on 0 (``parameterization.nodes``)."""
+    return tuple([1] * (n_levels - 1) + [0])
 
 
 # --------------------------------------------------------------------------------------------
@@ -531,6 +576,7 @@ class RefineOptimizerCfg(OptimizerCfg):
     max_order: int = 12        # the finest level; the first is parameterization.order
     order_step: int = 3        # orders parameterization.order, + step, ..., max_order
     first_share: float = 0.4   # share of the budget of the first level; the others split the rest
+    last_share: Optional[float] = None  # the last level's share (None: as the middle levels')
     sigma0: float = 0.25
     sigma_refine: float = 0.05
     sigma_ratio: float = 1.0
@@ -538,6 +584,7 @@ class RefineOptimizerCfg(OptimizerCfg):
     share_routes: Optional[bool] = None  # None: yes for one objective, no for a front's slots
     corridor_seeds: int = 0    # first-level slots that begin on the emptiest corridors (0: none)
     corridor_sigma: float = 0.1
+    coarse_nodes: Optional[int] = None  # nodes of every level but the last (None: parameterization.nodes)
     mean_low: float = 0.2
     mean_high: float = 0.8
     tol_fun: Optional[float] = None
@@ -550,6 +597,13 @@ class RefineOptimizerCfg(OptimizerCfg):
     def levels(self, order: int) -> tuple:
         """The levels' orders, from ``parameterization.order`` (the first) to ``max_order``."""
         return level_orders(order, self.order_step, self.max_order)
+
+    def level_nodes(self, order: int, nodes: int) -> tuple:
+        """The nodes K each level's candidates are scored on: ``coarse_nodes`` for every level
+        but the last, ``nodes`` (``parameterization.nodes``) for the last and every report."""
+        n = len(self.levels(order))
+        coarse = int(nodes) if self.coarse_nodes is None else int(self.coarse_nodes)
+        return tuple([coarse] * (n - 1) + [int(nodes)])
 
 
 def check_refine(opt: RefineOptimizerCfg, cfg=None) -> None:
@@ -564,6 +618,10 @@ def check_refine(opt: RefineOptimizerCfg, cfg=None) -> None:
                 cfg.parameterization.nodes, f"must be at least optimizer.max_order + 2 = {opt.max_order + 2}")
     require(is_finite_number(opt.first_share) and 0.0 < opt.first_share <= 1.0,
             "optimizer.first_share", opt.first_share, "must be in (0, 1]")
+    if opt.last_share is not None:
+        require(is_finite_number(opt.last_share) and 0.0 < opt.last_share < 1.0
+                and opt.first_share + opt.last_share <= 1.0, "optimizer.last_share", opt.last_share,
+                f"must be null or in (0, 1) with first_share ({opt.first_share}) + last_share <= 1")
     for key in ("sigma0", "sigma_refine"):
         v = getattr(opt, key)
         require(is_finite_number(v) and 0.0 < v <= 1.0, f"optimizer.{key}", v,
@@ -576,9 +634,19 @@ def check_refine(opt: RefineOptimizerCfg, cfg=None) -> None:
     require(not (front and opt.share_routes is True), "optimizer.share_routes", True,
             "must be null or false in a front run (objectives lists two or three): its slots "
             "solve different problems")
+    require(not (front and opt.coarse_nodes is not None), "optimizer.coarse_nodes", opt.coarse_nodes,
+            "must be null in a front run (objectives lists two or three): its archive compares "
+            "values of every level, so every level is scored on parameterization.nodes")
     require(isinstance(opt.corridor_seeds, int) and 0 <= opt.corridor_seeds <= opt.restarts,
             "optimizer.corridor_seeds", opt.corridor_seeds,
             f"must be an integer from 0 to optimizer.restarts ({opt.restarts})")
+    if opt.coarse_nodes is not None:
+        finest = cfg.parameterization.nodes if cfg is not None else None
+        require(isinstance(opt.coarse_nodes, int) and not isinstance(opt.coarse_nodes, bool)
+                and opt.max_order + 2 <= opt.coarse_nodes <= (finest or opt.coarse_nodes),
+                "optimizer.coarse_nodes", opt.coarse_nodes,
+                f"must be null or an integer from optimizer.max_order + 2 = {opt.max_order + 2} to "
+                f"parameterization.nodes ({finest})")
     require(is_finite_number(opt.corridor_sigma) and 0.0 < opt.corridor_sigma <= 1.0,
             "optimizer.corridor_sigma", opt.corridor_sigma, "must be in (0, 1] (the normalised box)")
     require(is_finite_number(opt.mean_low) and is_finite_number(opt.mean_high)
