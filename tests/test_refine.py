@@ -203,6 +203,27 @@ def test_refine_end_to_end_into_result_json(tmp_path):
     assert result["strategy"] == "refine"
 
 
+@pytest.mark.slow
+def test_refine_with_coarse_levels_end_to_end(tmp_path):
+    """optimizer.coarse_nodes through the command line: the levels run, the config states it,
+    and the reported route is evaluated on parameterization.nodes (feasible or not, finite)."""
+    write_small_grid(tmp_path / "grid.csv")
+    args = ["optimizer=refine", "optimizer.restarts=2", "optimizer.population_size=6",
+            "optimizer.max_evaluations=240", "optimizer.checkpoint_every=7", "parameterization.order=4",
+            "optimizer.max_order=6", "parameterization.nodes=21", "optimizer.coarse_nodes=9",
+            "optimizer.last_share=0.3", "figures=false", "pbn.enabled=false",
+            "population=file", "population.path=grid.csv", f"hydra.run.dir={tmp_path / 'run'}"]
+    code, err = run_main(args, tmp_path)
+    assert code == 0, err
+    result = json.loads((tmp_path / "run" / "result.json").read_text())
+    assert result["config"]["optimizer"]["coarse_nodes"] == 9
+    assert result["config"]["parameterization"]["nodes"] == 21
+    ref = result["refinement"]
+    # the budget is checked after each chunk, and a chunk ends where the fidelity changes
+    assert sum(r["evaluations"] for r in ref["levels"]) == result["evaluations"] >= 240
+    assert math.isfinite(result["awakenings"]) or not result["feasible"]
+
+
 def test_budget_generations_of_each_rule():
     from jaxarrival.search.driver import budget_generations
 
@@ -406,3 +427,39 @@ def test_coarse_evaluator_checks_the_constraints_on_the_fine_nodes():
     checked = make_batch_evaluator(6, 14, pop, model, check_nodes=41).evaluate(p)
     np.testing.assert_array_equal(np.asarray(checked[1]), np.asarray(fine[1]))   # fine limits
     np.testing.assert_array_equal(np.asarray(checked[0]), np.asarray(coarse[0]))  # coarse noise
+
+
+def test_finalise_reports_a_levels_route_that_beats_every_slot_when_fidelities_mix():
+    from jaxarrival.search.base import Elite
+    from jaxarrival.search.driver import Carry, SearchRun
+    from jaxarrival.search.finalise import finalise
+    from jaxarrival.search.refine import Levels
+
+    slots = np.array([[0.3, 0.3], [0.4, 0.4]])
+    level_points = np.array([[0.1, 0.1], [0.2, 0.2]])
+
+    def reevaluate(points):  # the "float64" value: 1000 x the first coordinate, all feasible
+        return [dict(report=None, awakenings=1000.0 * p[0], feasible=True, max_violation=-1.0,
+                     flight_time_s=1.0, p=np.asarray(p)) for p in points]
+
+    class Strat:
+        @staticmethod
+        def best(state):
+            return Elite(x=slots, objective=np.array([300.0, 400.0]), violation=np.zeros(2),
+                         flight_time=np.ones(2))
+
+    run = SearchRun(carry=Carry(None, None), convergence=np.zeros((0, 6)), stop_reason="x",
+                    search_seconds=0.0, generations_here=0, per_generation=4, strategy="refine")
+    calls = []
+
+    def stages(mixed):
+        return lambda state: Levels(points=level_points, objectives=np.array([95.0, 190.0]), mixed=mixed,
+                                    summary=lambda f, b, lvl=None: calls.append(lvl) or {"from": lvl})
+
+    one = finalise(run, Strat, reevaluate, levels=stages(False))
+    assert one.finalists[one.best_restart]["awakenings"] == 300.0 and calls[-1] is None
+    mixed = finalise(run, Strat, reevaluate, levels=stages(True))
+    assert mixed.finalists[mixed.best_restart]["awakenings"] == 100.0  # level 1's route
+    np.testing.assert_array_equal(mixed.points[mixed.best_restart], level_points[0])
+    assert mixed.search_objective == 95.0 and calls[-1] == 0
+    np.testing.assert_array_equal(slots[0], [0.3, 0.3])  # the strategy's own arrays untouched

@@ -181,7 +181,8 @@ def plan_search(cfg, pop, model) -> SearchPlan:
         orders = opt.levels(par.order)
         stage = lambda carry: stage_text(carry.state, orders)  # noqa: E731
         levels = partial(levels_of, orders=orders,
-                         per_generation=strategy.restarts * strategy.population_size)
+                         per_generation=strategy.restarts * strategy.population_size,
+                         mixed=strategy.fidelity is not None)
     straight = np.clip(normalised_from_control_points(straight_line_control_points(model, order), model),
                        0.0, 1.0)
     return SearchPlan(

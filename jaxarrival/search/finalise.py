@@ -119,7 +119,21 @@ def finalise(run: SearchRun, strategy: Strategy, reevaluate: Callable, *,
         ref, rest = rest[0], rest[1:]
     level_finalists = rest
     best_r = rank_finalists(finalists)[0]
-    refinement = None if stages is None else stages.summary(level_finalists, best_r)
+    from_level = None
+    if stages is not None and stages.mixed and level_finalists:
+        # levels of two fidelities: a slot may lose its start where the fidelity changes, so the
+        # answer is the best of the slots' routes and each level's, all in float64
+        j = rank_finalists(level_finalists)[0]
+        if rank_finalists([finalists[best_r], level_finalists[j]])[0] == 1:
+            from_level = j
+            log.info("reporting the best route of level %d: in float64 it beats every slot's", j + 1)
+            finalists = list(finalists)
+            finalists[best_r] = level_finalists[j]
+            points = np.array(points, copy=True)
+            points[best_r] = np.asarray(stages.points[j])
+            objective = np.array(objective, copy=True)
+            objective[best_r] = float(stages.objectives[j])
+    refinement = None if stages is None else stages.summary(level_finalists, best_r, from_level)
     fuel32 = None if fuel is None else float(np.asarray(fuel(points[best_r:best_r + 1]))[0])
     return SearchResult(
         finalists=finalists, best_restart=best_r, points=points,

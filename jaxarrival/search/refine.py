@@ -188,16 +188,22 @@ class Levels(NamedTuple):
     """What a finished multilevel search reports per level (see :func:`levels_of`)."""
 
     points: np.ndarray  # (L', D) the best route after each level reached (finest order's box)
-    summary: Callable   # (float64 finalists of those points, the best finalist's slot) -> dict
+    summary: Callable   # (float64 finalists of those points, the best finalist's slot,
+    #                     the level whose route is reported instead, or None) -> dict
+    objectives: np.ndarray = None  # (L',) float32 search value of each level's best (its fidelity's)
+    mixed: bool = False  # the levels were scored at more than one fidelity (coarse levels)
 
 
-def levels_of(state, orders, per_generation: int) -> Levels:
+def levels_of(state, orders, per_generation: int, mixed: bool = False) -> Levels:
     """The levels a search reached, their best routes, and the summary result.json records.
 
     Args:
         state: the final :class:`RefineState` (NumPy or device arrays).
         orders: the levels' orders.
         per_generation: evaluations per generation (R P).
+        mixed: the levels were scored at more than one fidelity (``optimizer.coarse_nodes``):
+            the finaliser then reports a level's best route where, in float64, it beats every
+            slot's (a slot can lose its start where the fidelity changes).
     """
     lvl = int(np.asarray(state.level))
     ends = np.asarray(state.level_end)
@@ -207,7 +213,7 @@ def levels_of(state, orders, per_generation: int) -> Levels:
     obj32 = np.asarray(state.level_best_objective, np.float64)
     best_level = np.asarray(state.best_level)
 
-    def summary(finalists: list, best_slot: int) -> dict:
+    def summary(finalists: list, best_slot: int, from_level: Optional[int] = None) -> dict:
         rows, start = [], 0
         for l in range(lvl + 1):
             end = int(ends[l]) if l < lvl else gen
@@ -230,9 +236,10 @@ def levels_of(state, orders, per_generation: int) -> Levels:
         else:
             why = f"the search stopped at order {orders[lvl]} (level {lvl + 1} of {len(orders)})"
         feasible = [r for r in rows if r["feasible"]]
-        return {
+        out = {
             "orders": [int(o) for o in orders],
-            "winning_order": int(orders[int(best_level[best_slot])]),
+            "winning_order": int(orders[from_level if from_level is not None
+                                        else int(best_level[best_slot])]),
             "levels": rows,
             "stopped_refining": why,
             "best_by_level": [r["awakenings"] if r["feasible"] else None for r in rows],
@@ -240,8 +247,11 @@ def levels_of(state, orders, per_generation: int) -> Levels:
                 (feasible[0]["awakenings"] - feasible[-1]["awakenings"]) / feasible[0]["awakenings"]
                 if len(feasible) >= 2 and feasible[0]["awakenings"] > 0 else 0.0),
         }
+        if from_level is not None:  # a level's best beat every slot's (levels of two fidelities)
+            out["reported_from_level"] = int(orders[from_level])
+        return out
 
-    return Levels(points=points, summary=summary)
+    return Levels(points=points, summary=summary, objectives=obj32[:lvl + 1], mixed=bool(mixed))
 
 
 def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
