@@ -181,16 +181,20 @@ def test_seeds_are_the_first_candidates():
     assert np.all(np.isfinite(np.asarray(state.mean)))
 
 
+def _small_refine_args(tmp_path, *extra):
+    """A refine run of orders 4 and 6 on 21 nodes over a small grid, 240 evaluations."""
+    write_small_grid(tmp_path / "grid.csv")
+    return ["optimizer=refine", "optimizer.restarts=2", "optimizer.population_size=6",
+            "optimizer.max_evaluations=240", "parameterization.order=4", "optimizer.max_order=6",
+            "parameterization.nodes=21", "figures=false", "population=file",
+            "population.path=grid.csv", f"hydra.run.dir={tmp_path / 'run'}", *extra]
+
+
 @pytest.mark.slow
 def test_refine_end_to_end_into_result_json(tmp_path):
     """optimizer=refine through the command line: result.json's refinement names every level,
     the winning order and why it stopped; the route is of the finest order."""
-    write_small_grid(tmp_path / "grid.csv")
-    args = ["optimizer=refine", "optimizer.restarts=2", "optimizer.population_size=6",
-            "optimizer.max_evaluations=240", "optimizer.checkpoint_every=5", "parameterization.order=4",
-            "optimizer.max_order=6", "parameterization.nodes=21", "figures=false",
-            "population=file", "population.path=grid.csv", f"hydra.run.dir={tmp_path / 'run'}"]
-    code, err = run_main(args, tmp_path)
+    code, err = run_main(_small_refine_args(tmp_path, "optimizer.checkpoint_every=5"), tmp_path)
     assert code == 0, err
     result = json.loads((tmp_path / "run" / "result.json").read_text())
     ref = result["refinement"]
@@ -207,12 +211,8 @@ def test_refine_end_to_end_into_result_json(tmp_path):
 def test_refine_with_coarse_levels_end_to_end(tmp_path):
     """optimizer.coarse_nodes through the command line: the levels run, the config states it,
     and the reported route is evaluated on parameterization.nodes (feasible or not, finite)."""
-    write_small_grid(tmp_path / "grid.csv")
-    args = ["optimizer=refine", "optimizer.restarts=2", "optimizer.population_size=6",
-            "optimizer.max_evaluations=240", "optimizer.checkpoint_every=7", "parameterization.order=4",
-            "optimizer.max_order=6", "parameterization.nodes=21", "optimizer.coarse_nodes=9",
-            "optimizer.last_share=0.3", "figures=false", "pbn.enabled=false",
-            "population=file", "population.path=grid.csv", f"hydra.run.dir={tmp_path / 'run'}"]
+    args = _small_refine_args(tmp_path, "optimizer.checkpoint_every=7", "optimizer.coarse_nodes=9",
+                              "optimizer.last_share=0.3", "pbn.enabled=false")
     code, err = run_main(args, tmp_path)
     assert code == 0, err
     result = json.loads((tmp_path / "run" / "result.json").read_text())

@@ -171,9 +171,9 @@ def plan_search(cfg, pop, model) -> SearchPlan:
                 straight_line_objectives(cfg, pop, model), cfg.pareto.chosen_points))
     polish = make_polish(cfg, pop, model, ev)
     evaluate = ev.evaluate
-    if strategy.fidelity is not None:  # refine's coarse levels: scored on fewer nodes
-        coarse = min(opt.level_nodes(par.order, par.nodes))
-        evaluate = (ev.evaluate, make_batch_evaluator(order, coarse, pop, model, chunk=opt.eval_chunk,
+    if strategy.fidelity is not None:  # refine's coarse levels (search.refine.level_fidelity)
+        evaluate = (ev.evaluate, make_batch_evaluator(order, int(opt.coarse_nodes), pop, model,
+                                                      chunk=opt.eval_chunk,
                                                       observer_tile=opt.observer_tile,
                                                       check_nodes=par.nodes).evaluate)
     stage = levels = None

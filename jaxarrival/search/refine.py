@@ -608,13 +608,6 @@ class RefineOptimizerCfg(OptimizerCfg):
         """The levels' orders, from ``parameterization.order`` (the first) to ``max_order``."""
         return level_orders(order, self.order_step, self.max_order)
 
-    def level_nodes(self, order: int, nodes: int) -> tuple:
-        """The nodes K each level's candidates are scored on: ``coarse_nodes`` for every level
-        but the last, ``nodes`` (``parameterization.nodes``) for the last and every report."""
-        n = len(self.levels(order))
-        coarse = int(nodes) if self.coarse_nodes is None else int(self.coarse_nodes)
-        return tuple([coarse] * (n - 1) + [int(nodes)])
-
 
 def check_refine(opt: RefineOptimizerCfg, cfg=None) -> None:
     """Value checks of ``optimizer=refine`` (one-line InputError naming the setting)."""
