@@ -401,14 +401,17 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
             state.seed_points, *dist)
         use = ((state.generation == 0) & (jnp.arange(P) < state.seed_count))[None, :, None]
         geno = jnp.where(use, seeded, geno)
-        # the first generation of a level at another fidelity scores each slot's start (the
-        # elevated best of the level before) as its first candidate, so that no slot loses it
+        # the first generation of a level at another fidelity scores each slot's start (the best
+        # of the level before, already in the finest order) as its first candidate, so that no
+        # slot loses it: the route itself, not its round trip through the mean's genotype, whose
+        # float32 rounding can break a limit the route sits on
         prev = jnp.maximum(lvl - 1, 0)
         rescore = ((lvl > 0) & (state.generation == state.level_end[prev]) & (fid_a[lvl] != fid_a[prev]))
         first = rescore & (jnp.arange(P) == 0)[None, :, None]
         geno = jnp.where(first, state.mean[:, None], geno)
         z = jnp.where(on, transform(geno), 0.0)
         cand = jnp.where(use, state.seeds[None], to_finest(z, lvl))
+        cand = jnp.where(first, state.best_x[:, None], cand)
         return cand, state._replace(genotypes=geno, fresh_mean=fresh(k_fresh))
 
     def overall(state_obj, state_viol):  # index of the best slot (feasibility rules)
@@ -637,9 +640,6 @@ def check_refine(opt: RefineOptimizerCfg, cfg=None) -> None:
     require(not (front and opt.share_routes is True), "optimizer.share_routes", True,
             "must be null or false in a front run (objectives lists two or three): its slots "
             "solve different problems")
-    require(not (front and opt.coarse_nodes is not None), "optimizer.coarse_nodes", opt.coarse_nodes,
-            "must be null in a front run (objectives lists two or three): its archive compares "
-            "values of every level, so every level is scored on parameterization.nodes")
     require(isinstance(opt.corridor_seeds, int) and 0 <= opt.corridor_seeds <= opt.restarts,
             "optimizer.corridor_seeds", opt.corridor_seeds,
             f"must be an integer from 0 to optimizer.restarts ({opt.restarts})")
