@@ -6,6 +6,7 @@ result.json's ``refinement`` (and resumes bit-identically)."""
 from __future__ import annotations
 
 import json
+import logging
 import math
 
 import jax
@@ -25,6 +26,7 @@ from jaxarrival.search.refine import (
     levels_of,
     make_refine,
     normalised_elevation,
+    set_budget,
 )
 
 ENDS = np.array([[-57869.0, -11341.0], [12000.0, 0.0], [3048.0, 609.6]])
@@ -334,7 +336,6 @@ def test_refine_in_a_front_run(tmp_path):
     (["optimizer.coarse_nodes=202"], "optimizer.coarse_nodes"),
     (["optimizer.coarse_nodes=true"], "optimizer.coarse_nodes"),
     (["optimizer.last_share=0"], "optimizer.last_share"),
-    (["objectives=[awakenings,fuel_kg]", "optimizer.coarse_nodes=51"], "optimizer.coarse_nodes"),
     (["optimizer.first_share=0.7", "optimizer.last_share=0.4"], "optimizer.last_share"),
     (["objectives=[awakenings,fuel_kg]", "optimizer.share_routes=true"], "optimizer.share_routes"),
 ])
@@ -345,6 +346,33 @@ def test_refine_settings_are_checked(overrides, setting):
     with pytest.raises(InputError, match=setting.replace(".", r"\.")):
         typed, _ = load_config("config", ["optimizer=refine", *overrides])
         check_config(typed)
+
+
+def test_a_front_run_scores_every_level_on_the_fine_nodes(monkeypatch, caplog):
+    """optimizer.coarse_nodes is for one-objective runs (a departure's default has it): a front's
+    archive compares the values of every level, so its slots are built without coarse levels,
+    and the run says so in its log; the same settings with one objective keep them."""
+    from jaxarrival.config import load_config
+    from jaxarrival.search import assemble
+    from jaxarrival.search.base import SearchSpace
+
+    built = []
+    make = assemble.make_strategy
+    monkeypatch.setattr(assemble, "make_strategy",
+                        lambda opt, *a: built.append(opt.coarse_nodes) or make(opt, *a))
+    args = ["optimizer=refine", "optimizer.coarse_nodes=51", "parameterization.order=3",
+            "optimizer.max_order=5", "optimizer.order_step=1"]
+    space = SearchSpace(order=3, ends_m=ENDS, lo=LO, hi=HI, nodes=201)
+    n_free = level_space((3, 4, 5), ENDS, LO, HI).dims[-1]
+    front, _ = load_config("config", [*args, "objectives=[awakenings,fuel_kg]"])
+    one, _ = load_config("config", args)
+    assert front.optimizer.coarse_nodes == one.optimizer.coarse_nodes == 51
+    with caplog.at_level(logging.INFO, logger="jaxarrival.optimize"):
+        assemble.make_search_strategy(front, n_free, 1e-9, space)
+    single = assemble.make_search_strategy(one, n_free, 1e-9, space)
+    assert built == [None, 51]
+    assert single.fidelity is not None  # the one-objective run keeps its coarse levels
+    assert "scores every level on parameterization.nodes (201)" in caplog.text
 
 
 # --------------------------------------------------------------------------------------------
@@ -395,6 +423,27 @@ def test_coarse_levels_use_their_evaluator_and_the_last_the_fine_one(fidelity_ru
     level2_fine = float(_quadratic(np.full(12, 0.5))(jnp.asarray(state.level_best_x[1:2]))[0][0])
     assert float(np.min(state.best_objective)) <= level2_fine * (1 + 1e-6)
     assert ends[1] > ends[0] > 0
+
+
+def test_the_fine_level_scores_each_slots_route_itself_first():
+    """Where the fidelity changes, each slot's first candidate is its best route exactly (not its
+    round trip through the mean's genotype, which float32 rounding can push over a limit)."""
+    # routes near the box's edge, where the bounds' transform does not round-trip exactly
+    space = level_space((3, 4), ENDS, LO, HI)
+    strategy = make_refine(space=space, restarts=2, population_size=8, shares=(0.5, 0.5),
+                           fidelity=level_fidelity(2), mean_low=0.0, mean_high=0.04)
+    fine = _quadratic(np.full(space.dims[-1], 0.01))
+    state = set_budget(strategy.init(jax.random.PRNGKey(1)), 12)
+    ask, tell = jax.jit(strategy.ask), jax.jit(strategy.tell)
+    key = jax.random.PRNGKey(2)
+    while int(state.level) == 0:
+        key, k = jax.random.split(key)
+        cand, state = ask(k, state)
+        out = fine(cand.reshape(-1, cand.shape[-1]))
+        state = tell(state, cand, Fitness(*(a.reshape(cand.shape[:2]) for a in out)))
+    cand, _ = ask(key, state)
+    np.testing.assert_array_equal(np.asarray(cand[:, 0]), np.asarray(state.best_x))
+    assert not np.array_equal(np.asarray(cand[:, 1]), np.asarray(state.best_x))
 
 
 def test_coarse_levels_do_not_depend_on_the_chunking(fidelity_runs):

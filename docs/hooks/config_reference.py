@@ -232,6 +232,8 @@ def _schema_for(group: str, option: str, data: dict, table) -> type | None:
     """The schema of one option: by its file name, else its kind, else the group's only one."""
     here = [(o, s) for g, o, s in table if g == group]
     by_name = dict(here)
+    if group == "search" and "_" in option:  # conf/search/<operation>_<strategy>.yaml (package optimizer)
+        return dict((o, s) for g, o, s in table if g == "optimizer").get(option.split("_", 1)[1])
     if option in by_name:
         return by_name[option]
     kind = data.get("kind", data.get("strategy")) if isinstance(data, dict) else None

@@ -13,6 +13,8 @@ defaults:
   - operation: arrival      # after the constraints: operation=departure sets constraints=departure
   - optimizer: refine       # multilevel CMA-ES: orders 6, 9, 12, the best route of any (docs/howto/search.md);
                             # optimizer=cmaes: CMA-ES at parameterization.order alone; optimizer=ga: the paper's GA
+  - optional search: ${operation}_${optimizer}  # an operation's own settings of a strategy, where
+                            # it has them: conf/search/departure_refine.yaml (coarse levels)
   - _self_
 
 traffic: null      # a traffic file: a night's movements on route groups, optimised or

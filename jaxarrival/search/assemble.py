@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
+import logging
 from functools import partial
 from typing import Callable, NamedTuple, Optional
 
@@ -33,6 +34,8 @@ from jaxarrival.search.pareto import make_epsilon_front
 from jaxarrival.search.polish import make_polisher
 from jaxarrival.search.refine import levels_of, stage_text
 from jaxarrival.search.tracks import corridor_seeds
+
+log = logging.getLogger("jaxarrival.optimize")
 
 
 class SearchPlan(NamedTuple):
@@ -100,6 +103,11 @@ def make_search_strategy(cfg, n_free: int, tol: float, space: Optional[SearchSpa
     sizes = dict(restarts=cfg.pareto.slots, population_size=size)
     if hasattr(opt, "share_routes") and opt.share_routes is None:
         sizes["share_routes"] = False  # a front's slots solve different problems (search.refine)
+    if getattr(opt, "coarse_nodes", None) is not None:
+        # the archive compares the values of every level: one fidelity for all of them
+        log.info("optimizer.coarse_nodes=%s is for one-objective runs: this front scores every "
+                 "level on parameterization.nodes (%d)", opt.coarse_nodes, cfg.parameterization.nodes)
+        sizes["coarse_nodes"] = None
     inner = make_strategy(dataclasses.replace(opt, **sizes), n_free, tol, space)
     reference = None if cfg.pareto.reference is None else np.asarray(cfg.pareto.reference, np.float64)
     return make_epsilon_front(inner, cfg.objectives, archive_size=cfg.pareto.archive, tol=tol,

@@ -3,7 +3,8 @@
 # climb-out to the exit (scenario.initial: in the paper's frame the arrival's start, 10 000 ft and
 # 250 kt; in a runway scenario a bearing and distance or a fix, an altitude, a speed):
 #   python -m jaxarrival.optimize operation=departure aircraft=anp aircraft.anp_id=737800 population=case1
-# The PANS-OPS limits come with constraints=departure (chosen here).
+# The PANS-OPS limits come with constraints=departure (chosen here); the default search's coarse
+# levels with conf/search/departure_refine.yaml.
 defaults:
   - override /constraints: departure
 operation:
