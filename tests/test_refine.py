@@ -333,7 +333,6 @@ def test_refine_in_a_front_run(tmp_path):
     (["optimizer.keep_within=-1"], "optimizer.keep_within"),
     (["optimizer.corridor_seeds=9"], "optimizer.corridor_seeds"),
     (["optimizer.coarse_nodes=13"], "optimizer.coarse_nodes"),
-    (["optimizer.coarse_nodes=202"], "optimizer.coarse_nodes"),
     (["optimizer.coarse_nodes=true"], "optimizer.coarse_nodes"),
     (["optimizer.last_share=0"], "optimizer.last_share"),
     (["optimizer.first_share=0.7", "optimizer.last_share=0.4"], "optimizer.last_share"),
@@ -352,7 +351,7 @@ def test_a_front_run_scores_every_level_on_the_fine_nodes(monkeypatch, caplog):
     """optimizer.coarse_nodes is for one-objective runs (a departure's default has it): a front's
     archive compares the values of every level, so its slots are built without coarse levels,
     and the run says so in its log; the same settings with one objective keep them."""
-    from jaxarrival.config import load_config
+    from jaxarrival.config import check_config, load_config
     from jaxarrival.search import assemble
     from jaxarrival.search.base import SearchSpace
 
@@ -373,6 +372,11 @@ def test_a_front_run_scores_every_level_on_the_fine_nodes(monkeypatch, caplog):
     assert built == [None, 51]
     assert single.fidelity is not None  # the one-objective run keeps its coarse levels
     assert "scores every level on parameterization.nodes (201)" in caplog.text
+    # as many nodes as parameterization.nodes or more (a departure's 51 on a 41-node run): none
+    for nodes in (51, 41):
+        few, _ = load_config("config", [*args, f"parameterization.nodes={nodes}"])
+        check_config(few)
+        assert assemble.make_search_strategy(few, n_free, 1e-9, space._replace(nodes=nodes)).fidelity is None
 
 
 # --------------------------------------------------------------------------------------------

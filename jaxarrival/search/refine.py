@@ -548,8 +548,8 @@ def from_config(opt, n_free: int, tol: float, space=None) -> Strategy:
     starts = getattr(space, "starts", None)
     nodes = getattr(space, "nodes", None)
     fidelity = None
-    if opt.coarse_nodes is not None and nodes is not None and int(opt.coarse_nodes) != int(nodes):
-        fidelity = level_fidelity(len(orders))
+    if opt.coarse_nodes is not None and nodes is not None and int(opt.coarse_nodes) < int(nodes):
+        fidelity = level_fidelity(len(orders))  # (coarse_nodes >= nodes: every level on nodes)
     return make_refine(space=levels, restarts=opt.restarts, population_size=opt.population_size,
                        shares=shares, sigma0=opt.sigma0, sigma_refine=opt.sigma_refine,
                        sigma_ratio=opt.sigma_ratio,
@@ -597,7 +597,8 @@ class RefineOptimizerCfg(OptimizerCfg):
     share_routes: Optional[bool] = None  # None: yes for one objective, no for a front's slots
     corridor_seeds: int = 0    # first-level slots that begin on the emptiest corridors (0: none)
     corridor_sigma: float = 0.1
-    coarse_nodes: Optional[int] = None  # nodes of every level but the last (None: parameterization.nodes)
+    coarse_nodes: Optional[int] = None  # nodes of every level but the last, where fewer than
+    # parameterization.nodes (None, or as many or more: every level on parameterization.nodes)
     mean_low: float = 0.2
     mean_high: float = 0.8
     tol_fun: Optional[float] = None
@@ -643,13 +644,10 @@ def check_refine(opt: RefineOptimizerCfg, cfg=None) -> None:
     require(isinstance(opt.corridor_seeds, int) and 0 <= opt.corridor_seeds <= opt.restarts,
             "optimizer.corridor_seeds", opt.corridor_seeds,
             f"must be an integer from 0 to optimizer.restarts ({opt.restarts})")
-    if opt.coarse_nodes is not None:
-        finest = cfg.parameterization.nodes if cfg is not None else None
+    if opt.coarse_nodes is not None:  # at or above parameterization.nodes: no coarse levels
         require(isinstance(opt.coarse_nodes, int) and not isinstance(opt.coarse_nodes, bool)
-                and opt.max_order + 2 <= opt.coarse_nodes <= (finest or opt.coarse_nodes),
-                "optimizer.coarse_nodes", opt.coarse_nodes,
-                f"must be null or an integer from optimizer.max_order + 2 = {opt.max_order + 2} to "
-                f"parameterization.nodes ({finest})")
+                and opt.coarse_nodes >= opt.max_order + 2, "optimizer.coarse_nodes", opt.coarse_nodes,
+                f"must be null or an integer of at least optimizer.max_order + 2 = {opt.max_order + 2}")
     require(is_finite_number(opt.corridor_sigma) and 0.0 < opt.corridor_sigma <= 1.0,
             "optimizer.corridor_sigma", opt.corridor_sigma, "must be in (0, 1] (the normalised box)")
     require(is_finite_number(opt.mean_low) and is_finite_number(opt.mean_high)

@@ -25,7 +25,8 @@ share_routes: null        # null: slots share routes in a one-objective run, not
 keep_within: 0.02         # at a level's end, slots within 2 % of the best refine their own route
 corridor_seeds: 0         # first-level slots that begin on the emptiest corridor (search/tracks.py; measured not to pay)
 corridor_sigma: 0.1       # their initial step
-coarse_nodes: null        # nodes K of every level but the last (null: parameterization.nodes)
+coarse_nodes: null        # nodes K of every level but the last, where fewer than parameterization.nodes
+                          # (null, or as many or more: every level on parameterization.nodes)
 mean_low: 0.2
 mean_high: 0.8
 tol_fun: null
