@@ -59,6 +59,7 @@ from jaxarrival.populations.extent import footprint, outside_data
 from jaxarrival.geo.export import contours_geojson, route_kml, trajectory_geojson
 from jaxarrival.geo.webmap import make_map
 from jaxarrival.io.atomic import (
+    WRITE_ERRNOS,
     atomic_write_json,
     atomic_write_text,
 )
@@ -321,8 +322,9 @@ def check_writable(out_dir: Path) -> None:
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
         probe.write_text("ok")
-    except OSError as err:
-        raise InputError(f"output directory {out_dir}: cannot be written ({err.strerror or err})") from None
+    except OSError as err:  # the same words as a failed write later (io.atomic.WRITE_ERRNOS)
+        reason = WRITE_ERRNOS.get(err.errno) or err.strerror or str(err)
+        raise InputError(f"output directory {out_dir}: cannot be written ({reason})") from None
     finally:  # a full disk creates the file, then refuses its bytes
         with contextlib.suppress(OSError):
             probe.unlink()
