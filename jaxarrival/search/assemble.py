@@ -32,7 +32,7 @@ from jaxarrival.search.finalise import Polish, SearchResult, finalise, reevaluat
 from jaxarrival.search.front import finalise_front, front_evaluator, front_monitor, objective_row
 from jaxarrival.search.pareto import make_epsilon_front
 from jaxarrival.search.polish import make_polisher
-from jaxarrival.search.refine import levels_of, stage_text
+from jaxarrival.search.refine import has_coarse_levels, levels_of, stage_text
 from jaxarrival.search.tracks import corridor_seeds
 
 log = logging.getLogger("jaxarrival.optimize")
@@ -103,7 +103,7 @@ def make_search_strategy(cfg, n_free: int, tol: float, space: Optional[SearchSpa
     sizes = dict(restarts=cfg.pareto.slots, population_size=size)
     if hasattr(opt, "share_routes") and opt.share_routes is None:
         sizes["share_routes"] = False  # a front's slots solve different problems (search.refine)
-    if getattr(opt, "coarse_nodes", None) is not None and opt.coarse_nodes < cfg.parameterization.nodes:
+    if has_coarse_levels(opt, cfg.parameterization.nodes):
         # the archive compares the values of every level: one fidelity for all of them
         log.info("optimizer.coarse_nodes=%s is for one-objective runs: this front scores every "
                  "level on parameterization.nodes (%d)", opt.coarse_nodes, cfg.parameterization.nodes)

@@ -548,8 +548,8 @@ def from_config(opt, n_free: int, tol: float, space=None) -> Strategy:
     starts = getattr(space, "starts", None)
     nodes = getattr(space, "nodes", None)
     fidelity = None
-    if opt.coarse_nodes is not None and nodes is not None and int(opt.coarse_nodes) < int(nodes):
-        fidelity = level_fidelity(len(orders))  # (coarse_nodes >= nodes: every level on nodes)
+    if has_coarse_levels(opt, nodes):
+        fidelity = level_fidelity(len(orders))
     return make_refine(space=levels, restarts=opt.restarts, population_size=opt.population_size,
                        shares=shares, sigma0=opt.sigma0, sigma_refine=opt.sigma_refine,
                        sigma_ratio=opt.sigma_ratio,
@@ -569,6 +569,13 @@ def level_shares(n_levels: int, first: float, last: Optional[float] = None) -> l
     if n_levels == 2:
         return [first, last]
     return [first] + [(1.0 - first - last) / (n_levels - 2)] * (n_levels - 2) + [last]
+
+
+def has_coarse_levels(opt, nodes) -> bool:
+    """Whether ``optimizer.coarse_nodes`` gives the levels but the last fewer nodes than
+    ``nodes`` (``parameterization.nodes``); as many or more: every level on ``nodes``."""
+    coarse = getattr(opt, "coarse_nodes", None)
+    return coarse is not None and nodes is not None and int(coarse) < int(nodes)
 
 
 def level_fidelity(n_levels: int) -> tuple:
