@@ -241,6 +241,41 @@ def test_budget_generations_of_each_rule():
     assert budget_generations(rule(s=10.0), 16, done=30, rate=5.0, elapsed=12.0) == 30
 
 
+def test_a_time_budget_plans_each_evaluator_at_its_own_speed():
+    """With coarse levels a time budget is spent at each evaluator's speed: the shares stay
+    shares of the generations, and the total is what the time left allows at both speeds (not
+    at the coarse speed alone, which would leave the fine level a sliver of its share)."""
+    from jaxarrival.search.driver import fill_rates, timed_budget_generations
+
+    space = level_space((3, 4, 5), ENDS, LO, HI)
+    strategy = make_refine(space=space, restarts=2, population_size=8, shares=(0.4, 0.45, 0.15),
+                           fidelity=level_fidelity(3))
+    state = jax.device_get(strategy.init(jax.random.PRNGKey(0)))
+    # evaluator 0 (fine) scores the last level, 1 (coarse) the first two
+    np.testing.assert_array_equal(strategy.fidelity_plan(state, 1000), [150, 850])
+    np.testing.assert_array_equal(strategy.fidelity_plan(state, 0), [0, 0])
+    rates = np.array([1.0, 4.0])  # generations per second: the coarse evaluator 4 times faster
+    rule = StopRule(None, None, 100.0, None, 1e-4)
+    plan = lambda t: strategy.fidelity_plan(state, t)  # noqa: E731
+    need = lambda t: float(np.sum(plan(t) / rates))  # noqa: E731
+    total = timed_budget_generations(rule, 16, 0, 0.0, rates, plan)
+    assert need(total) <= 100.0 < need(total + 1)  # the most that fits
+    assert 270 <= total <= 280  # 100 s / (0.85 / 4 + 0.15 / 1) s per generation = 276
+    # 20 s spent: the rest fits 80 s
+    assert need(timed_budget_generations(rule, 16, 0, 20.0, rates, plan)) <= 80.0
+    # the evaluation budget still caps it
+    assert timed_budget_generations(rule._replace(evaluations=1600), 16, 0, 0.0, rates, plan) == 100
+    # at the last level only its own evaluator's speed counts
+    late = state._replace(level=np.int32(2), generation=np.int32(300))
+    assert strategy.fidelity_plan(late, 400).tolist() == [100, 0]
+    assert timed_budget_generations(rule, 16, 300, 40.0, rates,
+                                    lambda t: strategy.fidelity_plan(late, t)) == 360
+    # an evaluator not yet run is taken at the others' speed scaled by the costs per evaluation
+    np.testing.assert_allclose(fill_rates({1: 4.0}, (200, 50)), [1.0, 4.0])
+    np.testing.assert_allclose(fill_rates({1: 4.0, 0: 0.5}, (200, 50)), [0.5, 4.0])
+    assert fill_rates({}, (200, 50)) is None
+
+
 def test_corridor_seeds_follow_the_empty_corridor():
     """On a map with one empty corridor, the first track runs inside it; every route is in the
     box, holds the right shape and has heights between the ends'."""

@@ -157,6 +157,10 @@ def test_stop_rule():
     assert driver.stop_reason(rule._replace(evaluations=64), conv, 16, 0.0) == "64 evaluations"
     assert driver.stop_reason(rule._replace(evaluations=65), conv, 16, 0.0) is None
     assert driver.stop_reason(rule._replace(seconds=10.0), conv, 16, 10.5) == "10 s"
+    # less than half of the next chunk's 5 s left: stop before it rather than overrun
+    assert "the next chunk" in driver.stop_reason(rule._replace(seconds=10.0), conv, 16, 8.0, ahead=5.0)
+    assert driver.stop_reason(rule._replace(seconds=10.0), conv, 16, 7.0, ahead=5.0) is None
+    assert driver.stop_reason(rule, conv, 16, 8.0, ahead=5.0) is None  # no time budget
     # stall: over the last 2 generations the best went 800 -> 799.5 (0.06 %): below 0.1 %, stop
     assert "no gain" in driver.stop_reason(rule._replace(stall_generations=2), conv, 16, 0.0)
     assert driver.stop_reason(rule._replace(stall_generations=3), conv, 16, 0.0) is None  # 900 -> 799.5

@@ -50,6 +50,8 @@ class SearchPlan(NamedTuple):
     dtype: object            # the search precision
     monitor: Monitor
     finalise: Callable       # SearchRun -> SearchResult
+    costs: Optional[tuple] = None  # relative cost of an evaluation on each evaluator (their
+    #                                segments), where there are several (refine's coarse levels)
 
 
 def is_front_run(cfg) -> bool:
@@ -178,12 +180,13 @@ def plan_search(cfg, pop, model) -> SearchPlan:
                 run, strategy, cfg.objectives, reevaluate,
                 straight_line_objectives(cfg, pop, model), cfg.pareto.chosen_points))
     polish = make_polish(cfg, pop, model, ev)
-    evaluate = ev.evaluate
+    evaluate, costs = ev.evaluate, None
     if strategy.fidelity is not None:  # refine's coarse levels (search.refine.level_fidelity)
         evaluate = (ev.evaluate, make_batch_evaluator(order, int(opt.coarse_nodes), pop, model,
                                                       chunk=opt.eval_chunk,
                                                       observer_tile=opt.observer_tile,
                                                       check_nodes=par.nodes).evaluate)
+        costs = (par.nodes - 1, int(opt.coarse_nodes) - 1)  # the noise costs per segment
     stage = levels = None
     if hasattr(opt, "levels"):  # a multilevel search (search.refine): the level in the progress
         orders = opt.levels(par.order)
@@ -194,7 +197,7 @@ def plan_search(cfg, pop, model) -> SearchPlan:
     straight = np.clip(normalised_from_control_points(straight_line_control_points(model, order), model),
                        0.0, 1.0)
     return SearchPlan(
-        evaluate=evaluate, rule=stop_rule(opt), monitor=single_objective_monitor(stage),
+        evaluate=evaluate, rule=stop_rule(opt), monitor=single_objective_monitor(stage), costs=costs,
         **common, finalise=lambda run: finalise(run, strategy, reevaluate, polish=polish,
                                                 fuel=ev.fuel, levels=levels, reference=straight))
 
@@ -208,7 +211,7 @@ def run_plan(plan: SearchPlan, *, carry=None, convergence=None,
     return run_search(plan.strategy, plan.evaluate, plan.rule, plan.key, seeds=plan.seeds,
                       carry=carry, convergence=convergence, checkpoint_every=plan.checkpoint_every,
                       dtype=plan.dtype, monitor=plan.monitor, on_chunk=on_chunk,
-                      on_search_end=on_search_end, progress=progress)
+                      on_search_end=on_search_end, progress=progress, costs=plan.costs)
 
 
 def search(cfg, pop, model, *, carry=None, convergence=None, on_chunk: Optional[Callable] = None,

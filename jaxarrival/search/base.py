@@ -16,6 +16,9 @@ A strategy is a :class:`Strategy` of pure functions over a NamedTuple state, wit
 - ``fidelity(state) -> int32 index`` (optional, None for most): a strategy whose stages are
   searched at several fidelities (refine's coarse levels on fewer nodes) says which of the
   evaluators the driver was given scores the candidates its last ``ask`` returned.
+- ``fidelity_plan(state, generations) -> (F,) ints`` (optional, with ``fidelity``): how many of
+  the generations still to run, were the budget ``generations`` in all, each evaluator would
+  score; the driver spends a time budget by it, at each evaluator's own speed.
 
 The driver (``jaxarrival.search.driver``) fuses ask -> evaluate -> tell in one ``lax.scan`` per
 chunk; a strategy never sees the evaluator. Structural settings (R, P, D) are static Python
@@ -78,6 +81,8 @@ class Strategy(NamedTuple):
     #                                     its budget (search.refine) is told it by the driver
     fidelity: Callable | None = None  # state -> () int32: which of the driver's evaluators scores
     #                                   the last ask's candidates (search.refine's coarse levels)
+    fidelity_plan: Callable | None = None  # (state, generations) -> (F,) generations still to
+    #                                   run on each evaluator, were the budget that (host side)
 
 
 class SearchSpace(NamedTuple):

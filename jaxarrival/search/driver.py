@@ -148,7 +148,8 @@ def generations_done(convergence: np.ndarray) -> int:
     return int(convergence[-1, 0]) if len(convergence) else 0
 
 
-def stop_reason(rule: StopRule, convergence: np.ndarray, per_gen: int, seconds: float) -> str | None:
+def stop_reason(rule: StopRule, convergence: np.ndarray, per_gen: int, seconds: float,
+                ahead: float = 0.0) -> str | None:
     """Why the search should stop now, or None.
 
     Args:
@@ -156,6 +157,9 @@ def stop_reason(rule: StopRule, convergence: np.ndarray, per_gen: int, seconds: 
         convergence: (rows, len(CONVERGENCE_COLUMNS)) rows so far (generation, restart, best, ...).
         per_gen: evaluations per generation.
         seconds: search seconds in this process.
+        ahead: seconds the next chunk is expected to take (0: not known). A time budget stops
+            where less than half of that is left, so that the search ends as near its budget as
+            whole chunks allow, before it as often as after it.
     """
     gen = generations_done(convergence)
     if rule.generations is not None and gen >= rule.generations:
@@ -164,6 +168,9 @@ def stop_reason(rule: StopRule, convergence: np.ndarray, per_gen: int, seconds: 
         return f"{gen * per_gen} evaluations"
     if rule.seconds is not None and seconds >= rule.seconds:
         return f"{seconds:.0f} s"
+    if rule.seconds is not None and seconds + 0.5 * ahead >= rule.seconds:
+        return (f"{seconds:.0f} s (of {rule.seconds:g} s: the next chunk, about {ahead:.0f} s, "
+                "would end past it)")
     k = rule.stall_generations
     if k and gen > k:
         best = overall_best(convergence)
@@ -190,6 +197,52 @@ def budget_generations(rule: StopRule, per_gen: int, done: int = 0, rate: Option
     if rule.seconds is not None and rate is not None and rate > 0:
         caps.append(done + int(max(rule.seconds - elapsed, 0.0) * rate))
     return max(1, min(caps)) if caps else None
+
+
+def timed_budget_generations(rule: StopRule, per_gen: int, done: int, elapsed: float, rates,
+                             remaining: Callable) -> int:
+    """The generations a time budget allows in all, for a strategy whose generations run at
+    several speeds (refine's coarse levels): the largest total whose generations still to run,
+    each at the speed of the evaluator that scores it, fill the time left; capped as
+    :func:`budget_generations` caps it by ``rule.generations`` and ``rule.evaluations``.
+
+    Args:
+        rule: the :class:`StopRule` (``seconds`` set).
+        per_gen: evaluations per generation.
+        done: generations run so far.
+        elapsed: seconds of the budget spent.
+        rates: (F,) generations per second of each evaluator, all > 0.
+        remaining: total -> (F,) generations still to run on each evaluator were the budget
+            ``total`` generations in all (``Strategy.fidelity_plan``); nondecreasing in total,
+            all zero at ``done``.
+    """
+    rates = np.asarray(rates, np.float64)
+    left = max(float(rule.seconds) - float(elapsed), 0.0)
+
+    def need(total):  # seconds the rest of a budget of ``total`` generations takes
+        return float(np.sum(np.asarray(remaining(total), np.float64) / rates))
+
+    lo, hi = int(done), int(done) + int(left * float(rates.max())) + 1  # need(hi) > left
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        lo, hi = (mid, hi) if need(mid) <= left else (lo, mid)
+    caps = budget_generations(rule._replace(seconds=None), per_gen)
+    return max(1, lo if caps is None else min(lo, caps))
+
+
+def fill_rates(measured: dict, costs) -> Optional[np.ndarray]:
+    """(F,) generations per second of each evaluator: the measured ones (index -> rate), and for
+    the others the rate of the evaluator measured latest for the first time (the dict's last
+    key), scaled by the evaluators' relative ``costs`` (F,) per evaluation; None before any is
+    measured."""
+    if not measured:
+        return None
+    costs = np.asarray(costs, np.float64)
+    k, rate = next(reversed(measured.items()))
+    out = rate * costs[k] / costs
+    for f, r in measured.items():
+        out[f] = r
+    return out
 
 
 def overall_best(convergence: np.ndarray) -> np.ndarray:
@@ -254,7 +307,7 @@ def run_search(strategy: Strategy, evaluate: Callable, rule: StopRule, key: jax.
                checkpoint_every: int = 25, dtype=jnp.float32, monitor: Optional[Monitor] = None,
                on_chunk: Optional[Callable] = None,
                on_search_end: Optional[Callable] = None,
-               progress: Optional[Callable] = None) -> SearchRun:
+               progress: Optional[Callable] = None, costs=None) -> SearchRun:
     """Search until the stop rule holds.
 
     Args:
@@ -279,6 +332,14 @@ def run_search(strategy: Strategy, evaluate: Callable, rule: StopRule, key: jax.
             (``total`` the stop rule's evaluations, or generations times the generation's
             evaluations, None when only time or stalling stops it; ``text`` the chunk's line):
             a terminal's progress bar (:mod:`jaxarrival.cli.progress`). None: the log lines only.
+        costs: for a strategy of several fidelities, the relative cost of an evaluation on each
+            evaluator (e.g. their segments): a time budget plans an evaluator's generations at
+            its own measured speed, and at this ratio to a measured one until it has run (None:
+            all alike).
+
+    A time budget (``rule.seconds``) is re-planned after every chunk from the speeds measured on
+    chunks that compiled nothing (each evaluator's first chunk in a process compiles it), and
+    stops where less than half of the next chunk's time is left.
 
     Returns:
         :class:`SearchRun`.
@@ -298,24 +359,43 @@ def run_search(strategy: Strategy, evaluate: Callable, rule: StopRule, key: jax.
         carry = runner.place(carry)
         log.info("resuming at generation %d", generations_done(convergence))
 
+    staged = strategy.fidelity is not None
+    fidelity_of = (lambda c: int(np.asarray(strategy.fidelity(c.state)))) if staged else (lambda c: 0)
+    n_fid = len(evaluate) if isinstance(evaluate, (tuple, list)) else 1
+    costs = np.ones(n_fid) if costs is None else np.asarray(costs, np.float64)
+    rates: dict = {}  # evaluator -> generations per second, on chunks that compiled nothing
+    compiled: set = set()
     t_loop = time.perf_counter()
     gens_here = 0
     reason = stop_reason(rule, convergence, per_gen, 0.0)
     while reason is None:
         gen = generations_done(convergence)
-        n = checkpoint_every
+        n = asked = checkpoint_every
         if rule.generations is not None:
-            n = min(n, rule.generations - gen)
+            n = asked = min(n, rule.generations - gen)
+        fid = fidelity_of(carry)
         t0 = time.perf_counter()
         carry, metrics = runner.run_chunk(carry, n)
         jax.block_until_ready(carry)
         dt = time.perf_counter() - t0
         n = int(np.shape(jax.tree.leaves(metrics)[0])[0])  # fewer where a stage ended early
-        if strategy.set_budget is not None and rule.seconds is not None and gens_here > 0:
-            # a time budget: re-plan the stages from the speed of the last chunk (not from a
-            # process's first one, which includes the compilation)
-            total = budget_generations(rule, per_gen, gen + n, n / dt, time.perf_counter() - t_loop)
-            carry = runner.place(Carry(strategy.set_budget(carry.state, total), carry.key))
+        if fid in compiled and n == asked:
+            rates[fid] = asked / dt
+        compiled.add(fid)
+        if strategy.set_budget is not None and rule.seconds is not None:
+            # a time budget: re-plan the stages from the speeds measured (not from a process's
+            # first chunk, which includes the compilation)
+            elapsed = time.perf_counter() - t_loop
+            total = None
+            if strategy.fidelity_plan is None and gens_here > 0:
+                total = budget_generations(rule, per_gen, gen + n, n / dt, elapsed)
+            elif strategy.fidelity_plan is not None and rates:
+                state = carry.state
+                total = timed_budget_generations(
+                    rule, per_gen, gen + n, elapsed, fill_rates(rates, costs),
+                    lambda t: strategy.fidelity_plan(state, t))
+            if total is not None:
+                carry = runner.place(Carry(strategy.set_budget(carry.state, total), carry.key))
         rows, text = monitor.chunk(carry, metrics, convergence_rows(gen, metrics), strategy.restarts)
         convergence = np.concatenate([convergence, rows])
         gens_here += n
@@ -329,7 +409,9 @@ def run_search(strategy: Strategy, evaluate: Callable, rule: StopRule, key: jax.
         if progress is not None:
             total = rule.evaluations or (rule.generations * per_gen if rule.generations else None)
             progress(e, total, f"{strategy.name} | {text}")
-        reason = stop_reason(rule, convergence, per_gen, time.perf_counter() - t_loop)
+        nxt = fidelity_of(carry)
+        ahead = checkpoint_every / rates[nxt] if nxt in rates else 0.0
+        reason = stop_reason(rule, convergence, per_gen, time.perf_counter() - t_loop, ahead)
     search_seconds = time.perf_counter() - t_loop
     log.info("search stopped: %s", reason)
     if on_search_end is not None:

@@ -518,11 +518,28 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
             last_feasible_share=jnp.mean(ok.astype(dtype), axis=-1),
             lowest_violation=jnp.minimum(state.lowest_violation, jnp.min(viol, axis=-1)))
 
+    cum32 = np.asarray(cum, np.dtype(dtype))
+
+    def fidelity_plan(state, generations) -> np.ndarray:
+        """(F,) generations still to run on each evaluator, were the budget ``generations``
+        (host side): the current level to its end, each later level its share (tell's rule)."""
+        lvl, gen = int(np.asarray(state.level)), int(np.asarray(state.generation))
+        total = int(generations)
+        out = np.zeros(int(fid.max()) + 1, np.int64)
+        start = gen
+        for k in range(lvl, L):
+            end = total if k == L - 1 else int(np.floor(cum32[k] * np.asarray(total, cum32.dtype)))
+            end = max(end, start)
+            out[fid[k]] += end - start
+            start = end
+        return out
+
     # best and metrics read the same fields as CMA-ES's (best_x in the finest order's space)
     return Strategy(name="refine", init=init, ask=ask, tell=tell, best=best,
                     metrics=partial(metrics, tol=tol), restarts=R, population_size=P, n_free=D,
                     state_type=RefineState, set_budget=set_budget,
-                    fidelity=None if fidelity is None else (lambda state: fid_a[state.level]))
+                    fidelity=None if fidelity is None else (lambda state: fid_a[state.level]),
+                    fidelity_plan=None if fidelity is None else fidelity_plan)
 
 
 def level_orders(start: int, step: int, finest: int) -> tuple:
