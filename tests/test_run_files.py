@@ -249,3 +249,20 @@ def test_summarize_sweep_refuses_a_damaged_result_in_one_line(tmp_path):
     assert one_line(err.value).startswith(f"{tmp_path / '1' / '.hydra' / 'config.yaml'}: damaged, not YAML")
     del before["0/result.json"]
     assert digests(tmp_path) == before
+
+
+def test_convergence_writer_writes_the_bytes_of_a_whole_rewrite(tmp_path):
+    """After every chunk the writer formats only the new rows; the file is the whole table's, as
+    write_convergence writes it, also with inf/nan, a front's 7th column, and rows that do not
+    continue the last ones (a new table)."""
+    rng = np.random.default_rng(0)
+    conv = rng.random((120, 7))
+    conv[:, 0], conv[:, 1] = np.repeat(np.arange(1, 31), 4), np.tile(np.arange(4), 30)
+    conv[3, 2], conv[9, 3], conv[10, 6] = np.inf, np.nan, -np.inf
+    whole, chunked = tmp_path / "whole.csv", tmp_path / "chunked.csv"
+    writer = rundir.ConvergenceWriter(chunked)
+    for table in [conv[:, :6][:k] for k in (8, 40, 120)] + [conv[:k] for k in (4, 64)] + [conv[5:9]]:
+        rundir.write_convergence(whole, table)
+        writer.write(table)
+        assert chunked.read_bytes() == whole.read_bytes()
+    assert len(rundir.read_convergence_csv(chunked)["generation"]) == 4

@@ -160,11 +160,13 @@ def run_directory(typed, out_dir, config_dict, resume_dir, guard, saved) -> dict
             rundir.remove_stale_temporaries(out_dir)
             rundir.write_config(out_dir, cfg)
 
+        convergence_csv = rundir.ConvergenceWriter(out_dir / rundir.CONVERGENCE_CSV)
+
         def on_chunk(c, rows):
             rundir.save_checkpoint(ckpt_path, name, c.state, c.key, rows, digest)
             saved["generation"] = generations_done(rows)
             if len(rows):
-                rundir.write_convergence(out_dir / rundir.CONVERGENCE_CSV, rows)
+                convergence_csv.write(rows)
             guard.check()
 
         def on_search_end():

@@ -330,13 +330,43 @@ def check_writable(out_dir: Path) -> None:
             probe.unlink()
 
 
+def _convergence_header(conv: np.ndarray) -> tuple:
+    return CONVERGENCE_COLUMNS + (("hypervolume",) if conv.ndim == 2 and conv.shape[1] > 6 else ())
+
+
+def _convergence_rows(conv: np.ndarray) -> list:
+    return [[str(int(r[0])), str(int(r[1]))] + [fmt(v) for v in r[2:]] for r in conv]
+
+
 def write_convergence(path: Path, conv: np.ndarray) -> None:
     """convergence.csv; a front run's rows have a 7th column, the front's hypervolume after the
     chunk (on the chunk's last generation, 'nan' on the others)."""
     conv = np.asarray(conv)
-    header = CONVERGENCE_COLUMNS + (("hypervolume",) if conv.ndim == 2 and conv.shape[1] > 6 else ())
-    rows = [[str(int(r[0])), str(int(r[1]))] + [fmt(v) for v in r[2:]] for r in conv]
-    atomic_write_text(path, csv_text(header, rows))
+    atomic_write_text(path, csv_text(_convergence_header(conv), _convergence_rows(conv)))
+
+
+class ConvergenceWriter:
+    """convergence.csv after every chunk of a run: the bytes of :func:`write_convergence`, with
+    only the rows new since the last write formatted (a run's rows only grow), so that a run's
+    writes cost time in proportion to its length, not to its square (a run of 1.2 million
+    evaluations has 78 000 rows, rewritten after each of its 390 chunks)."""
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        self._text: list[str] = []  # the header's and the rows' CSV text so far
+        self._rows = 0
+        self._last = None           # the last row written, to tell a continuation from a new table
+
+    def write(self, conv: np.ndarray) -> None:
+        conv = np.asarray(conv, np.float64)
+        n = self._rows
+        same = (0 < n <= len(conv) and conv.shape[1] == self._last.shape[0]
+                and np.array_equal(conv[n - 1], self._last, equal_nan=True))
+        if not same:  # a first write, or rows that do not continue the last ones: all afresh
+            self._text, n = [csv_text(_convergence_header(conv), [])], 0
+        self._text.append(csv_text((), _convergence_rows(conv[n:]))[1:])  # less the empty header's newline
+        self._rows, self._last = len(conv), (conv[-1].copy() if len(conv) else None)
+        atomic_write_text(self.path, "".join(self._text))
 
 
 def pareto_columns(objectives, n_free: int) -> list[str]:

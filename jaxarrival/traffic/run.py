@@ -218,10 +218,12 @@ def optimize_night(typed, out_dir: Path, config_dict: dict, base_overrides, *, r
             rundir.remove_stale_temporaries(out_dir)
             rundir.write_config(out_dir, cfg)
 
+        convergence_csv = rundir.ConvergenceWriter(out_dir / rundir.CONVERGENCE_CSV)
+
         def on_chunk(c, rows):
             rundir.save_checkpoint(ckpt, strategy.name, c.state, c.key, rows, digest)
             if len(rows):
-                rundir.write_convergence(out_dir / rundir.CONVERGENCE_CSV, rows)
+                convergence_csv.write(rows)
             if guard is not None:
                 guard.check()
 
