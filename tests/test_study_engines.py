@@ -216,14 +216,22 @@ def _alive(pids: set[int]) -> set[int]:
 
 
 @pytest.fixture
-def ray_cluster():
+def ray_cluster(monkeypatch):
     """A head and a worker node on 127.0.0.1, one CPU each; torn down by process id.
 
     Not ``ray stop``: it stops every Ray of this user on the machine, not only these two nodes.
+    Token authentication on, with a token of this cluster's own in the environment of its nodes
+    and of this process (the study's drivers inherit it): Ray enables it by default for a new
+    cluster in the version installed here (2.61) and refuses to start a head without a token;
+    Rays from 2.52 take the same token, older ones ignore both.
     """
+    import secrets
+
     pytest.importorskip("ray")
     temp_dir = tempfile.mkdtemp(prefix="jaxarrival-ray-", dir="/tmp")  # short: Ray's sockets
     port = free_port()
+    monkeypatch.setenv("RAY_AUTH_MODE", "token")
+    monkeypatch.setenv("RAY_AUTH_TOKEN", secrets.token_hex(32))
     env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0"}
     common = ["--num-cpus=1", "--disable-usage-stats", f"--temp-dir={temp_dir}",
               "--object-store-memory=100000000", "--node-ip-address=127.0.0.1"]
