@@ -9,7 +9,8 @@ the best value any run found, per paper case, over several seeds (JSON lines).
 Each (case, strategy, seed) runs the strategy of ``conf/optimizer/<strategy>.yaml`` (its sizes
 and settings, overridable with ``--set STRATEGY:KEY=VALUE``) through the driver's fused
 ask -> evaluate -> tell loop (:func:`jaxarrival.search.driver.make_runner`) up to ``--budget``
-evaluations, without the polish, recording after every chunk the evaluations, the seconds since
+evaluations, on the evaluators the command would use (with ``optimizer.coarse_nodes``, the
+coarse levels on their own), without the polish, recording after every chunk the evaluations, the seconds since
 the start of the search (after a warm-up chunk that compiles it) and the best feasible awakenings
 (float32, as the search sees them). The run's final best is re-evaluated in float64.
 
@@ -34,10 +35,8 @@ from _setup import load_setup  # noqa: E402  (imports jaxarrival before jax)
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
-from jaxarrival.evaluate import (  # noqa: E402
-    make_batch_evaluator, normalised_from_control_points, straight_line_control_points,
-)
-from jaxarrival.search.assemble import make_strategy, search_order, search_space  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+from jaxarrival.search.assemble import plan_search, search_order  # noqa: E402
 from jaxarrival.search.driver import Carry, StopRule, budget_generations, make_runner  # noqa: E402
 from jaxarrival.search.finalise import reevaluate_float64  # noqa: E402
 
@@ -59,33 +58,35 @@ def run_one(case: str, strategy: str, seed: int, budget: int, sets: dict, overri
     opt = dataclasses.replace(typed.optimizer, **{**sets.get(strategy, {}), "seed": seed})
     typed = dataclasses.replace(typed, optimizer=opt)
     order, nodes = search_order(typed), typed.parameterization.nodes  # refine: the finest order
-    ev = make_batch_evaluator(order, nodes, pop, model, chunk=opt.eval_chunk,
-                              observer_tile=opt.observer_tile)
-    strat = make_strategy(opt, ev.n_free, model.feasibility_tolerance, search_space(typed, model, pop))
-    runner = make_runner(strat, ev.evaluate, ev.dtype)
+    plan = plan_search(typed, pop, model)  # the command's strategy and evaluators (coarse levels)
+    strat = plan.strategy
+    runner = make_runner(strat, plan.evaluate, plan.dtype)
     per_gen = strat.restarts * strat.population_size
     plan_budget = budget_generations(StopRule(None, budget, None, None, 0.0), per_gen)
 
     def start(key):  # a strategy that plans its budget (refine) is told it, as the driver does
-        c = runner.init(key, seeds)
+        c = runner.init(key, plan.seeds)
         if strat.set_budget is not None:
             c = runner.place(Carry(strat.set_budget(c.state, plan_budget), c.key))
         return c
-    seeds = None
-    if opt.seed_straight_line:
-        line = straight_line_control_points(model, order)
-        seeds = np.clip(normalised_from_control_points(line, model), 0.0, 1.0)[None, :]
     chunk = opt.checkpoint_every
     t0 = time.perf_counter()
-    jax.block_until_ready(runner.run_chunk(start(jax.random.PRNGKey(seed + 10**6)), chunk))  # compile
+    warm = start(jax.random.PRNGKey(seed + 10**6))
+    jax.block_until_ready(runner.run_chunk(warm, chunk))  # compile
+    if strat.fidelity is not None:  # coarse levels: compile the last level's evaluator too
+        last = warm.state._replace(level=jnp.asarray(len(opt.levels(typed.parameterization.order)) - 1,
+                                                     warm.state.level.dtype))
+        jax.block_until_ready(runner.run_chunk(Carry(last, warm.key), chunk))
     compile_s = time.perf_counter() - t0
     carry = start(jax.random.PRNGKey(seed))
     trace, evals, best = [], 0, np.inf
     t0 = time.perf_counter()
     while evals < budget:
         carry, metrics = runner.run_chunk(carry, chunk)
-        best = min(best, float(np.min(np.asarray(metrics.best_feasible)[-1])))
-        evals += chunk * per_gen
+        rows = np.asarray(metrics.best_feasible)
+        if len(rows):  # none where a chunk met a change of evaluator at its start
+            best = min(best, float(np.min(rows[-1])))
+        evals += len(rows) * per_gen
         trace.append([evals, round(time.perf_counter() - t0, 3), best])
     elite = strat.best(carry.state)
     finals = reevaluate_float64(np.asarray(elite.x), order, nodes, pop, model)

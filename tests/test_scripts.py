@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 from conftest import SCRIPTS_DIR
 
@@ -131,3 +132,31 @@ def test_bench_kill_anywhere_small_run_five_kills_bit_identical(tmp_path):
     assert bench.differences(tmp_path / "uninterrupted", tmp_path / "killed") == ["convergence.csv"]
     (tmp_path / "killed" / "result.json.tmp").write_text("{")
     assert any("could take for a result" in p for p in bench.check_run_dir(tmp_path / "killed"))
+
+
+def test_bench_search_runs_the_commands_coarse_levels():
+    """With optimizer.coarse_nodes, bench_search scores the coarse levels on their own evaluator,
+    as the command does: the same evaluations and the same best as the command's search, and the
+    evaluations count the generations each chunk ran (fewer than asked where a level changes
+    evaluator)."""
+    sys.path.insert(0, str(SCRIPTS_DIR))
+    from _setup import load_setup
+
+    from jaxarrival.search.assemble import search
+
+    small = ["parameterization.nodes=21", "optimizer.max_order=8", "optimizer.coarse_nodes=11"]
+    sets = ["population_size=8", "restarts=2", "checkpoint_every=4", "last_share=0.5"]
+    rows = _json_lines([str(SCRIPTS_DIR / "bench_search.py"), "--cases", "case1", "--strategies",
+                        "refine", "--seeds", "1", "--first-seed", "3", "--budget", "768",
+                        *[a for s in sets for a in ("--set", f"refine:{s}")], *small])
+    (run,) = [r["run"] for r in rows if "run" in r]
+    typed, model, pop = load_setup("config", ["population=case1", "optimizer=refine", *small,
+                                              *[f"optimizer.{s}" for s in sets], "optimizer.seed=3",
+                                              "optimizer.max_evaluations=768",
+                                              "optimizer.polish.enabled=false"])
+    got = search(typed, pop, model)
+    assert run["evaluations"] == got.evaluations
+    assert run["final_best"] == got.search_objective
+    steps = np.diff([0] + [t[0] for t in run["trace"]])
+    assert set(steps) <= set(range(0, 4 * 16 + 1, 16)) and min(steps) < 64  # a short chunk
+    assert run["levels"]["level_end"][0] > 0
