@@ -14,7 +14,8 @@ coarse levels on their own), without the polish, recording after every chunk the
 the start of the search (after a warm-up chunk that compiles it) and the best feasible awakenings
 (float32, as the search sees them). The run's final best is re-evaluated in float64.
 
-Prints one line per run ({"run": ...}), then one line per (case, strategy) ({"summary": ...}):
+Prints one line per run ({"run": ...}, with the keys of its problem and search settings that
+``scripts/search_evidence.py`` groups the runs by), then one line per (case, strategy) ({"summary": ...}):
 median evaluations and seconds until within 5 / 2 / 1 % of the target (the lowest of every
 run's float32 best and the ``--reference`` value of the case), how many seeds got there, and the
 best and median final value. Wall seconds are noisy on a shared machine; evaluations are not.
@@ -36,7 +37,9 @@ import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
 import jax.numpy as jnp  # noqa: E402
+from jaxarrival.io.rundir import input_digests  # noqa: E402
 from jaxarrival.search.assemble import plan_search, search_order  # noqa: E402
+from jaxarrival.search.evidence import problem_key, search_key  # noqa: E402
 from jaxarrival.search.driver import Carry, StopRule, budget_generations, make_runner  # noqa: E402
 from jaxarrival.search.finalise import reevaluate_float64  # noqa: E402
 
@@ -52,11 +55,20 @@ def _value(text: str):
     return {"true": True, "false": False, "null": None}.get(text.lower(), text)
 
 
+def bench_config(typed, sets: dict, seed: int, budget: int):
+    """The typed config of a run: the strategy's settings with ``--set``'s, the seed, and the stop
+    rule it runs under here (``budget`` evaluations, nothing else), so that its search key
+    (:func:`jaxarrival.search.evidence.search_key`) is the one of the command that runs it."""
+    stop = dict(generations=None, max_evaluations=budget, max_seconds=None, stall_generations=None)
+    return dataclasses.replace(typed, optimizer=dataclasses.replace(
+        typed.optimizer, **{**sets, **stop, "seed": seed}))
+
+
 def run_one(case: str, strategy: str, seed: int, budget: int, sets: dict, overrides: list[str]):
     typed, model, pop = load_setup("config", [f"population={case}", f"optimizer={strategy}",
                                               *overrides])
-    opt = dataclasses.replace(typed.optimizer, **{**sets.get(strategy, {}), "seed": seed})
-    typed = dataclasses.replace(typed, optimizer=opt)
+    typed = bench_config(typed, sets.get(strategy, {}), seed, budget)
+    opt = typed.optimizer
     order, nodes = search_order(typed), typed.parameterization.nodes  # refine: the finest order
     plan = plan_search(typed, pop, model)  # the command's strategy and evaluators (coarse levels)
     strat = plan.strategy
@@ -98,6 +110,8 @@ def run_one(case: str, strategy: str, seed: int, budget: int, sets: dict, overri
         levels = {"orders": list(orders), "level_end": np.asarray(state.level_end).tolist(),
                   "best_by_level": np.asarray(state.level_best_objective, float).tolist()}
     return {"case": case, "strategy": strategy, "seed": seed, "restarts": strat.restarts,
+            "overrides": list(overrides), "problem_sha256": problem_key(typed, input_digests(typed)),
+            "search_sha256": search_key(typed),
             "order": order, "levels": levels,
             "population_size": strat.population_size, "evaluations": evals,
             "seconds": trace[-1][1], "compile_s": round(compile_s, 2),

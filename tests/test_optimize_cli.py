@@ -86,6 +86,9 @@ def test_run_writes_every_file(uninterrupted):
     assert r["restarts"]["fuel_kg"][best] == r["fuel_kg"]
     assert all(float(row["fuel_flow_kg_s"]) > 0 for row in traj)
     assert r["aircraft"]["openap_type"] == "b744" and r["aircraft"]["npd_thrust"] == "plain"
+    # no benchmark of this map is shipped: the run says that how good its route is was not measured
+    assert r["evidence"]["measured"] is False and "not known" in r["evidence"]["note"]
+    assert "evidence: no benchmark of this problem is shipped" in res.stdout + res.stderr
 
 
 def test_the_run_files_state_only_the_settings_the_run_read(tmp_path, uninterrupted):

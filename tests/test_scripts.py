@@ -160,3 +160,39 @@ def test_bench_search_runs_the_commands_coarse_levels():
     steps = np.diff([0] + [t[0] for t in run["trace"]])
     assert set(steps) <= set(range(0, 4 * 16 + 1, 16)) and min(steps) < 64  # a short chunk
     assert run["levels"]["level_end"][0] > 0
+
+
+def test_search_evidence_gathers_the_runs_a_command_then_quotes(tmp_path):
+    """bench_search's runs, gathered by search_evidence, are found again from the command's own
+    settings (overrides, not bench_search's --set), with their spread and best known value."""
+    sys.path.insert(0, str(SCRIPTS_DIR))
+    from jaxarrival.config import load_config
+    from jaxarrival.search.evidence import evidence_for, load_evidence
+
+    runs, evidence = tmp_path / "runs.jsonl", tmp_path / "evidence.json"
+    sets = ["population_size=8", "restarts=2", "checkpoint_every=6"]
+    small = ["parameterization.order=4", "parameterization.nodes=21"]
+    _json_lines([str(SCRIPTS_DIR / "bench_search.py"), "--cases", "case1", "--strategies", "cmaes",
+                 "--seeds", "2", "--budget", "480", *[a for s in sets for a in ("--set", f"cmaes:{s}")],
+                 "--out", str(runs), *small])
+    lines = _json_lines([str(SCRIPTS_DIR / "search_evidence.py"), str(runs), "--measured", "a test",
+                         "--out", str(evidence)])
+    assert [line["case"] for line in lines] == ["case1"]
+    finals = [json.loads(x)["run"]["final_best_float64"] for x in runs.read_text().splitlines()
+              if x.startswith('{"run"')]
+    data = load_evidence(evidence)
+    cfg = load_config("config", ["population=case1", "optimizer=cmaes", "optimizer.seed=5", *small,
+                                 *[f"optimizer.{s}" for s in sets], "optimizer.max_evaluations=480"])[0]
+    ev = evidence_for(cfg, {}, max(finals), data)
+    assert ev["measured"] and ev["best_known"] == min(finals)
+    assert ev["seeds"]["seeds"] == 2 and ev["seeds"]["max"] == max(finals)
+    assert ev["this_route_above_best_known"] == pytest.approx(max(finals) / min(finals) - 1)
+    # a larger budget is another search of the same problem: its best known, no spread
+    other = load_config("config", ["population=case1", "optimizer=cmaes", *small,
+                                   *[f"optimizer.{s}" for s in sets], "optimizer.max_evaluations=960"])[0]
+    assert evidence_for(other, {}, 1.0, data)["seeds"] is None
+    # a reference lower than every run is the best known, with where it comes from
+    _json_lines([str(SCRIPTS_DIR / "search_evidence.py"), str(runs), "--measured", "a test",
+                 "--reference", f"case1={min(finals) - 1}=a longer run", "--out", str(evidence)])
+    entry = load_evidence(evidence)["problems"][0]
+    assert entry["best_known"] == min(finals) - 1 and entry["best_known_from"] == "a longer run"

@@ -59,6 +59,7 @@ from jaxarrival.populations import load_population, warn_if_box_uncovered
 from jaxarrival.populations.extent import clip_box, footprint, outside_words, warn_if_outside
 from jaxarrival.search.assemble import plan_search, run_plan
 from jaxarrival.search.driver import Carry, generations_done
+from jaxarrival.search.evidence import evidence_for, evidence_words, load_evidence
 from jaxarrival.viz import save_front_figures, save_run_figures
 
 log = logging.getLogger("jaxarrival.optimize")
@@ -143,6 +144,9 @@ def run_directory(typed, out_dir, config_dict, resume_dir, guard, saved) -> dict
                             None if model.frame is None else model.frame.record())
     digest = rundir.config_sha256(cfg)
     plan = plan_search(typed, pop, model)
+    # how far a one-objective route may be from the best: the shipped benchmark runs, read
+    # before the search so that a damaged file stops the run at once
+    evidence = load_evidence() if list(typed.objectives) == ["awakenings"] else None
     name, state_type = plan.strategy.name, plan.strategy.state_type
     with rundir.lock_run_dir(out_dir):
         carry = conv = None
@@ -187,6 +191,9 @@ def run_directory(typed, out_dir, config_dict, resume_dir, guard, saved) -> dict
                                   population_settings=typed.population, seed=typed.optimizer.seed,
                                   inputs=inputs, config=config_dict, wall_time_s=wall)
         result = rundir.result_dict(record)
+        if evidence is not None:
+            result["evidence"] = evidence_for(typed, inputs, result["awakenings"], evidence)
+            log.info("evidence: %s", evidence_words(result["evidence"]))
         rep = search.finalists[search.best_restart]["report"]
         warn_if_outside(pop, result["outside_population_data"])
         rundir.write_trajectory_csv(out_dir / rundir.TRAJECTORY_CSV, rep, model)
