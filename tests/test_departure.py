@@ -445,9 +445,10 @@ def test_departure_bad_input_exits_2_with_one_line(tmp_path):
         assert r.returncode == 2 and len(lines) == 1 and lines[0].startswith("error: "), r.stderr
 
 
-def test_departures_search_with_coarse_levels_unless_told_otherwise():
-    """operation=departure with the default optimizer=refine takes conf/search/departure_refine.yaml
-    (coarse levels); arrivals do not; a command-line value wins; other strategies are untouched."""
+def test_each_operation_searches_with_coarse_levels_unless_told_otherwise():
+    """The default optimizer=refine takes each operation's conf/search/<operation>_refine.yaml
+    (coarse levels, each with its own last level's share); a command-line value wins; other
+    strategies are untouched."""
     import dataclasses
 
     from jaxarrival.config import load_config
@@ -456,10 +457,11 @@ def test_departures_search_with_coarse_levels_unless_told_otherwise():
         return load_config("config", ["aircraft=anp", "aircraft.anp_id=737800", *args])[0].optimizer
 
     dep, arr = opt("operation=departure"), opt()
-    assert dep.coarse_nodes is not None and dep.last_share is not None
-    assert arr.coarse_nodes is None and arr.last_share is None
-    assert dataclasses.replace(dep, coarse_nodes=None, last_share=None) == arr
+    assert (dep.coarse_nodes, dep.last_share) == (51, 0.15)
+    assert (arr.coarse_nodes, arr.last_share) == (51, 0.45)
+    assert dataclasses.replace(dep, last_share=0.45) == arr
     assert opt("operation=departure", "optimizer.coarse_nodes=null").coarse_nodes is None
+    assert opt("optimizer.coarse_nodes=null", "optimizer.last_share=null").last_share is None
     assert opt("operation=departure", "optimizer=cmaes") == opt("optimizer=cmaes")
 
 

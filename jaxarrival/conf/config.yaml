@@ -14,7 +14,7 @@ defaults:
   - optimizer: refine       # multilevel CMA-ES: orders 6, 9, 12, the best route of any (docs/howto/search.md);
                             # optimizer=cmaes: CMA-ES at parameterization.order alone; optimizer=ga: the paper's GA
   - optional search: ${operation}_${optimizer}  # an operation's own settings of a strategy, where
-                            # it has them: conf/search/departure_refine.yaml (coarse levels)
+                            # it has them: conf/search/arrival_refine.yaml, departure_refine.yaml (coarse levels)
   - _self_
 
 traffic: null      # a traffic file: a night's movements on route groups, optimised or

@@ -16,7 +16,8 @@ seed_straight_line: false # the straight line is infeasible; the first level sta
 max_order: 12             # the finest level (the order of every reported route)
 order_step: 3             # levels: parameterization.order, + order_step, ..., max_order
 first_share: 0.4          # of the budget, to the first level (finding the corridors)
-last_share: null          # of the budget, to the last level (null: as a middle level's)
+last_share: null          # of the budget, to the last level (null: as a middle level's;
+                          # conf/search/<operation>_refine.yaml sets each operation's)
 sigma0: 0.25              # the first level's initial step, normalised units
 sigma_refine: 0.05        # a later level's largest initial step (and its restarts', around the best) ...
 sigma_ratio: 1.0          # ... down to sigma_refine / sigma_ratio: slot r of R starts with
@@ -26,6 +27,7 @@ keep_within: 0.02         # at a level's end, slots within 2 % of the best refin
 corridor_seeds: 0         # first-level slots that begin on the emptiest corridor (search/tracks.py; measured not to pay)
 corridor_sigma: 0.1       # their initial step
 coarse_nodes: null        # nodes K of every level but the last, where fewer than parameterization.nodes
+                          # (arrivals and departures: 51, from conf/search/<operation>_refine.yaml);
                           # (null, or as many or more: every level on parameterization.nodes)
 mean_low: 0.2
 mean_high: 0.8
