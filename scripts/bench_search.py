@@ -110,7 +110,7 @@ def run_one(case: str, strategy: str, seed: int, budget: int, sets: dict, overri
         levels = {"orders": list(orders), "level_end": np.asarray(state.level_end).tolist(),
                   "best_by_level": np.asarray(state.level_best_objective, float).tolist()}
     return {"case": case, "strategy": strategy, "seed": seed, "restarts": strat.restarts,
-            "overrides": list(overrides), "problem_sha256": problem_key(typed, input_digests(typed)),
+            "overrides": list(overrides), "budget": budget, "problem_sha256": problem_key(typed, input_digests(typed)),
             "search_sha256": search_key(typed),
             "order": order, "levels": levels,
             "population_size": strat.population_size, "evaluations": evals,
@@ -128,14 +128,22 @@ def until(trace, target: float, level: float):
     return None
 
 
+def settings_of(run: dict) -> str:
+    """A run's settings beyond its strategy's: its ``--set`` values and Hydra overrides."""
+    return " ".join([f"{k}={v}" for k, v in sorted(run["sets"].items())] + list(run.get("overrides", [])))
+
+
 def summaries(runs: list[dict], references: dict[str, float]) -> list[dict]:
     out = []
     for case in dict.fromkeys(r["case"] for r in runs):
         found = [r["final_best"] for r in runs if r["case"] == case]
         target = min(found + ([references[case]] if case in references else []))
-        for strategy in dict.fromkeys(r["strategy"] for r in runs if r["case"] == case):
-            mine = [r for r in runs if r["case"] == case and r["strategy"] == strategy]
-            row = {"case": case, "strategy": strategy, "seeds": len(mine), "target": target}
+        for strategy, settings in dict.fromkeys((r["strategy"], settings_of(r)) for r in runs
+                                                if r["case"] == case):
+            mine = [r for r in runs if r["case"] == case and r["strategy"] == strategy
+                    and settings_of(r) == settings]
+            row = {"case": case, "strategy": strategy, "settings": settings, "seeds": len(mine),
+                   "target": target}
             for level in LEVELS:
                 hits = [until(r["trace"], target, level) for r in mine]
                 got = [h for h in hits if h is not None]
@@ -153,7 +161,7 @@ def summaries(runs: list[dict], references: dict[str, float]) -> list[dict]:
 
 
 def read_runs(paths: list[str]) -> list[dict]:
-    """The run lines of JSON-lines files, in order; a (case, strategy, seed, sets) seen again
+    """The run lines of JSON-lines files, in order; a (case, strategy, seed, settings) seen again
     replaces the earlier one (a rerun supersedes it)."""
     runs: dict[tuple, dict] = {}
     for path in paths:
@@ -162,7 +170,7 @@ def read_runs(paths: list[str]) -> list[dict]:
                 d = json.loads(line) if line.strip() else {}
                 if "run" in d:
                     r = d["run"]
-                    runs[r["case"], r["strategy"], r["seed"], json.dumps(r["sets"], sort_keys=True)] = r
+                    runs[r["case"], r["strategy"], r["seed"], settings_of(r)] = r
     return list(runs.values())
 
 
@@ -176,7 +184,8 @@ def markdown(rows: list[dict]) -> str:
              "evaluations, median s |", "|---|---|---|---|---|---|---|"]
     for r in rows:
         best = f"{r['final_best']:,.0f} ({r['final_median']:,.0f})".replace(",", " ") if r["final_best"] else "-"
-        lines.append(f"| {r['case']} | {r['strategy']} | {cell(r, '5pct')} | {cell(r, '2pct')} | "
+        name = r["strategy"] + (f" ({r['settings']})" if r.get("settings") else "")
+        lines.append(f"| {r['case']} | {name} | {cell(r, '5pct')} | {cell(r, '2pct')} | "
                      f"{cell(r, '1pct')} | {best} | {r['evaluations']:,} in {r['median_seconds']:.0f} s |"
                      .replace(",", " "))
     return "\n".join(lines)

@@ -8,8 +8,8 @@ Reads the run lines of ``scripts/bench_search.py`` (a rerun of the same case, st
 settings replaces the earlier one), groups them by problem and by search settings
 (:mod:`jaxarrival.search.evidence`: the keys a run line carries, or, for a line of an older
 bench_search without them, the keys of its case, strategy, ``--set`` settings and the
-``--overrides`` given here, computed as bench_search computes them, its evaluations taken for
-its budget), and writes one entry per
+``--overrides`` given here, computed as bench_search computes them; a line without its ``budget`` has its evaluations
+taken for it), and writes one entry per
 problem: its best known value (the lowest float64 final of any of its runs, or a lower
 ``--reference`` of the case with where it comes from), and per search its seeds' final values.
 Prints one JSON line per problem. Writes the file atomically.
@@ -37,14 +37,14 @@ def run_keys(run: dict, overrides: list[str]) -> tuple[str, str]:
         return run["problem_sha256"], run["search_sha256"]
     typed, _, _ = load_setup("config", [f"population={run['case']}", f"optimizer={run['strategy']}",
                                         *run.get("overrides", overrides)])
-    typed = bench_config(typed, run["sets"], run["seed"], run["evaluations"])
+    typed = bench_config(typed, run["sets"], run["seed"], run.get("budget", run["evaluations"]))
     return problem_key(typed, input_digests(typed)), search_key(typed)
 
 
 def settings_text(run: dict, overrides: list[str]) -> str:
     sets = [f"optimizer.{k}={v}" for k, v in sorted(run["sets"].items())]
     words = [f"optimizer={run['strategy']}", *sets, *run.get("overrides", overrides)]
-    return " ".join(words) + f", {run['evaluations']} evaluations"
+    return " ".join(words) + f", {run.get('budget', run['evaluations'])} evaluations"
 
 
 def gather(runs: list[dict], overrides: list[str], references: dict, measured: str) -> list[dict]:

@@ -104,3 +104,12 @@ def test_the_shipped_evidence_is_consistent():
         for s in entry["searches"]:
             assert len(s["finals"]) == len(s["seed_list"]) == len(set(s["seed_list"]))
 
+
+
+@pytest.mark.parametrize("case", ["baseline", "case1", "case2"])
+def test_the_shipped_evidence_covers_the_default_on_each_paper_map(case):
+    """The default's runs are in the shipped file, 20 seeds a map: a change of the default search
+    that moves its results must come with its runs (scripts/search_evidence.py)."""
+    ev = evidence_for(typed(f"population={case}"), {}, 1.0e9)
+    assert ev["measured"] and ev["case"] == case
+    assert ev["seeds"] is not None and ev["seeds"]["seeds"] >= 20
