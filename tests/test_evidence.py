@@ -84,7 +84,13 @@ def test_seed_summary_counts_within_one_percent():
                                                             "searches": []}]}),
                                   json.dumps({"problems": [{"problem_sha256": "a", "best_known": 1.0,
                                                             "searches": [{"search_sha256": "b",
-                                                                          "finals": [None]}]}]})])
+                                                                          "finals": [None]}]}]}),
+                                  json.dumps({"problems": [{"problem_sha256": "a", "best_known": 1.0,
+                                                            "searches": [{"search_sha256": "b",
+                                                                          "finals": []}]}]}),
+                                  json.dumps({"problems": [{"problem_sha256": "a", "best_known": 0.0,
+                                                            "searches": []}]}),
+                                  '{"problems": [{"problem_sha256": "a", "best_known": NaN, "searches": []}]}'])
 def test_a_damaged_evidence_file_is_one_line(tmp_path, text):
     path = tmp_path / "evidence.json"
     path.write_text(text)

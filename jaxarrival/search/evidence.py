@@ -28,6 +28,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import math
 from pathlib import Path
 from typing import Optional
 
@@ -89,14 +90,17 @@ def load_evidence(path: Path = EVIDENCE_PATH) -> dict:
         data = json.loads(Path(path).read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, ValueError) as err:
         raise InputError(f"{path}: unreadable search evidence ({type(err).__name__})") from None
+    def value(v):  # an awakenings value: a finite positive number
+        return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0
+
     ok = isinstance(data, dict) and isinstance(data.get("problems"), list)
     for entry in data.get("problems", []) if ok else []:
         ok = ok and isinstance(entry, dict) and isinstance(entry.get("problem_sha256"), str) \
-            and isinstance(entry.get("best_known"), (int, float)) \
+            and value(entry.get("best_known")) \
             and isinstance(entry.get("searches"), list) \
             and all(isinstance(s, dict) and isinstance(s.get("search_sha256"), str)
-                    and isinstance(s.get("finals"), list)
-                    and all(isinstance(v, (int, float)) for v in s["finals"])
+                    and isinstance(s.get("finals"), list) and len(s["finals"]) > 0
+                    and all(value(v) for v in s["finals"])
                     for s in entry["searches"])
     if not ok:
         raise InputError(f"{path}: damaged search evidence: not the layout scripts/search_evidence.py writes")
