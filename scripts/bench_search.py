@@ -128,9 +128,11 @@ def until(trace, target: float, level: float):
     return None
 
 
-def settings_of(run: dict) -> str:
-    """A run's settings beyond its strategy's: its ``--set`` values and Hydra overrides."""
-    return " ".join([f"{k}={v}" for k, v in sorted(run["sets"].items())] + list(run.get("overrides", [])))
+def settings_of(run: dict, overrides=()) -> str:
+    """A run's settings beyond its strategy's, as the command's overrides: its ``--set`` values
+    and Hydra overrides (``overrides`` for a line that does not record its own)."""
+    return " ".join([f"optimizer.{k}={v}" for k, v in sorted(run["sets"].items())]
+                    + list(run.get("overrides", overrides)))
 
 
 def summaries(runs: list[dict], references: dict[str, float]) -> list[dict]:

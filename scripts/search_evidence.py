@@ -25,7 +25,7 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from _setup import load_setup  # noqa: E402  (imports jaxarrival before jax)
-from bench_search import bench_config, read_runs  # noqa: E402
+from bench_search import bench_config, read_runs, settings_of  # noqa: E402
 
 from jaxarrival.io.rundir import atomic_write_text, input_digests  # noqa: E402
 from jaxarrival.search.evidence import EVIDENCE_PATH, load_evidence, problem_key, search_key  # noqa: E402
@@ -42,9 +42,8 @@ def run_keys(run: dict, overrides: list[str]) -> tuple[str, str]:
 
 
 def settings_text(run: dict, overrides: list[str]) -> str:
-    sets = [f"optimizer.{k}={v}" for k, v in sorted(run["sets"].items())]
-    words = [f"optimizer={run['strategy']}", *sets, *run.get("overrides", overrides)]
-    return " ".join(words) + f", {run.get('budget', run['evaluations'])} evaluations"
+    words = " ".join(filter(None, [f"optimizer={run['strategy']}", settings_of(run, overrides)]))
+    return words + f", {run.get('budget', run['evaluations'])} evaluations"
 
 
 def gather(runs: list[dict], overrides: list[str], references: dict, measured: str) -> list[dict]:
