@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import json
 
 import pytest
@@ -45,6 +47,15 @@ def test_the_order_and_the_search_are_not_the_problem(case1):
     assert search_key(typed("population=case2")) == s
     assert search_key(typed("population=case1", "optimizer.max_evaluations=1000")) != s
     assert search_key(typed("population=case1", "parameterization.order=5")) != s
+    # a setting added later, at the value that does what the search did before it, keeps the
+    # key of the runs made before it; any other value is another search
+    before = ["optimizer.max_evaluations=124800", "optimizer.first_share=0.4", "optimizer.last_share=0.45"]
+    old = typed("population=case1", *before, "optimizer.last_nodes=null")
+    ref = dataclasses.asdict(old.optimizer)
+    del ref["last_nodes"], ref["seed"]
+    assert search_key(old) == hashlib.sha256(json.dumps(
+        {"optimizer": ref, "order": 6}, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+    assert search_key(typed("population=case1", *before, "optimizer.last_nodes=201")) != search_key(old)
 
 
 def data_for(cfg, finals, best=100.0, other=False):

@@ -211,16 +211,19 @@ def test_refine_end_to_end_into_result_json(tmp_path):
 
 @pytest.mark.slow
 def test_refine_with_coarse_levels_end_to_end(tmp_path):
-    """optimizer.coarse_nodes through the command line: the levels run, the config states it,
-    and the reported route is evaluated on parameterization.nodes (feasible or not, finite)."""
+    """optimizer.coarse_nodes and last_nodes through the command line: the levels run, the config
+    and each level state their nodes, and the reported route is evaluated on
+    parameterization.nodes (feasible or not, finite)."""
     args = _small_refine_args(tmp_path, "optimizer.checkpoint_every=7", "optimizer.coarse_nodes=9",
-                              "optimizer.last_share=0.3", "pbn.enabled=false")
+                              "optimizer.last_nodes=15", "optimizer.last_share=0.3", "pbn.enabled=false")
     code, err = run_main(args, tmp_path)
     assert code == 0, err
     result = json.loads((tmp_path / "run" / "result.json").read_text())
     assert result["config"]["optimizer"]["coarse_nodes"] == 9
+    assert result["config"]["optimizer"]["last_nodes"] == 15
     assert result["config"]["parameterization"]["nodes"] == 21
     ref = result["refinement"]
+    assert [r["search_nodes"] for r in ref["levels"]] == [9] * (len(ref["orders"]) - 1) + [15]
     # the budget is checked after each chunk, and a chunk ends where the fidelity changes
     assert sum(r["evaluations"] for r in ref["levels"]) == result["evaluations"] >= 240
     assert math.isfinite(result["awakenings"]) or not result["feasible"]
@@ -369,6 +372,9 @@ def test_refine_in_a_front_run(tmp_path):
     (["optimizer.corridor_seeds=9"], "optimizer.corridor_seeds"),
     (["optimizer.coarse_nodes=13"], "optimizer.coarse_nodes"),
     (["optimizer.coarse_nodes=true"], "optimizer.coarse_nodes"),
+    (["optimizer.last_nodes=13"], "optimizer.last_nodes"),
+    (["optimizer.last_nodes=101.5"], "optimizer.last_nodes"),
+    (["optimizer.coarse_nodes=61", "optimizer.last_nodes=51"], "optimizer.last_nodes"),
     (["optimizer.last_share=0"], "optimizer.last_share"),
     (["optimizer.first_share=0.7", "optimizer.last_share=0.4"], "optimizer.last_share"),
     (["objectives=[awakenings,fuel_kg]", "optimizer.share_routes=true"], "optimizer.share_routes"),
@@ -393,9 +399,9 @@ def test_a_front_run_scores_every_level_on_the_fine_nodes(monkeypatch, caplog):
     built = []
     make = assemble.make_strategy
     monkeypatch.setattr(assemble, "make_strategy",
-                        lambda opt, *a: built.append(opt.coarse_nodes) or make(opt, *a))
-    args = ["optimizer=refine", "optimizer.coarse_nodes=51", "parameterization.order=3",
-            "optimizer.max_order=5", "optimizer.order_step=1"]
+                        lambda opt, *a: built.append((opt.coarse_nodes, opt.last_nodes)) or make(opt, *a))
+    args = ["optimizer=refine", "optimizer.coarse_nodes=51", "optimizer.last_nodes=101",
+            "parameterization.order=3", "optimizer.max_order=5", "optimizer.order_step=1"]
     space = SearchSpace(order=3, ends_m=ENDS, lo=LO, hi=HI, nodes=201)
     n_free = level_space((3, 4, 5), ENDS, LO, HI).dims[-1]
     front, _ = load_config("config", [*args, "objectives=[awakenings,fuel_kg]"])
@@ -404,7 +410,7 @@ def test_a_front_run_scores_every_level_on_the_fine_nodes(monkeypatch, caplog):
     with caplog.at_level(logging.INFO, logger="jaxarrival.optimize"):
         assemble.make_search_strategy(front, n_free, 1e-9, space)
     single = assemble.make_search_strategy(one, n_free, 1e-9, space)
-    assert built == [None, 51]
+    assert built == [(None, None), (51, 101)]
     assert single.fidelity is not None  # the one-objective run keeps its coarse levels
     assert "scores every level on parameterization.nodes (201)" in caplog.text
     # as many nodes as parameterization.nodes or more (a departure's 51 on a 41-node run): none

@@ -260,3 +260,28 @@ def test_search_progress_bar_in_a_terminal_only():
     import re
     text = re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", out.getvalue())  # the terminal's colours out
     assert "12800/12800 evaluations" in text and "cmaes | best feasible awakenings 4040.0" in text
+
+
+def test_plan_search_scores_the_last_level_on_last_nodes(problem):
+    """optimizer.last_nodes: the last level's evaluator scores the noise on those nodes and the
+    limits on parameterization.nodes; the coarse levels' on coarse_nodes; the time plan's costs
+    are their segments; without coarse levels last_nodes is not used."""
+    import jax.numpy as jnp
+
+    model, _, pop = problem
+    order = ORDER + 2
+    typed = small_opt("refine", max_order=order, order_step=1, coarse_nodes=ORDER + 4,
+                      last_nodes=NODES - 4)
+    plan = assemble.plan_search(typed, pop, model)
+    assert plan.costs == (NODES - 5, ORDER + 3)
+    p = jax.random.uniform(jax.random.PRNGKey(3), (4, 3 * (order - 1)), minval=0.3, maxval=0.7)
+    for evaluate, nodes in zip(plan.evaluate, (NODES - 4, ORDER + 4)):
+        want = make_batch_evaluator(order, nodes, pop, model, check_nodes=NODES).evaluate(p)
+        for got, ref in zip(evaluate(jnp.asarray(p)), want):
+            np.testing.assert_array_equal(np.asarray(got), np.asarray(ref))
+    same = assemble.plan_search(dataclasses.replace(
+        typed, optimizer=dataclasses.replace(typed.optimizer, last_nodes=NODES)), pop, model)
+    assert same.costs == (NODES - 1, ORDER + 3)
+    alone = assemble.plan_search(dataclasses.replace(
+        typed, optimizer=dataclasses.replace(typed.optimizer, coarse_nodes=None)), pop, model)
+    assert alone.costs is None and callable(alone.evaluate)

@@ -32,7 +32,7 @@ from jaxarrival.search.finalise import Polish, SearchResult, finalise, reevaluat
 from jaxarrival.search.front import finalise_front, front_evaluator, front_monitor, objective_row
 from jaxarrival.search.pareto import make_epsilon_front
 from jaxarrival.search.polish import make_polisher
-from jaxarrival.search.refine import has_coarse_levels, levels_of, stage_text
+from jaxarrival.search.refine import has_coarse_levels, last_level_nodes, levels_of, stage_text
 from jaxarrival.search.tracks import corridor_seeds
 
 log = logging.getLogger("jaxarrival.optimize")
@@ -110,6 +110,7 @@ def make_search_strategy(cfg, n_free: int, tol: float, space: Optional[SearchSpa
         log.info("optimizer.coarse_nodes=%s is for one-objective runs: this front scores every "
                  "level on parameterization.nodes (%d)", opt.coarse_nodes, cfg.parameterization.nodes)
         sizes["coarse_nodes"] = None
+        sizes["last_nodes"] = None
     inner = make_strategy(dataclasses.replace(opt, **sizes), n_free, tol, space)
     reference = None if cfg.pareto.reference is None else np.asarray(cfg.pareto.reference, np.float64)
     return make_epsilon_front(inner, cfg.objectives, archive_size=cfg.pareto.archive, tol=tol,
@@ -181,19 +182,25 @@ def plan_search(cfg, pop, model) -> SearchPlan:
                 straight_line_objectives(cfg, pop, model), cfg.pareto.chosen_points))
     polish = make_polish(cfg, pop, model, ev)
     evaluate, costs = ev.evaluate, None
+    coarse, last = par.nodes, par.nodes  # the nodes of the levels but the last, and of the last
     if strategy.fidelity is not None:  # refine's coarse levels (search.refine.level_fidelity)
-        evaluate = (ev.evaluate, make_batch_evaluator(order, int(opt.coarse_nodes), pop, model,
-                                                      chunk=opt.eval_chunk,
-                                                      observer_tile=opt.observer_tile,
-                                                      check_nodes=par.nodes).evaluate)
-        costs = (par.nodes - 1, int(opt.coarse_nodes) - 1)  # the noise costs per segment
+        coarse, last = int(opt.coarse_nodes), last_level_nodes(opt, par.nodes)
+        on = partial(make_batch_evaluator, order, observers=pop, model=model, chunk=opt.eval_chunk,
+                     observer_tile=opt.observer_tile, check_nodes=par.nodes)
+        evaluate = (ev.evaluate if last == par.nodes else on(last).evaluate, on(coarse).evaluate)
+        costs = (last - 1, coarse - 1)  # the noise costs per segment
+    elif getattr(opt, "last_nodes", None) is not None and opt.last_nodes < par.nodes:
+        log.info("optimizer.last_nodes=%s is used with coarse levels only (optimizer.coarse_nodes "
+                 "below parameterization.nodes): every level on parameterization.nodes (%d)",
+                 opt.last_nodes, par.nodes)
     stage = levels = None
     if hasattr(opt, "levels"):  # a multilevel search (search.refine): the level in the progress
         orders = opt.levels(par.order)
         stage = lambda carry: stage_text(carry.state, orders)  # noqa: E731
         levels = partial(levels_of, orders=orders,
                          per_generation=strategy.restarts * strategy.population_size,
-                         mixed=strategy.fidelity is not None)
+                         mixed=strategy.fidelity is not None,
+                         nodes=(coarse,) * (len(orders) - 1) + (last,))
     straight = np.clip(normalised_from_control_points(straight_line_control_points(model, order), model),
                        0.0, 1.0)
     return SearchPlan(

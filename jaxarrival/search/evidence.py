@@ -44,6 +44,10 @@ PROBLEM_SECTIONS = ("aircraft", "operation", "scenario", "atmosphere", "constrai
 # file names inside those sections: a file is identified by its content (the run's input digests)
 _PATH_KEYS = ("path", "runways_csv")
 WITHIN = 0.01  # "within 1 %" of the best known, the issue's and the docs' measure
+# optimizer settings added after runs were first gathered, with the value that does what the
+# search did before they existed: left out of the search key while they hold it, so that the
+# runs made before them keep their key (optimizer.last_nodes, 2026-12-24)
+_ADDED_LATER = {"last_nodes": None}
 
 
 def _plain(value):
@@ -73,10 +77,14 @@ def problem_key(typed, inputs: dict) -> str:
 
 
 def search_key(typed) -> str:
-    """SHA-256 (hex) of a typed config's optimizer settings, less the seed, with the order the
-    search starts at (``parameterization.order``)."""
+    """SHA-256 (hex) of a typed config's optimizer settings, less the seed (and less a setting of
+    :data:`_ADDED_LATER` at its earlier meaning), with the order the search starts at
+    (``parameterization.order``)."""
     opt = _plain(typed.optimizer)
     opt.pop("seed", None)
+    for name, before in _ADDED_LATER.items():
+        if name in opt and opt[name] == before:
+            del opt[name]
     return _sha256({"optimizer": opt, "order": int(typed.parameterization.order)})
 
 

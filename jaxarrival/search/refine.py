@@ -194,7 +194,8 @@ class Levels(NamedTuple):
     mixed: bool = False  # the levels were scored at more than one fidelity (coarse levels)
 
 
-def levels_of(state, orders, per_generation: int, mixed: bool = False) -> Levels:
+def levels_of(state, orders, per_generation: int, mixed: bool = False,
+              nodes: Optional[tuple] = None) -> Levels:
     """The levels a search reached, their best routes, and the summary result.json records.
 
     Args:
@@ -204,6 +205,7 @@ def levels_of(state, orders, per_generation: int, mixed: bool = False) -> Levels
         mixed: the levels were scored at more than one fidelity (``optimizer.coarse_nodes``):
             the finaliser then reports a level's best route where, in float64, it beats every
             slot's (a slot can lose its start where the fidelity changes).
+        nodes: (L,) the nodes each level's search scored the noise on (None: not recorded).
     """
     lvl = int(np.asarray(state.level))
     ends = np.asarray(state.level_end)
@@ -227,6 +229,8 @@ def levels_of(state, orders, per_generation: int, mixed: bool = False) -> Levels
                 "max_violation": f["max_violation"], "flight_time_s": f["flight_time_s"],
                 "search_awakenings_float32": float(obj32[l]),
             })
+            if nodes is not None:
+                rows[-1]["search_nodes"] = int(nodes[l])
             start = end
         if lvl == len(orders) - 1:
             why = f"reached the finest order, {orders[-1]} (optimizer.max_order)"
@@ -595,9 +599,20 @@ def has_coarse_levels(opt, nodes) -> bool:
     return coarse is not None and nodes is not None and int(coarse) < int(nodes)
 
 
+def last_level_nodes(opt, nodes) -> Optional[int]:
+    """The nodes the last level's search scores the noise on: ``optimizer.last_nodes`` where the
+    search has coarse levels (:func:`has_coarse_levels`) and it is fewer than ``nodes``
+    (``parameterization.nodes``), else ``nodes``. The limits and every reported number stay on
+    ``nodes``."""
+    last = getattr(opt, "last_nodes", None)
+    if last is None or nodes is None or not has_coarse_levels(opt, nodes):
+        return nodes
+    return min(int(last), int(nodes))
+
+
 def level_fidelity(n_levels: int) -> tuple:
     """Which evaluator scores each level where the coarse levels have their own: every level but
-    the last on evaluator 1 (``optimizer.coarse_nodes``), the last on 0 (``parameterization.nodes``)."""
+    the last on evaluator 1 (``optimizer.coarse_nodes``), the last on 0 (:func:`last_level_nodes`)."""
     return tuple([1] * (n_levels - 1) + [0])
 
 
@@ -623,6 +638,8 @@ class RefineOptimizerCfg(OptimizerCfg):
     corridor_sigma: float = 0.1
     coarse_nodes: Optional[int] = None  # nodes of every level but the last, where fewer than
     # parameterization.nodes (None, or as many or more: every level on parameterization.nodes)
+    last_nodes: Optional[int] = None  # with coarse levels, the nodes of the last level's search,
+    # where fewer than parameterization.nodes (None: parameterization.nodes); reports on those
     mean_low: float = 0.2
     mean_high: float = 0.8
     tol_fun: Optional[float] = None
@@ -672,6 +689,13 @@ def check_refine(opt: RefineOptimizerCfg, cfg=None) -> None:
         require(isinstance(opt.coarse_nodes, int) and not isinstance(opt.coarse_nodes, bool)
                 and opt.coarse_nodes >= opt.max_order + 2, "optimizer.coarse_nodes", opt.coarse_nodes,
                 f"must be null or an integer of at least optimizer.max_order + 2 = {opt.max_order + 2}")
+    if opt.last_nodes is not None:
+        require(isinstance(opt.last_nodes, int) and not isinstance(opt.last_nodes, bool)
+                and opt.last_nodes >= opt.max_order + 2, "optimizer.last_nodes", opt.last_nodes,
+                f"must be null or an integer of at least optimizer.max_order + 2 = {opt.max_order + 2}")
+        require(opt.coarse_nodes is None or opt.last_nodes >= opt.coarse_nodes, "optimizer.last_nodes",
+                opt.last_nodes, f"must be at least optimizer.coarse_nodes ({opt.coarse_nodes}): the "
+                "last level is the finest")
     require(is_finite_number(opt.corridor_sigma) and 0.0 < opt.corridor_sigma <= 1.0,
             "optimizer.corridor_sigma", opt.corridor_sigma, "must be in (0, 1] (the normalised box)")
     require(is_finite_number(opt.mean_low) and is_finite_number(opt.mean_high)

@@ -29,6 +29,9 @@ corridor_sigma: 0.1       # their initial step
 coarse_nodes: null        # nodes K of every level but the last, where fewer than parameterization.nodes
                           # (arrivals and departures: 51, from conf/search/<operation>_refine.yaml);
                           # (null, or as many or more: every level on parameterization.nodes)
+last_nodes: null          # with coarse levels, the nodes of the last level's search where fewer than
+                          # parameterization.nodes (arrivals: 101, from conf/search/arrival_refine.yaml);
+                          # the limits and every reported number stay on parameterization.nodes
 mean_low: 0.2
 mean_high: 0.8
 tol_fun: null
