@@ -140,12 +140,12 @@ def summaries(runs: list[dict], references: dict[str, float]) -> list[dict]:
     for case in dict.fromkeys(r["case"] for r in runs):
         found = [r["final_best"] for r in runs if r["case"] == case]
         target = min(found + ([references[case]] if case in references else []))
-        for strategy, settings in dict.fromkeys((r["strategy"], settings_of(r)) for r in runs
-                                                if r["case"] == case):
+        for strategy, settings, budget in dict.fromkeys(
+                (r["strategy"], settings_of(r), budget_of(r)) for r in runs if r["case"] == case):
             mine = [r for r in runs if r["case"] == case and r["strategy"] == strategy
-                    and settings_of(r) == settings]
-            row = {"case": case, "strategy": strategy, "settings": settings, "seeds": len(mine),
-                   "target": target}
+                    and settings_of(r) == settings and budget_of(r) == budget]
+            row = {"case": case, "strategy": strategy, "settings": settings, "budget": budget,
+                   "seeds": len(mine), "target": target}
             for level in LEVELS:
                 hits = [until(r["trace"], target, level) for r in mine]
                 got = [h for h in hits if h is not None]
@@ -162,9 +162,14 @@ def summaries(runs: list[dict], references: dict[str, float]) -> list[dict]:
     return out
 
 
+def budget_of(run: dict) -> int:
+    """A run's evaluation budget (a line of an older bench_search: the evaluations it ran)."""
+    return int(run.get("budget", run["evaluations"]))
+
+
 def read_runs(paths: list[str]) -> list[dict]:
-    """The run lines of JSON-lines files, in order; a (case, strategy, seed, settings) seen again
-    replaces the earlier one (a rerun supersedes it)."""
+    """The run lines of JSON-lines files, in order; a (case, strategy, seed, settings, budget)
+    seen again replaces the earlier one (a rerun supersedes it)."""
     runs: dict[tuple, dict] = {}
     for path in paths:
         with open(path) as f:
@@ -172,7 +177,7 @@ def read_runs(paths: list[str]) -> list[dict]:
                 d = json.loads(line) if line.strip() else {}
                 if "run" in d:
                     r = d["run"]
-                    runs[r["case"], r["strategy"], r["seed"], settings_of(r)] = r
+                    runs[r["case"], r["strategy"], r["seed"], settings_of(r), budget_of(r)] = r
     return list(runs.values())
 
 

@@ -25,7 +25,7 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from _setup import load_setup  # noqa: E402  (imports jaxarrival before jax)
-from bench_search import bench_config, read_runs, settings_of  # noqa: E402
+from bench_search import bench_config, budget_of, read_runs, settings_of  # noqa: E402
 
 from jaxarrival.io.rundir import atomic_write_text, input_digests  # noqa: E402
 from jaxarrival.search.evidence import EVIDENCE_PATH, load_evidence, problem_key, search_key  # noqa: E402
@@ -37,13 +37,13 @@ def run_keys(run: dict, overrides: list[str]) -> tuple[str, str]:
         return run["problem_sha256"], run["search_sha256"]
     typed, _, _ = load_setup("config", [f"population={run['case']}", f"optimizer={run['strategy']}",
                                         *run.get("overrides", overrides)])
-    typed = bench_config(typed, run["sets"], run["seed"], run.get("budget", run["evaluations"]))
+    typed = bench_config(typed, run["sets"], run["seed"], budget_of(run))
     return problem_key(typed, input_digests(typed)), search_key(typed)
 
 
 def settings_text(run: dict, overrides: list[str]) -> str:
     words = " ".join(filter(None, [f"optimizer={run['strategy']}", settings_of(run, overrides)]))
-    return words + f", {run.get('budget', run['evaluations'])} evaluations"
+    return words + f", {budget_of(run)} evaluations"
 
 
 def gather(runs: list[dict], overrides: list[str], references: dict, measured: str) -> list[dict]:

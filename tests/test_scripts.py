@@ -196,3 +196,24 @@ def test_search_evidence_gathers_the_runs_a_command_then_quotes(tmp_path):
                  "--reference", f"case1={min(finals) - 1}=a longer run", "--out", str(evidence)])
     entry = load_evidence(evidence)["problems"][0]
     assert entry["best_known"] == min(finals) - 1 and entry["best_known_from"] == "a longer run"
+
+
+def test_bench_search_keeps_runs_of_other_budgets_apart(tmp_path):
+    """A rerun (same case, strategy, seed, settings and budget) replaces the earlier line; the
+    same seed with another budget is another run, in read_runs and in the table's rows."""
+    sys.path.insert(0, str(SCRIPTS_DIR))
+    from bench_search import read_runs, summaries
+
+    def line(budget, final, seed=0):
+        return json.dumps({"run": {"case": "case1", "strategy": "refine", "seed": seed, "sets": {},
+                                   "overrides": [], "budget": budget, "evaluations": budget,
+                                   "final_best": final, "final_best_float64": final,
+                                   "seconds": 1.0, "trace": [[budget, 1.0, final]]}})
+
+    path = tmp_path / "runs.jsonl"
+    path.write_text("\n".join([line(100, 5.0), line(500, 3.0), line(100, 4.0), line(100, 6.0, seed=1)]))
+    runs = read_runs([str(path)])
+    assert sorted((r["budget"], r["seed"], r["final_best"]) for r in runs) == \
+        [(100, 0, 4.0), (100, 1, 6.0), (500, 0, 3.0)]
+    rows = summaries(runs, {})
+    assert sorted((r["budget"], r["seeds"], r["final_best"]) for r in rows) == [(100, 2, 4.0), (500, 1, 3.0)]
