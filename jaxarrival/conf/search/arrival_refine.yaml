@@ -1,12 +1,17 @@
 # @package optimizer
 # An arrival's multilevel search (optimizer=refine, the default): the first two levels (orders 6
-# and 9) scored on 51 nodes, the last (order 12) on parameterization.nodes with 45 % of the
-# budget; the limits and every reported number on parameterization.nodes, in float64
+# and 9) scored on 51 nodes, the last (order 12) on 101 with 60 % of a budget of 166 400
+# evaluations; the limits and every reported number on parameterization.nodes, in float64
 # (docs/howto/search.md, "Coarse levels on fewer nodes"). Measured over 20 seeds of each paper
-# map against every level on 201 nodes (docs/results.md, "Twenty seeds"): as close to the best
-# known or closer, in two thirds of the time. optimizer.coarse_nodes=null optimizer.last_share=null:
-# every level on parameterization.nodes, the last with a middle level's share (before 2026-12-24);
-# a front run (objectives lists two or three) scores every level on those by itself, and says so.
+# map (docs/results.md, "The last level on 101 nodes"). optimizer.last_nodes=null
+# optimizer.max_evaluations=124800 optimizer.first_share=0.4 optimizer.last_share=0.45: the
+# default of the morning of 2026-12-24 (the last level on parameterization.nodes); a front run
+# (objectives lists two or three) scores every level on parameterization.nodes by itself, and
+# says so.
 coarse_nodes: 51          # 0.08-0.16 % low on the paper optima against 201; rank correlation 0.9996
-last_share: 0.45          # of the budget, to the last level (on parameterization.nodes, 4 x slower);
-                          # the middle level has what first_share leaves (0.15)
+last_nodes: 101           # the last level's noise on 100 segments, half the cost of 200; the
+                          # answers 0.03-0.10 % low against 201 on the paper cases
+max_evaluations: 166400   # 1 300 generations of 8 x 16; 13.3 million noise segments, less time than
+                          # the 14.9 million of 124 800 with the last level on 201 nodes
+first_share: 0.3          # of the budget, to the first level (390 generations, finding the corridors)
+last_share: 0.6           # to the last level (780 generations); the middle level has 0.1
