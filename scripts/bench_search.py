@@ -15,7 +15,8 @@ the start of the search (after a warm-up chunk that compiles it) and the best fe
 (float32, as the search sees them). The run's final best is re-evaluated in float64.
 
 Prints one line per run ({"run": ...}, with the keys of its problem and search settings that
-``scripts/search_evidence.py`` groups the runs by), then one line per (case, strategy) ({"summary": ...}):
+``scripts/search_evidence.py`` groups the runs by), then one line per case, strategy, settings and
+budget ({"summary": ...}):
 median evaluations and seconds until within 5 / 2 / 1 % of the target (the lowest of every
 run's float32 best and the ``--reference`` value of the case), how many seeds got there, and the
 best and median final value. Wall seconds are noisy on a shared machine; evaluations are not.

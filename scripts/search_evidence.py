@@ -4,15 +4,16 @@
         [--reference "baseline=8726.2=the order-8 job of the order sweep"] \\
         [--out jaxarrival/data/search_evidence.json]
 
-Reads the run lines of ``scripts/bench_search.py`` (a rerun of the same case, strategy, seed and
-settings replaces the earlier one), groups them by problem and by search settings
+Reads the run lines of ``scripts/bench_search.py`` (a rerun of the same case, strategy, seed,
+settings and budget replaces the earlier one), groups them by problem and by search settings
 (:mod:`jaxarrival.search.evidence`: the keys a run line carries, or, for a line of an older
 bench_search without them, the keys of its case, strategy, ``--set`` settings and the
 ``--overrides`` given here, computed as bench_search computes them; a line without its ``budget`` has its evaluations
 taken for it), and writes one entry per
 problem: its best known value (the lowest float64 final of any of its runs, or a lower
 ``--reference`` of the case with where it comes from), and per search its seeds' final values.
-Prints one JSON line per problem. Writes the file atomically.
+Prints one JSON line per problem. Checks the evidence, then writes the file atomically (a run
+line that cannot make a valid file leaves the old one as it was).
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from _setup import load_setup  # noqa: E402  (imports jaxarrival before jax)
 from bench_search import bench_config, budget_of, read_runs, settings_of  # noqa: E402
 
 from jaxarrival.io.rundir import atomic_write_text, input_digests  # noqa: E402
-from jaxarrival.search.evidence import EVIDENCE_PATH, load_evidence, problem_key, search_key  # noqa: E402
+from jaxarrival.search.evidence import EVIDENCE_PATH, check_evidence, problem_key, search_key  # noqa: E402
 
 
 def run_keys(run: dict, overrides: list[str]) -> tuple[str, str]:
@@ -75,7 +76,7 @@ def gather(runs: list[dict], overrides: list[str], references: dict, measured: s
     return out
 
 
-def main() -> None:
+def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("runs", nargs="+", help="bench_search JSON-lines files")
     ap.add_argument("--measured", required=True, help="when and on what machine the runs were made")
@@ -84,19 +85,22 @@ def main() -> None:
                     help="the Hydra overrides of run lines that do not record theirs")
     ap.add_argument("--about", default="scripts/bench_search.py runs gathered by scripts/search_evidence.py")
     ap.add_argument("--out", default=str(EVIDENCE_PATH))
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     references = {}
     for item in args.reference:
         case, value, source = (item.split("=", 2) + ["", ""])[:3]
         references[case] = (float(value), source or "given")
     problems = gather(read_runs(args.runs), args.overrides, references, args.measured)
-    text = json.dumps({"about": args.about, "problems": problems}, indent=1) + "\n"
-    atomic_write_text(args.out, text)
-    load_evidence(args.out)  # what result.json reads back
+    data = {"about": args.about, "problems": problems}
+    check_evidence(data, args.out)  # what result.json will read back
+    atomic_write_text(args.out, json.dumps(data, indent=1) + "\n")
     for p in problems:
         print(json.dumps({"case": p["case"], "best_known": p["best_known"],
                           "searches": [(s["settings"], len(s["finals"])) for s in p["searches"]]}))
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    from jaxarrival.cli.common import run_cli
+
+    run_cli(main, sys.argv[1:])

@@ -217,3 +217,20 @@ def test_bench_search_keeps_runs_of_other_budgets_apart(tmp_path):
         [(100, 0, 4.0), (100, 1, 6.0), (500, 0, 3.0)]
     rows = summaries(runs, {})
     assert sorted((r["budget"], r["seeds"], r["final_best"]) for r in rows) == [(100, 2, 4.0), (500, 1, 3.0)]
+
+
+def test_search_evidence_leaves_the_file_as_it_was_when_a_run_cannot_make_evidence(tmp_path):
+    """A run line whose final value is no awakenings value (0) makes no valid evidence: one line,
+    exit status 2, and the file it would have replaced is unchanged."""
+    out, runs = tmp_path / "evidence.json", tmp_path / "runs.jsonl"
+    out.write_text('{"about": "before", "problems": []}\n')
+    runs.write_text(json.dumps({"run": {
+        "case": "case1", "strategy": "cmaes", "seed": 0, "sets": {}, "overrides": [], "budget": 10,
+        "evaluations": 10, "problem_sha256": "p", "search_sha256": "s", "final_best": 0.0,
+        "final_best_float64": 0.0}}) + "\n")
+    res = subprocess.run([sys.executable, str(SCRIPTS_DIR / "search_evidence.py"), str(runs),
+                          "--measured", "a test", "--out", str(out)],
+                         capture_output=True, text=True, timeout=300)
+    lines = res.stderr.strip().splitlines()
+    assert res.returncode == 2 and len(lines) == 1 and "damaged search evidence" in lines[0], res.stderr
+    assert out.read_text() == '{"about": "before", "problems": []}\n'

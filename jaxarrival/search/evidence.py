@@ -98,6 +98,13 @@ def load_evidence(path: Path = EVIDENCE_PATH) -> dict:
         data = json.loads(Path(path).read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, ValueError) as err:
         raise InputError(f"{path}: unreadable search evidence ({type(err).__name__})") from None
+    return check_evidence(data, path)
+
+
+def check_evidence(data, name) -> dict:
+    """``data`` if it has the layout of an evidence file, else InputError naming ``name``: every
+    problem with a key, a finite positive best known value and searches of at least one such
+    final value each."""
     def value(v):  # an awakenings value: a finite positive number
         return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0
 
@@ -111,7 +118,7 @@ def load_evidence(path: Path = EVIDENCE_PATH) -> dict:
                     and all(value(v) for v in s["finals"])
                     for s in entry["searches"])
     if not ok:
-        raise InputError(f"{path}: damaged search evidence: not the layout scripts/search_evidence.py writes")
+        raise InputError(f"{name}: damaged search evidence: not the layout scripts/search_evidence.py writes")
     return data
 
 
