@@ -457,12 +457,11 @@ def test_each_operation_searches_with_coarse_levels_unless_told_otherwise():
         return load_config("config", ["aircraft=anp", "aircraft.anp_id=737800", *args])[0].optimizer
 
     dep, arr = opt("operation=departure"), opt()
-    assert (dep.coarse_nodes, dep.last_nodes, dep.last_share) == (51, None, 0.15)
-    assert (dep.first_share, dep.max_evaluations) == (0.4, 124800)
+    assert (dep.coarse_nodes, dep.last_nodes, dep.last_share) == (51, 101, 0.5)
+    assert (dep.first_share, dep.max_evaluations) == (0.2, 374400)
     assert (arr.coarse_nodes, arr.last_nodes, arr.last_share) == (51, 101, 0.6)
     assert (arr.first_share, arr.max_evaluations) == (0.3, 166400)
-    assert dataclasses.replace(dep, last_nodes=101, last_share=0.6, first_share=0.3,
-                               max_evaluations=166400) == arr
+    assert dataclasses.replace(dep, last_share=0.6, first_share=0.3, max_evaluations=166400) == arr
     assert opt("operation=departure", "optimizer.coarse_nodes=null").coarse_nodes is None
     assert opt("optimizer.coarse_nodes=null", "optimizer.last_share=null").last_share is None
     assert opt("optimizer.last_nodes=null").last_nodes is None

@@ -1,11 +1,20 @@
 # @package optimizer
-# A departure's multilevel search (operation=departure with optimizer=refine, the default): every
-# level but the last scored on 51 nodes, the limits and the last level on parameterization.nodes,
-# every reported number in float64 on those (docs/howto/search.md, "Coarse levels on fewer
-# nodes"). Measured on the nine cases of docs/departures.md (section 7, "How long it takes"): the
-# same quality as every level on 201 nodes in less than half the time. optimizer.coarse_nodes=null
-# optimizer.last_share=null: every level on parameterization.nodes; a front run (objectives lists
-# two or three) scores every level on those by itself, and says so. Arrivals: arrival_refine.yaml.
+# A departure's multilevel search (operation=departure with optimizer=refine, the default): the
+# first two levels (orders 6 and 9) scored on 51 nodes, the last (order 12) on 101 with half of a
+# budget of 374 400 evaluations; the limits and every reported number on parameterization.nodes,
+# in float64 (docs/howto/search.md, "Coarse levels on fewer nodes"). Measured on the cases of
+# docs/departures.md (section 7, "How long it takes, and how close to the best"): 1-3.6 % fewer
+# awakenings than the default before, in about three times its search time.
+# optimizer.last_nodes=null optimizer.max_evaluations=124800 optimizer.first_share=0.4
+# optimizer.last_share=0.15: the default until 2026-12-24 (the last level on
+# parameterization.nodes); optimizer.coarse_nodes=null optimizer.last_nodes=null
+# optimizer.last_share=null: every level on parameterization.nodes. A front run (objectives lists
+# two or three) scores every level on parameterization.nodes by itself, and says so.
+# Arrivals: arrival_refine.yaml.
 coarse_nodes: 51          # 0.08-0.16 % low on the paper optima against 201; rank correlation 0.9996
-last_share: 0.15          # of the budget, to the last level (on parameterization.nodes, 4 x slower);
-                          # the middle level has what first_share leaves
+last_nodes: 101           # the last level's noise on 100 segments, half the cost of 200
+max_evaluations: 374400   # 2 925 generations of 8 x 16, three times the budget before: a
+                          # departure gains at both later levels with more of them
+first_share: 0.2          # of the budget, to the first level (585 generations; it converges
+                          # within about 450)
+last_share: 0.5           # to the last level (1 462 generations); the middle level has 0.3
