@@ -15,6 +15,6 @@ coarse_nodes: 51          # 0.08-0.16 % low on the paper optima against 201; ran
 last_nodes: 101           # the last level's noise on 100 segments, half the cost of 200
 max_evaluations: 374400   # 2 925 generations of 8 x 16, three times the budget before: a
                           # departure gains at both later levels with more of them
-first_share: 0.2          # of the budget, to the first level (585 generations; it converges
-                          # within about 450)
+first_share: 0.2          # of the budget, to the first level (585 generations; within 0.7 % of
+                          # what ten times as many find)
 last_share: 0.5           # to the last level (1 462 generations); the middle level has 0.3
