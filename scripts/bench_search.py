@@ -141,10 +141,11 @@ def summaries(runs: list[dict], references: dict[str, float]) -> list[dict]:
     for case in dict.fromkeys(r["case"] for r in runs):
         found = [r["final_best"] for r in runs if r["case"] == case]
         target = min(found + ([references[case]] if case in references else []))
-        for strategy, settings, budget in dict.fromkeys(
-                (r["strategy"], settings_of(r), budget_of(r)) for r in runs if r["case"] == case):
-            mine = [r for r in runs if r["case"] == case and r["strategy"] == strategy
-                    and settings_of(r) == settings and budget_of(r) == budget]
+        groups: dict[tuple, list[dict]] = {}  # (strategy, settings, budget) -> its runs, in order
+        for r in runs:
+            if r["case"] == case:
+                groups.setdefault((r["strategy"], settings_of(r), budget_of(r)), []).append(r)
+        for (strategy, settings, budget), mine in groups.items():
             row = {"case": case, "strategy": strategy, "settings": settings, "budget": budget,
                    "seeds": len(mine), "target": target}
             for level in LEVELS:

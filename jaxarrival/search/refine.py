@@ -605,7 +605,7 @@ def last_level_nodes(opt, nodes) -> Optional[int]:
     (``parameterization.nodes``), else ``nodes``. The limits and every reported number stay on
     ``nodes``."""
     last = getattr(opt, "last_nodes", None)
-    if last is None or nodes is None or not has_coarse_levels(opt, nodes):
+    if last is None or not has_coarse_levels(opt, nodes):  # (also where nodes is None)
         return nodes
     return min(int(last), int(nodes))
 
@@ -685,14 +685,12 @@ def check_refine(opt: RefineOptimizerCfg, cfg=None) -> None:
     require(isinstance(opt.corridor_seeds, int) and 0 <= opt.corridor_seeds <= opt.restarts,
             "optimizer.corridor_seeds", opt.corridor_seeds,
             f"must be an integer from 0 to optimizer.restarts ({opt.restarts})")
-    if opt.coarse_nodes is not None:  # at or above parameterization.nodes: no coarse levels
-        require(isinstance(opt.coarse_nodes, int) and not isinstance(opt.coarse_nodes, bool)
-                and opt.coarse_nodes >= opt.max_order + 2, "optimizer.coarse_nodes", opt.coarse_nodes,
+    for name in ("coarse_nodes", "last_nodes"):  # coarse at or above parameterization.nodes: none
+        k = getattr(opt, name)
+        require(k is None or (isinstance(k, int) and not isinstance(k, bool) and k >= opt.max_order + 2),
+                f"optimizer.{name}", k,
                 f"must be null or an integer of at least optimizer.max_order + 2 = {opt.max_order + 2}")
     if opt.last_nodes is not None:
-        require(isinstance(opt.last_nodes, int) and not isinstance(opt.last_nodes, bool)
-                and opt.last_nodes >= opt.max_order + 2, "optimizer.last_nodes", opt.last_nodes,
-                f"must be null or an integer of at least optimizer.max_order + 2 = {opt.max_order + 2}")
         require(opt.coarse_nodes is None or opt.last_nodes >= opt.coarse_nodes, "optimizer.last_nodes",
                 opt.last_nodes, f"must be at least optimizer.coarse_nodes ({opt.coarse_nodes}): the "
                 "last level is the finest")
