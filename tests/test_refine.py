@@ -377,6 +377,17 @@ def test_refine_in_a_front_run(tmp_path):
     (["optimizer.coarse_nodes=61", "optimizer.last_nodes=51"], "optimizer.last_nodes"),
     (["optimizer.last_share=0"], "optimizer.last_share"),
     (["optimizer.first_share=0.7", "optimizer.last_share=0.4"], "optimizer.last_share"),
+    (["optimizer.last_restarts=0"], "optimizer.last_restarts"),
+    (["optimizer.last_restarts=9"], "optimizer.last_restarts"),
+    (["optimizer.last_restarts=true"], "optimizer.last_restarts"),
+    (["optimizer.last_population_size=3"], "optimizer.last_population_size"),
+    (["optimizer.last_restarts=3"], "optimizer.last_restarts"),  # 3 does not divide 8 x 16
+    (["optimizer.give_up=0"], "optimizer.give_up"),
+    (["optimizer.feasibility_margin=-1e-6"], "optimizer.feasibility_margin"),
+    (["optimizer.feasibility_margin=0.01"], "optimizer.feasibility_margin"),
+    (["optimizer.give_up=abc"], "optimizer.give_up"),
+    (["optimizer.restarts=1", "optimizer.population_size=5", "optimizer.last_restarts=1",
+      "optimizer.last_population_size=4"], "optimizer.last_population_size"),  # 5: no lambda 4..
     (["objectives=[awakenings,fuel_kg]", "optimizer.share_routes=true"], "optimizer.share_routes"),
 ])
 def test_refine_settings_are_checked(overrides, setting):
@@ -399,8 +410,10 @@ def test_a_front_run_scores_every_level_on_the_fine_nodes(monkeypatch, caplog):
     built = []
     make = assemble.make_strategy
     monkeypatch.setattr(assemble, "make_strategy",
-                        lambda opt, *a: built.append((opt.coarse_nodes, opt.last_nodes)) or make(opt, *a))
+                        lambda opt, *a: built.append((opt.coarse_nodes, opt.last_nodes, opt.last_restarts,
+                                                      opt.last_population_size)) or make(opt, *a))
     args = ["optimizer=refine", "optimizer.coarse_nodes=51", "optimizer.last_nodes=101",
+            "optimizer.last_restarts=1", "optimizer.last_population_size=32",
             "parameterization.order=3", "optimizer.max_order=5", "optimizer.order_step=1"]
     space = SearchSpace(order=3, ends_m=ENDS, lo=LO, hi=HI, nodes=201)
     n_free = level_space((3, 4, 5), ENDS, LO, HI).dims[-1]
@@ -410,12 +423,15 @@ def test_a_front_run_scores_every_level_on_the_fine_nodes(monkeypatch, caplog):
     with caplog.at_level(logging.INFO, logger="jaxarrival.optimize"):
         assemble.make_search_strategy(front, n_free, 1e-9, space)
     single = assemble.make_search_strategy(one, n_free, 1e-9, space)
-    assert built == [(None, None), (51, 101)]
+    assert built == [(None, None, None, None), (51, 101, 1, 32)]
     assert single.fidelity is not None  # the one-objective run keeps its coarse levels
+    assert single.shapes == ((1, 32, 4), (8, 16, 1))  # and its last level of one slot
     assert "scores every level on parameterization.nodes (201)" in caplog.text
+    assert "this front's last level keeps its" in caplog.text
     # as many nodes as parameterization.nodes or more (a departure's 51 on a 41-node run): none
     for nodes in (51, 41):
-        few, _ = load_config("config", [*args, f"parameterization.nodes={nodes}"])
+        few, _ = load_config("config", [*args, f"parameterization.nodes={nodes}",
+                                        "optimizer.last_restarts=null", "optimizer.last_population_size=null"])
         check_config(few)
         assert assemble.make_search_strategy(few, n_free, 1e-9, space._replace(nodes=nodes)).fidelity is None
 
@@ -489,6 +505,184 @@ def test_the_fine_level_scores_each_slots_route_itself_first():
     cand, _ = ask(key, state)
     np.testing.assert_array_equal(np.asarray(cand[:, 0]), np.asarray(state.best_x))
     assert not np.array_equal(np.asarray(cand[:, 1]), np.asarray(state.best_x))
+
+
+# --------------------------------------------------------------------------------------------
+# A last level of fewer slots (optimizer.last_restarts, optimizer.last_population_size)
+
+
+def _last_slots_run(checkpoint_every, seen=None):
+    """The toy search, 4 slots of 8 at the coarse levels and 1 slot of 16 at the last: two
+    CMA-ES iterations of 16 candidates per generation of 32 evaluations there."""
+    space = level_space((3, 4, 5), ENDS, LO, HI)
+    strategy = make_refine(space=space, restarts=4, population_size=8, shares=(0.5, 0.25, 0.25),
+                           fidelity=level_fidelity(3), last_restarts=1, last_population_size=16)
+    fine = _quadratic(np.full(space.dims[-1], 0.5))
+    calls = []
+
+    def coarse(x):
+        calls.append(("coarse", x.shape))
+        obj, viol, ft = fine(x)
+        return 0.5 * obj, viol, ft
+
+    def fine_counted(x):
+        calls.append(("fine", x.shape))
+        return fine(x)
+
+    run = run_search(strategy, (fine_counted, coarse), StopRule(96, None, None, None, 1e-4),
+                     jax.random.PRNGKey(0), checkpoint_every=checkpoint_every,
+                     on_chunk=None if seen is None else lambda c, rows: seen.append(jax.device_get(c.state)))
+    return space, strategy, run, calls
+
+
+@pytest.fixture(scope="module")
+def last_slots_runs():
+    seen = []
+    return _last_slots_run(1, seen), _last_slots_run(7), seen
+
+
+def test_a_last_level_of_fewer_slots_takes_more_steps_on_the_same_evaluations(last_slots_runs):
+    (space, strategy, run, calls), _, seen = last_slots_runs
+    D = space.dims[-1]
+    assert strategy.shapes == ((1, 16, 2), (4, 8, 1))
+    # the coarse levels score 4 x 8, the last level 1 x 16 (twice a generation)
+    assert {c for c in calls} == {("coarse", (32, D)), ("fine", (16, D))}
+    state = jax.device_get(run.carry.state)
+    assert int(state.level) == 2 and int(state.sub_round) == 0
+    gens = run.convergence[:, 0].astype(int)
+    np.testing.assert_array_equal(np.unique(gens), np.arange(1, 97))
+    assert len(gens) == 96 * 4
+    ends = np.asarray(state.level_end)
+    levels = levels_of(state, space.orders, 32, shapes=((4, 8, 1), (4, 8, 1), (1, 16, 2)))
+    fake = [dict(awakenings=1.0, feasible=True, max_violation=-0.1, flight_time_s=1.0)] * 3
+    rows = levels.summary(fake, 0)["levels"]
+    assert [r["evaluations"] for r in rows] == [int(ends[0]) * 32, int(ends[1] - ends[0]) * 32,
+                                                int(96 - ends[1]) * 32]
+    assert [(r["slots"], r["population_size"]) for r in rows] == [(4, 8), (4, 8), (1, 16)]
+    assert rows[2]["iterations"] == 2 * rows[2]["generations"]
+    # slot 0 ran two CMA-ES iterations per generation of the last level (when it never restarted)
+    if int(state.restart_count[0]) == int(seen[int(ends[1])].restart_count[0]):
+        assert int(state.run_generation[0]) == 2 * (96 - int(ends[1]))
+
+
+def test_the_last_level_goes_on_from_the_best_route_and_leaves_the_others(last_slots_runs):
+    (space, strategy, run, _), _, seen = last_slots_runs
+    fine = _quadratic(np.full(space.dims[-1], 0.5))
+    state = jax.device_get(run.carry.state)
+    at = next(i for i, s in enumerate(seen) if int(s.level) == 2)  # seen[k]: after k generations
+    switch, before = seen[at], seen[at - 1]  # just after the level-2 -> 3 switch, and before it
+    assert at == int(state.level_end[1])
+    # slot 0 begins on the best route of level 2 (the best of every slot there)
+    top = int(np.argmin(np.where(np.asarray(before.best_violation) <= 1e-9,
+                                 np.asarray(before.best_objective), np.inf)))
+    np.testing.assert_array_equal(switch.best_x[0], state.level_best_x[1])
+    np.testing.assert_allclose(switch.best_x[0], before.best_x[top], atol=1e-6)
+    # ... and never loses it: its best is at most that route's fine value
+    level2_fine = float(fine(jnp.asarray(state.level_best_x[1:2]))[0][0])
+    assert float(state.best_objective[0]) <= level2_fine * (1 + 1e-6)
+    # the slots the last level leaves out keep what they had when it began
+    for field in ("mean", "sigma", "C", "best_x", "best_objective", "run_generation"):
+        np.testing.assert_array_equal(np.asarray(getattr(state, field))[1:],
+                                      np.asarray(getattr(switch, field))[1:])
+
+
+def test_a_last_level_of_fewer_slots_does_not_depend_on_the_chunking(last_slots_runs):
+    (_, _, a, _), (_, _, b, _), _ = last_slots_runs
+    for x, y in zip(jax.tree.leaves(jax.device_get(a.carry)), jax.tree.leaves(jax.device_get(b.carry))):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+    np.testing.assert_array_equal(a.convergence, b.convergence)
+
+
+def test_the_last_levels_lambda_is_the_largest_that_divides_a_generation():
+    from types import SimpleNamespace
+
+    from jaxarrival.search.refine import last_level_shape
+
+    def shape(R, P, r=None, p=None):
+        return last_level_shape(SimpleNamespace(restarts=R, population_size=P, last_restarts=r,
+                                                last_population_size=p))
+
+    assert shape(8, 16) == (8, 16)
+    assert shape(8, 16, 1, 32) == (1, 32)     # the arrivals' default: 4 iterations a generation
+    assert shape(2, 8, 1, 32) == (1, 16)      # a small run: one iteration of all 16
+    assert shape(5, 16, 1, 32) == (1, 20)     # 80 evaluations: 4 iterations of 20
+    assert shape(8, 16, 2) == (2, 16)
+    assert shape(8, 16, 1, 256) == (1, 128)
+    assert shape(8, 16, 3, 32) == (3, 0)      # no lambda: refused by check_refine
+
+
+def _wandering_restarts(give_up):
+    """Restarts of a later level's runs that keep improving far above their slot's best: level 0
+    finds 1.0 (candidate 0), then level 1's candidates all score about 100, a little lower each
+    generation (so no run ever stalls)."""
+    space = level_space((3, 4), ENDS, LO, HI)
+    strategy = make_refine(space=space, restarts=2, population_size=8, shares=(0.1, 0.9),
+                           give_up=give_up)
+    state = set_budget(strategy.init(jax.random.PRNGKey(4)), 30)
+    ask, tell = jax.jit(strategy.ask), jax.jit(strategy.tell)
+    key = jax.random.PRNGKey(5)
+    counts = []
+    for g in range(30):
+        key, k = jax.random.split(key)
+        cand, state = ask(k, state)
+        if int(state.level) == 0:
+            obj = jnp.full((2, 8), 50.0).at[:, 0].set(1.0)
+        else:
+            obj = 100.0 - 0.05 * g + 0.001 * jnp.arange(8.0)[None, :] + jnp.zeros((2, 1))
+        state = tell(state, cand, Fitness(obj, jnp.full((2, 8), -1.0), jnp.ones((2, 8))))
+        counts.append(np.asarray(state.restart_count).copy())
+    return np.asarray(counts), jax.device_get(state)
+
+
+def test_a_later_levels_run_far_from_its_best_gives_up_and_restarts_around_it():
+    # level 1's restart window: 10 + ceil(30 x 9 / 8) = 44 iterations; give_up 0.25: 11
+    counts, state = _wandering_restarts(0.25)
+    assert int(state.level) == 1 and int(state.level_end[0]) == 3
+    assert counts[-1].min() >= 1  # every slot gave up its run at least once
+    first = int(np.argmax(counts.max(axis=1) > 0))
+    assert 3 + 10 <= first <= 3 + 12  # after 11 iterations of its run at level 1
+    np.testing.assert_array_equal(state.best_objective, [1.0, 1.0])  # the bests stay
+    never, _ = _wandering_restarts(None)
+    assert never.max() == 0  # without it the improving runs go on
+
+
+def test_the_feasibility_margin_keeps_the_search_off_the_limits():
+    """optimizer.feasibility_margin: a candidate that keeps its limits by less than the margin is
+    not feasible to the search (float32), so its best stays feasible in float64."""
+    import dataclasses
+
+    from jaxarrival.config import load_config
+    from jaxarrival.search import assemble
+    from jaxarrival.search.base import SearchSpace
+
+    typed, _ = load_config("config", ["optimizer=refine", "parameterization.order=3",
+                                      "optimizer.max_order=4", "optimizer.order_step=1",
+                                      "optimizer.restarts=2", "optimizer.population_size=8"])
+    space = SearchSpace(order=3, ends_m=ENDS, lo=LO, hi=HI, nodes=201)
+    n_free = level_space((3, 4), ENDS, LO, HI).dims[-1]
+    best = {}
+    for margin in (None, 1e-6):
+        opt = dataclasses.replace(typed.optimizer, feasibility_margin=margin)
+        s = assemble.make_strategy(opt, n_free, 1e-9, space)
+        state = s.init(jax.random.PRNGKey(0))
+        cand, state = s.ask(jax.random.PRNGKey(1), state)
+        shape = cand.shape[:2]
+        state = s.tell(state, cand, Fitness(jnp.full(shape, 10.0), jnp.full(shape, -5e-7), jnp.ones(shape)))
+        best[margin] = np.asarray(s.metrics(state).best_feasible)
+    np.testing.assert_array_equal(best[None], [10.0, 10.0])   # 5e-7 inside: feasible ...
+    assert np.all(np.isinf(best[1e-6]))                       # ... but not 1e-6 inside
+
+
+def test_a_last_level_of_fewer_slots_is_refused_where_it_cannot_be():
+    space = level_space((3, 4), ENDS, LO, HI)
+    for extra in (dict(last_restarts=3, last_population_size=8),   # 3 x 8 does not divide 16
+                  dict(last_restarts=3),                            # more slots than the 2
+                  dict(last_restarts=1, last_population_size=32)):  # more than a generation
+        with pytest.raises(ValueError, match="last level"):
+            make_refine(space=space, restarts=2, population_size=8, shares=(0.5, 0.5),
+                        fidelity=level_fidelity(2), **extra)
+    with pytest.raises(ValueError, match="fidelity"):
+        make_refine(space=space, restarts=2, population_size=8, shares=(0.5, 0.5), last_restarts=1)
 
 
 def test_coarse_levels_do_not_depend_on_the_chunking(fidelity_runs):

@@ -283,5 +283,13 @@ def test_plan_search_scores_the_last_level_on_last_nodes(problem):
         typed, optimizer=dataclasses.replace(typed.optimizer, last_nodes=NODES)), pop, model)
     assert same.costs == (NODES - 1, ORDER + 3)
     alone = assemble.plan_search(dataclasses.replace(
-        typed, optimizer=dataclasses.replace(typed.optimizer, coarse_nodes=None)), pop, model)
+        typed, optimizer=dataclasses.replace(typed.optimizer, coarse_nodes=None, last_restarts=None,
+                                             last_population_size=None)), pop, model)
     assert alone.costs is None and callable(alone.evaluate)
+    # a last level of its own slots without coarse levels: its own evaluator, on the same nodes
+    slots = assemble.plan_search(dataclasses.replace(
+        typed, optimizer=dataclasses.replace(typed.optimizer, coarse_nodes=None, last_restarts=1,
+                                             last_population_size=32)),
+        pop, model)
+    assert slots.costs == (NODES - 1, NODES - 1) and len(slots.evaluate) == 2
+    assert slots.strategy.shapes[0][:2] == (1, typed.optimizer.restarts * typed.optimizer.population_size)

@@ -32,7 +32,13 @@ from jaxarrival.search.finalise import Polish, SearchResult, finalise, reevaluat
 from jaxarrival.search.front import finalise_front, front_evaluator, front_monitor, objective_row
 from jaxarrival.search.pareto import make_epsilon_front
 from jaxarrival.search.polish import make_polisher
-from jaxarrival.search.refine import has_coarse_levels, last_level_nodes, levels_of, stage_text
+from jaxarrival.search.refine import (
+    has_coarse_levels,
+    has_last_slots,
+    last_level_nodes,
+    levels_of,
+    stage_text,
+)
 from jaxarrival.search.tracks import corridor_seeds
 
 log = logging.getLogger("jaxarrival.optimize")
@@ -111,6 +117,14 @@ def make_search_strategy(cfg, n_free: int, tol: float, space: Optional[SearchSpa
                  "level on parameterization.nodes (%d)", opt.coarse_nodes, cfg.parameterization.nodes)
         sizes["coarse_nodes"] = None
         sizes["last_nodes"] = None
+    if has_last_slots(opt):
+        # every slot holds its own front point: the last level keeps them all
+        log.info("optimizer.last_restarts / last_population_size are for one-objective runs: this "
+                 "front's last level keeps its %d slots of %d", sizes["restarts"],
+                 sizes["population_size"])
+    if hasattr(opt, "last_restarts"):
+        sizes["last_restarts"] = None
+        sizes["last_population_size"] = None
     inner = make_strategy(dataclasses.replace(opt, **sizes), n_free, tol, space)
     reference = None if cfg.pareto.reference is None else np.asarray(cfg.pareto.reference, np.float64)
     return make_epsilon_front(inner, cfg.objectives, archive_size=cfg.pareto.archive, tol=tol,
@@ -183,30 +197,44 @@ def plan_search(cfg, pop, model) -> SearchPlan:
     polish = make_polish(cfg, pop, model, ev)
     evaluate, costs = ev.evaluate, None
     coarse, last = par.nodes, par.nodes  # the nodes of the levels but the last, and of the last
-    if strategy.fidelity is not None:  # refine's coarse levels (search.refine.level_fidelity)
-        coarse, last = int(opt.coarse_nodes), last_level_nodes(opt, par.nodes)
+    if strategy.fidelity is not None:  # refine's coarse levels or last level of other slots
+        if has_coarse_levels(opt, par.nodes):  # (search.refine.level_fidelity)
+            coarse, last = int(opt.coarse_nodes), last_level_nodes(opt, par.nodes)
         on = partial(make_batch_evaluator, order, observers=pop, model=model, chunk=opt.eval_chunk,
                      observer_tile=opt.observer_tile, check_nodes=par.nodes)
-        evaluate = (ev.evaluate if last == par.nodes else on(last).evaluate, on(coarse).evaluate)
+        evaluate = tuple(ev.evaluate if k == par.nodes else on(k).evaluate for k in (last, coarse))
         costs = (last - 1, coarse - 1)  # the noise costs per segment
     elif getattr(opt, "last_nodes", None) is not None and opt.last_nodes < par.nodes:
         log.info("optimizer.last_nodes=%s is used with coarse levels only (optimizer.coarse_nodes "
                  "below parameterization.nodes): every level on parameterization.nodes (%d)",
                  opt.last_nodes, par.nodes)
-    stage = levels = None
+    stage = levels = live = None
     if hasattr(opt, "levels"):  # a multilevel search (search.refine): the level in the progress
         orders = opt.levels(par.order)
         stage = lambda carry: stage_text(carry.state, orders)  # noqa: E731
+        if strategy.shapes is not None:  # the slots searching at the level (fewer at the last)
+            live = lambda carry: strategy.shapes[int(np.asarray(strategy.fidelity(carry.state)))][0]  # noqa: E731
         levels = partial(levels_of, orders=orders,
                          per_generation=strategy.restarts * strategy.population_size,
-                         mixed=strategy.fidelity is not None,
-                         nodes=(coarse,) * (len(orders) - 1) + (last,))
+                         mixed=has_coarse_levels(opt, par.nodes),
+                         nodes=(coarse,) * (len(orders) - 1) + (last,),
+                         shapes=level_shapes(strategy, len(orders)))
     straight = np.clip(normalised_from_control_points(straight_line_control_points(model, order), model),
                        0.0, 1.0)
     return SearchPlan(
-        evaluate=evaluate, rule=stop_rule(opt), monitor=single_objective_monitor(stage), costs=costs,
+        evaluate=evaluate, rule=stop_rule(opt), monitor=single_objective_monitor(stage, live=live),
+        costs=costs,
         **common, finalise=lambda run: finalise(run, strategy, reevaluate, polish=polish,
                                                 fuel=ev.fuel, levels=levels, reference=straight))
+
+
+def level_shapes(strategy: Strategy, n_levels: int) -> Optional[tuple]:
+    """(L,) (slots, lambda, CMA-ES iterations a generation) of each level of a multilevel
+    search whose last level has other slots (:attr:`Strategy.shapes`), else None."""
+    if strategy.shapes is None:
+        return None
+    base = (strategy.restarts, strategy.population_size, 1)
+    return (base,) * (n_levels - 1) + (tuple(strategy.shapes[0]),)
 
 
 def run_plan(plan: SearchPlan, *, carry=None, convergence=None,

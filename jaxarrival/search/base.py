@@ -19,6 +19,11 @@ A strategy is a :class:`Strategy` of pure functions over a NamedTuple state, wit
 - ``fidelity_plan(state, generations) -> (F,) ints`` (optional, with ``fidelity``): how many of
   the generations still to run, were the budget ``generations`` in all, each evaluator would
   score; the driver spends a time budget by it, at each evaluator's own speed.
+- ``shapes`` (optional, with ``fidelity``): per evaluator, (rows, cols, rounds): a generation
+  on it is ``rounds`` ask -> evaluate -> tell iterations, each scoring the candidates
+  ``[:rows, :cols]`` of the ask's (R, W, D) (the others are told +inf), with rows x cols x
+  rounds = R x P, so that every generation is R P evaluations (refine's last level of fewer
+  slots). None: (R, P, 1) on every evaluator.
 
 The driver (``jaxarrival.search.driver``) fuses ask -> evaluate -> tell in one ``lax.scan`` per
 chunk; a strategy never sees the evaluator. Structural settings (R, P, D) are static Python
@@ -83,6 +88,7 @@ class Strategy(NamedTuple):
     #                                   the last ask's candidates (search.refine's coarse levels)
     fidelity_plan: Callable | None = None  # (state, generations) -> (F,) generations still to
     #                                   run on each evaluator, were the budget that (host side)
+    shapes: tuple | None = None  # per evaluator (rows, cols, rounds) of a generation (see above)
 
 
 class SearchSpace(NamedTuple):

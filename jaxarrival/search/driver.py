@@ -66,7 +66,10 @@ def make_runner(strategy: Strategy, evaluate: Callable, dtype=jnp.float32, devic
             candidates, M = R * P. For a strategy with ``fidelity``: a tuple of them, one per
             fidelity; each chunk runs on the one the state names at its start, and ends its
             generations early where the state moves to another (run_chunk's metrics then have
-            fewer rows than asked).
+            fewer rows than asked). Where the strategy gives ``shapes``, a generation on an
+            evaluator is that many ask -> evaluate -> tell iterations of the candidates
+            ``[:rows, :cols]`` (an inner ``lax.scan``), the others told +inf, so that every
+            generation is R P evaluations.
         dtype: the search precision.
         devices: the devices the evaluator shards over; the carry stays replicated over them, so
             a carry from init, a chunk or a checkpoint never triggers a recompile.
@@ -86,15 +89,34 @@ def make_runner(strategy: Strategy, evaluate: Callable, dtype=jnp.float32, devic
     staged = strategy.fidelity is not None
     if len(evaluators) > 1 and not staged:
         raise ValueError(f"make_runner: {len(evaluators)} evaluators for a strategy of one fidelity")
+    shapes = strategy.shapes or ((R, P, 1),) * len(evaluators)
+    if len(shapes) < len(evaluators) or any(r * c * k != R * P for r, c, k in shapes):
+        raise ValueError(f"make_runner: shapes {shapes} must give each of the {len(evaluators)} "
+                         f"evaluators {R * P} evaluations a generation")
 
-    def evaluate_all(x, fid):  # (R, P, D) -> Fitness of (R, P)
-        out = evaluators[fid](x.reshape(R * P, D))
-        return strategy.fitness_type(*(clean(jnp.asarray(a, dtype).reshape(R, P)) for a in out))
+    def evaluate_all(x, fid):  # (R, W, D) -> Fitness of (R, W): +inf where not scored
+        rows, cols, _ = shapes[fid]
+        width = x.shape[1]
+        if (rows, cols) == (R, width):
+            out = evaluators[fid](x.reshape(R * width, D))
+            return strategy.fitness_type(*(clean(jnp.asarray(a, dtype).reshape(R, width)) for a in out))
+        out = evaluators[fid](x[:rows, :cols].reshape(rows * cols, D))
+        pad = jnp.full((R, width), jnp.inf, dtype)
+        return strategy.fitness_type(*(pad.at[:rows, :cols].set(clean(jnp.asarray(a, dtype).reshape(rows, cols)))
+                                       for a in out))
+
+    def step(state, ask_key, fid):  # one ask -> evaluate -> tell
+        x, state = strategy.ask(ask_key, state)
+        return strategy.tell(state, x, evaluate_all(x, fid))
 
     def generation(carry: Carry, _, fid: int = 0):
         key, ask_key = jax.random.split(carry.key)
-        x, state = strategy.ask(ask_key, carry.state)
-        state = strategy.tell(state, x, evaluate_all(x, fid))
+        rounds = shapes[fid][2]
+        if rounds == 1:
+            state = step(carry.state, ask_key, fid)
+        else:  # several iterations of fewer candidates (refine's last level of fewer slots)
+            state, _ = jax.lax.scan(lambda s, k: (step(s, k, fid), None), carry.state,
+                                    jax.random.split(ask_key, rounds))
         new = Carry(state, key)
         if not staged:
             return new, strategy.metrics(state)
@@ -269,20 +291,24 @@ class Monitor(NamedTuple):
     chunk: Callable     # (carry, metrics, rows, restarts) -> (rows with the extra columns, text)
 
 
-def single_objective_monitor(stage: Optional[Callable] = None, name: str = "awakenings") -> Monitor:
+def single_objective_monitor(stage: Optional[Callable] = None, name: str = "awakenings",
+                             live: Optional[Callable] = None) -> Monitor:
     """The progress of a one-objective run: the best feasible value and the restarts' agreement.
 
     Args:
         stage: carry -> text of the stage the search is in (a multilevel search's order and
             level), put first; None: no stage.
         name: what the objective is called in the line (a night's: hsd or awakenings).
+        live: carry -> how many of the restarts, the first ones, are searching (a multilevel
+            search's last level of fewer slots); None: all of them.
     """
 
     def chunk(carry, metrics, rows, restarts):
+        n = restarts if live is None else int(live(carry))
         last = np.asarray(metrics.best_feasible)[-1]
         best = float(np.min(last))
         text = (f"best feasible {name} {f'{best:.1f}' if math.isfinite(best) else 'none yet'} | "
-                f"{agreement(last)}/{restarts} restarts within 1 %")
+                f"{agreement(last[:n])}/{n} restarts within 1 %")
         if stage is not None:
             text = f"{stage(carry)} | {text}"
         return rows, text

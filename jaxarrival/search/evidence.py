@@ -46,8 +46,10 @@ _PATH_KEYS = ("path", "runways_csv")
 WITHIN = 0.01  # "within 1 %" of the best known, the issue's and the docs' measure
 # optimizer settings added after runs were first gathered, with the value that does what the
 # search did before they existed: left out of the search key while they hold it, so that the
-# runs made before them keep their key (optimizer.last_nodes, 2026-12-24)
-_ADDED_LATER = {"last_nodes": None}
+# runs made before them keep their key (optimizer.last_nodes, last_restarts,
+# last_population_size, give_up and feasibility_margin, 2026-12-24)
+_ADDED_LATER = {"last_nodes": None, "last_restarts": None, "last_population_size": None,
+                "give_up": None, "feasibility_margin": None}
 
 
 def _plain(value):

@@ -31,6 +31,14 @@ converged slot restarts around the best route found so far (``sigma_refine``). W
 ends, a slot whose best is within ``keep_within`` (relative) of the overall best goes on from its
 own route, the others from the overall best: distinct corridors survive as long as they are
 competitive, and no budget is spent refining a clearly worse one.
+
+A last level of its own slots (``last_restarts`` R' and ``last_population_size`` P', an
+arrival's default one slot of 32): the last level refines the R' best routes, each in one slot
+of lambda P', and a generation (still R P evaluations, so the budget and its shares count as
+at every level) is R P / (R' P') CMA-ES iterations of those slots one after the other
+(:attr:`jaxarrival.search.base.Strategy.shapes`; the driver runs them in one inner scan). The
+other slots keep what they found. At order 12 CMA-ES needs many steps to learn the shape of the
+optimum's valley; eight slots refining the same route side by side each take an eighth of them.
 """
 
 from __future__ import annotations
@@ -171,6 +179,15 @@ class RefineState(NamedTuple):
     last_median_feasible: jax.Array  # (R,)
     last_feasible_share: jax.Array  # (R,)
     lowest_violation: jax.Array     # (R,)
+    sub_round: jax.Array            # () int32 CMA-ES iterations of this generation told so far
+    #                                 (a last level of fewer slots runs several per generation)
+
+
+SLOT_FIELDS = ("mean", "sigma", "C", "B", "d", "p_sigma", "p_c", "slot_converged", "run_generation",
+               "restart_count", "run_ref_objective", "run_ref_violation", "run_age", "best_z",
+               "best_x", "best_level", "best_objective", "best_violation", "best_flight_time",
+               "last_median_feasible", "last_feasible_share", "lowest_violation")
+"""The fields of :class:`RefineState` with one row per slot (R, ...)."""
 
 
 def set_budget(state: RefineState, generations) -> RefineState:
@@ -195,7 +212,7 @@ class Levels(NamedTuple):
 
 
 def levels_of(state, orders, per_generation: int, mixed: bool = False,
-              nodes: Optional[tuple] = None) -> Levels:
+              nodes: Optional[tuple] = None, shapes: Optional[tuple] = None) -> Levels:
     """The levels a search reached, their best routes, and the summary result.json records.
 
     Args:
@@ -206,6 +223,8 @@ def levels_of(state, orders, per_generation: int, mixed: bool = False,
             the finaliser then reports a level's best route where, in float64, it beats every
             slot's (a slot can lose its start where the fidelity changes).
         nodes: (L,) the nodes each level's search scored the noise on (None: not recorded).
+        shapes: (L,) (slots, lambda, CMA-ES iterations a generation) of each level (None: not
+            recorded).
     """
     lvl = int(np.asarray(state.level))
     ends = np.asarray(state.level_end)
@@ -231,6 +250,10 @@ def levels_of(state, orders, per_generation: int, mixed: bool = False,
             })
             if nodes is not None:
                 rows[-1]["search_nodes"] = int(nodes[l])
+            if shapes is not None:
+                slots, lam, rounds = (int(v) for v in shapes[l])
+                rows[-1].update(slots=slots, population_size=lam,
+                                iterations=(end - start) * rounds)
             start = end
         if lvl == len(orders) - 1:
             why = f"reached the finest order, {orders[-1]} (optimizer.max_order)"
@@ -265,7 +288,9 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
                 mean_low: float = 0.2, mean_high: float = 0.8,
                 starts=None, start_sigma: float = 0.1,
                 tol: float = FEASIBILITY_TOLERANCE, tol_fun: Optional[float] = None,
-                tol_x: Optional[float] = None, fidelity=None, dtype=jnp.float32) -> Strategy:
+                tol_x: Optional[float] = None, fidelity=None,
+                last_restarts: Optional[int] = None, last_population_size: Optional[int] = None,
+                give_up: Optional[float] = None, dtype=jnp.float32) -> Strategy:
     """Build the multilevel CMA-ES (pure, jit/vmap/scan-safe; see the module docstring).
 
     Args:
@@ -295,16 +320,41 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
             None: one evaluator for every level. Where it changes from one level to the next,
             the slots' bests are scored afresh at the new level (values of two fidelities are
             not compared); each level's own record keeps the best it found.
+        last_restarts, last_population_size: the last level's slots R' <= R and their lambda P'
+            (None: R and P), with R' P' dividing R P. The last level then runs R P / (R' P')
+            CMA-ES iterations of R' x P' candidates per generation (a generation is R P
+            evaluations at every level), so that each of its slots takes that many times more
+            steps on the same budget; where it begins, slot i < R' refines the route of the
+            i-th best slot (its own if within ``keep_within`` of the best, else the best), and
+            the other slots keep what they found, untouched. Needs ``fidelity`` (the last level
+            on an evaluator of its own shape).
+        give_up: at a later level, a run that has not come within ``keep_within`` of its slot's
+            best in ``give_up`` times the level's restart window (10 + 30 D_l / lambda_l
+            iterations) restarts around the best route (None: never). A run that begins wide
+            around a route on its limits can lose its way and spend the level far from it.
 
     Returns:
-        :class:`Strategy` with ``set_budget`` (and ``fidelity`` where given); candidates
-        (R, P, D) in the finest order's box.
+        :class:`Strategy` with ``set_budget`` (and ``fidelity`` and ``shapes`` where given);
+        candidates (R, W, D) in the finest order's box, W = max(P, P'), of which the driver
+        scores (R, P) at the levels but the last and (R', P') at the last.
     """
     R, P = int(restarts), int(population_size)
     dims, L = space.dims, len(space.orders)
     D = dims[-1]
     if R < 1 or P < 2:
         raise ValueError(f"optimizer: need restarts >= 1 and population_size >= 2, got {R}, {P}")
+    R1 = R if last_restarts is None else int(last_restarts)
+    P1 = P if last_population_size is None else int(last_population_size)
+    if not 1 <= R1 <= R or P1 < 2 or (R * P) % (R1 * P1):
+        raise ValueError(f"optimizer: the last level's {R1} slots of {P1} must be at most the "
+                         f"{R} slots, of at least 2, and divide the {R * P} evaluations of a generation")
+    if (R1, P1) != (R, P) and (fidelity is None or L == 1):
+        raise ValueError("optimizer: a last level of other slots needs a level before it and the "
+                         "fidelity indices")
+    W = max(P, P1)                  # the candidates' width in the state and the asks
+    rounds = R * P // (R1 * P1)     # the last level's CMA-ES iterations per generation
+    lams = [P] * (L - 1) + [P1]     # each level's lambda
+    slots = [R] * (L - 1) + [R1]
     shares = np.asarray(shares, np.float64)
     if shares.shape != (L,) or not np.all(shares > 0):
         raise ValueError(f"shares: need {L} positive numbers (one per level), got {shares.tolist()}")
@@ -313,10 +363,16 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
     eps = 10 * float(jnp.finfo(dtype).eps)
     tol_fun = max(1e-12, eps) if tol_fun is None else float(tol_fun)
     tol_x = max(1e-12, eps) if tol_x is None else float(tol_x)
-    params = stacked_params([(n, P) for n in dims], dtype)  # each level's dimension, one lambda
-    mu = int(params.mu[0])
+    params = stacked_params(list(zip(dims, lams)), dtype)  # each level's dimension and lambda
+    mu = int(np.max(params.mu))  # the most ranks any level weighs (static)
     active = np.arange(D)[None, :] < np.asarray(dims)[:, None]            # (L, D)
-    windows = np.asarray([10 + math.ceil(30 * n / P) for n in dims], np.int32)
+    windows = np.asarray([10 + math.ceil(30 * n / lam) for n, lam in zip(dims, lams)], np.int32)
+    if give_up is not None:
+        give_up_a = jnp.asarray(np.ceil(float(give_up) * windows).astype(np.int32))
+    lam_a = jnp.asarray(lams, jnp.int32)
+    slots_a = jnp.asarray(slots, jnp.int32)
+    rounds_a = jnp.asarray([1] * (L - 1) + [rounds], jnp.int32)
+    fewer = R1 < R                  # the last level leaves some slots as they are
     to_top = jnp.asarray(space.to_top, dtype)
     top_off = jnp.asarray(space.top_offset, dtype)
     up = jnp.asarray(space.up, dtype)
@@ -344,6 +400,9 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
         m = inverse_transform(jax.random.uniform(key, (R, D), dtype, mean_low, mean_high))
         return jnp.where(act(0)[None], m, 0.0)
 
+    def widen(g):  # (R, n, D) -> (R, W, D), zeros beyond n (never scored)
+        return g if g.shape[1] == W else jnp.pad(g, ((0, 0), (0, W - g.shape[1]), (0, 0)))
+
     n_start = 0 if starts is None else int(np.asarray(starts).shape[0])
     if n_start:
         starts = np.asarray(starts, np.float64)
@@ -362,8 +421,8 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
             begun = jnp.where(act(0)[None], inverse_transform(jnp.asarray(start_means, dtype)), 0.0)
             mean = mean.at[:n_start].set(begun)
             first_sigma = first_sigma.at[:n_start].set(start_sigma)
-        stored = jnp.zeros((P, D), dtype)
-        reduced = jnp.zeros((P, D), dtype)
+        stored = jnp.zeros((W, D), dtype)
+        reduced = jnp.zeros((W, D), dtype)
         count = 0
         if seeds is not None:
             seeds = jnp.atleast_2d(jnp.asarray(seeds, dtype))
@@ -379,7 +438,7 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
         dist = _fresh(mean, 1.0)
         dist["sigma"] = first_sigma
         return RefineState(
-            **dist, genotypes=jnp.broadcast_to(mean[:, None], (R, P, D)),
+            **dist, genotypes=jnp.broadcast_to(mean[:, None], (R, W, D)),
             fresh_mean=fresh(k_fresh), seeds=stored, seed_points=reduced,
             seed_count=jnp.asarray(count, jnp.int32), generation=jnp.zeros((), jnp.int32),
             budget=jnp.asarray(NEVER, jnp.int32), level=jnp.zeros((), jnp.int32),
@@ -390,28 +449,32 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
             run_ref_objective=inf, run_ref_violation=inf, run_age=zero, best_z=z0,
             best_x=to_finest(z0, 0), best_level=zero, best_objective=inf, best_violation=inf,
             best_flight_time=inf, last_median_feasible=inf, last_feasible_share=jnp.zeros((R,), dtype),
-            lowest_violation=inf)
+            lowest_violation=inf, sub_round=jnp.zeros((), jnp.int32))
 
     def ask(key, state: RefineState):
-        """(R, P, D) candidates in the finest order's box; stores the level genotypes."""
+        """(R, W, D) candidates in the finest order's box; stores the level genotypes."""
         k_sample, k_fresh = jax.random.split(key)
         lvl = state.level
         on = act(lvl)
         dist = (state.mean, state.sigma, state.B, state.d)
-        geno = jax.vmap(partial(sample, n=P))(jax.random.split(k_sample, R), *dist)
+        keys = jax.random.split(k_sample, R)
+        geno = widen(jax.vmap(partial(sample, n=P))(keys, *dist))
+        if P1 != P:  # the last level's own lambda
+            geno = jnp.where(lvl == L - 1, widen(jax.vmap(partial(sample, n=P1))(keys, *dist)), geno)
         geno = jnp.where(on, geno, 0.0)
         # seeds: generation 0 of the first level only, injected over its coordinates
         seeded = jax.vmap(partial(inject, active=on, n_dim=dims[0]), (None, 0, 0, 0, 0))(
             state.seed_points, *dist)
-        use = ((state.generation == 0) & (jnp.arange(P) < state.seed_count))[None, :, None]
+        use = ((state.generation == 0) & (jnp.arange(W) < state.seed_count))[None, :, None]
         geno = jnp.where(use, seeded, geno)
         # the first generation of a level at another fidelity scores each slot's start (the best
         # of the level before, already in the finest order) as its first candidate, so that no
         # slot loses it: the route itself, not its round trip through the mean's genotype, whose
         # float32 rounding can break a limit the route sits on
         prev = jnp.maximum(lvl - 1, 0)
-        rescore = ((lvl > 0) & (state.generation == state.level_end[prev]) & (fid_a[lvl] != fid_a[prev]))
-        first = rescore & (jnp.arange(P) == 0)[None, :, None]
+        rescore = ((lvl > 0) & (state.generation == state.level_end[prev]) & (state.sub_round == 0)
+                   & (fid_a[lvl] != fid_a[prev]))
+        first = rescore & (jnp.arange(W) == 0)[None, :, None]
         geno = jnp.where(first, state.mean[:, None], geno)
         z = jnp.where(on, transform(geno), 0.0)
         cand = jnp.where(use, state.seeds[None], to_finest(z, lvl))
@@ -427,14 +490,15 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
         lvl = state.level
         on = act(lvl)
         on2 = on[:, None] & on[None, :]
-        order = ranking(obj, viol, tol)
+        order = ranking(obj, viol, tol)  # candidates beyond the level's lambda are +inf: last
+        valid = (jnp.arange(W) < lam_a[lvl]) if P1 != P else None  # (their weights are 0)
         prm = CMAParams(weights=jnp.asarray(params.weights)[lvl], mu=mu,
                         **{f: jnp.asarray(getattr(params, f))[lvl]
                            for f in CMAParams._fields if f not in ("weights", "mu")})
         dist = (state.mean, state.sigma, state.C, state.B, state.d, state.p_sigma, state.p_c,
                 state.run_generation)
         mean, sigma, C, p_sigma, p_c = jax.vmap(
-            lambda *a: update(prm, *a, mu=mu, n_dim=dims_a[lvl]))(*dist, state.genotypes, order)
+            lambda *a: update(prm, *a, mu=mu, valid=valid, n_dim=dims_a[lvl]))(*dist, state.genotypes, order)
         C = jnp.where(on2, C, eye)
         C, B, d, cond = eigen_all(C)
         new = dict(mean=jnp.where(on, _wrap(mean), 0.0), sigma=sigma, C=C, B=B, d=d,
@@ -461,6 +525,12 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
         stop = ((max_std < tol_x) | (max_std > MAX_STD) | (cond > MAX_CONDITION) | ~finite
                 | (run_age >= jnp.asarray(windows)[lvl])
                 | jax.vmap(no_effect)(*(new[k] for k in ("mean", "sigma", "C", "B", "d"))))
+        if give_up is not None:  # a later level's run that wandered off from the slot's best
+            ref_obj = jnp.where(run_up, g_obj, state.run_ref_objective)
+            ref_viol = jnp.where(run_up, g_viol, state.run_ref_violation)
+            near = (ref_viol <= tol) & (ref_obj <= b_obj * (1.0 + keep_within))
+            late = state.run_generation + 1 >= give_up_a[lvl]
+            stop = stop | ((lvl > 0) & late & ~near & (b_viol <= tol))
 
         # the overall best so far, and the level's record of it
         top = overall(b_obj, b_viol)
@@ -477,11 +547,17 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
         slot_converged = state.slot_converged | stop
 
         # the end of a level: elevate the slots' routes into the next order
-        gen = state.generation + 1
+        full = state.sub_round + 1 >= rounds_a[lvl]  # the generation's last CMA-ES iteration
+        gen = state.generation + full.astype(jnp.int32)
         last = L - 1
         due = gen >= jnp.floor(cum_a[lvl] * state.budget.astype(dtype)).astype(jnp.int32)
-        advance = (lvl < last) & (due | jnp.all(slot_converged))
+        advance = (lvl < last) & (due | jnp.all(slot_converged))  # (a level of one round)
         nxt = jnp.minimum(lvl + 1, last)
+        if fewer:  # into a last level of fewer slots: slot i goes on from the i-th best slot's route
+            into = advance & (nxt == last)
+            idx = jnp.where(into, ranking(b_obj[None], b_viol[None], tol)[0], jnp.arange(R))
+            b_obj, b_viol, b_ft, b_x, b_z, b_lvl = (a[idx] for a in (b_obj, b_viol, b_ft, b_x, b_z, b_lvl))
+            top = jnp.where(into, 0, top)
         keep = (b_viol <= tol) & (b_viol[top] <= tol) & (b_obj <= b_obj[top] * (1.0 + keep_within))
         keep = keep | (jnp.arange(R) == top) | (not share)
         src_z = _where(keep, b_z, jnp.broadcast_to(b_z[top], (R, D)))
@@ -504,7 +580,9 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
         b_ft = jnp.where(rescore, jnp.inf, b_ft)
         restarted = stop | adv_r
         ok = viol <= tol
-        return state._replace(
+        share_ok = (jnp.mean(ok.astype(dtype), axis=-1) if P1 == P else
+                    jnp.sum(ok.astype(dtype), axis=-1) / lam_a[lvl].astype(dtype))
+        out = state._replace(
             **new, generation=gen, level=jnp.where(advance, nxt, lvl),
             level_end=jnp.where(advance, state.level_end.at[lvl].set(gen), state.level_end),
             level_converged=jnp.where(advance & ~due,
@@ -519,8 +597,12 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
             best_z=b_z, best_x=b_x, best_level=b_lvl, best_objective=b_obj, best_violation=b_viol,
             best_flight_time=b_ft,
             last_median_feasible=_median_feasible(obj, ok),
-            last_feasible_share=jnp.mean(ok.astype(dtype), axis=-1),
+            last_feasible_share=share_ok,
             lowest_violation=jnp.minimum(state.lowest_violation, jnp.min(viol, axis=-1)))
+        if fewer:  # the slots the last level leaves out keep what they found
+            live = jnp.arange(R) < slots_a[lvl]
+            out = out._replace(**{f: _where(live, getattr(out, f), getattr(state, f)) for f in SLOT_FIELDS})
+        return out._replace(sub_round=jnp.where(full, 0, state.sub_round + 1).astype(jnp.int32))
 
     cum32 = np.asarray(cum, np.dtype(dtype))
 
@@ -538,12 +620,21 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
             start = end
         return out
 
+    shapes = None
+    if fidelity is not None:  # what the driver scores on each evaluator, and how often a generation
+        table: dict = {}
+        for l in range(L):
+            shape = (slots[l], lams[l], rounds if l == L - 1 else 1)
+            if table.setdefault(int(fid[l]), shape) != shape:
+                raise ValueError(f"fidelity: evaluator {int(fid[l])} scores levels of two shapes")
+        shapes = tuple(table.get(f, (R, P, 1)) for f in range(int(fid.max()) + 1))
+
     # best and metrics read the same fields as CMA-ES's (best_x in the finest order's space)
     return Strategy(name="refine", init=init, ask=ask, tell=tell, best=best,
                     metrics=partial(metrics, tol=tol), restarts=R, population_size=P, n_free=D,
                     state_type=RefineState, set_budget=set_budget,
                     fidelity=None if fidelity is None else (lambda state: fid_a[state.level]),
-                    fidelity_plan=None if fidelity is None else fidelity_plan)
+                    fidelity_plan=None if fidelity is None else fidelity_plan, shapes=shapes)
 
 
 def level_orders(start: int, step: int, finest: int) -> tuple:
@@ -569,7 +660,9 @@ def from_config(opt, n_free: int, tol: float, space=None) -> Strategy:
     starts = getattr(space, "starts", None)
     nodes = getattr(space, "nodes", None)
     fidelity = None
-    if has_coarse_levels(opt, nodes):
+    # one level only (parameterization.order = max_order) finds the corridors too: all its slots
+    own_last = len(orders) > 1 and has_last_slots(opt)
+    if has_coarse_levels(opt, nodes) or own_last:
         fidelity = level_fidelity(len(orders))
     return make_refine(space=levels, restarts=opt.restarts, population_size=opt.population_size,
                        shares=shares, sigma0=opt.sigma0, sigma_refine=opt.sigma_refine,
@@ -577,7 +670,11 @@ def from_config(opt, n_free: int, tol: float, space=None) -> Strategy:
                        keep_within=opt.keep_within, share=opt.share_routes is not False,
                        mean_low=opt.mean_low, mean_high=opt.mean_high,
                        starts=starts, start_sigma=opt.corridor_sigma,
-                       tol=tol, tol_fun=opt.tol_fun, tol_x=opt.tol_x, fidelity=fidelity)
+                       tol=tol - float(opt.feasibility_margin or 0.0), tol_fun=opt.tol_fun,
+                       tol_x=opt.tol_x, fidelity=fidelity,
+                       **dict(zip(("last_restarts", "last_population_size"),
+                                  last_level_shape(opt) if own_last else (None, None))),
+                       give_up=opt.give_up)
 
 
 def level_shares(n_levels: int, first: float, last: Optional[float] = None) -> list:
@@ -597,6 +694,30 @@ def has_coarse_levels(opt, nodes) -> bool:
     ``nodes`` (``parameterization.nodes``); as many or more: every level on ``nodes``."""
     coarse = getattr(opt, "coarse_nodes", None)
     return coarse is not None and nodes is not None and int(coarse) < int(nodes)
+
+
+def last_level_shape(opt) -> tuple:
+    """(slots R', lambda P') of the last level: ``optimizer.last_restarts`` (None: ``restarts``)
+    slots of the largest lambda up to ``optimizer.last_population_size`` (None:
+    ``population_size``) with R' P' dividing a generation's R P evaluations; (R, P) where
+    neither is set. P' < 2 (no such lambda) is for :func:`check_refine` to refuse."""
+    R, P = int(opt.restarts), int(opt.population_size)
+    r = getattr(opt, "last_restarts", None)
+    p = getattr(opt, "last_population_size", None)
+    R1 = R if r is None else int(r)
+    if p is None and R1 == R:
+        return R, P
+    cap = P if p is None else int(p)
+    if R1 < 1 or (R * P) % R1:
+        return R1, 0
+    per_slot = R * P // R1
+    return R1, max((d for d in range(1, min(cap, per_slot) + 1) if per_slot % d == 0), default=0)
+
+
+def has_last_slots(opt) -> bool:
+    """Whether ``optimizer.last_restarts`` / ``last_population_size`` give the last level other
+    slots than ``restarts`` x ``population_size`` (it then has an evaluator of its own shape)."""
+    return last_level_shape(opt) != (int(opt.restarts), int(opt.population_size))
 
 
 def last_level_nodes(opt, nodes) -> Optional[int]:
@@ -640,6 +761,14 @@ class RefineOptimizerCfg(OptimizerCfg):
     # parameterization.nodes (None, or as many or more: every level on parameterization.nodes)
     last_nodes: Optional[int] = None  # with coarse levels, the nodes of the last level's search,
     # where fewer than parameterization.nodes (None: parameterization.nodes); reports on those
+    last_restarts: Optional[int] = None  # the last level's slots (None: restarts)
+    last_population_size: Optional[int] = None  # their lambda, at most (None: population_size):
+    # the largest with last_restarts x lambda dividing restarts x population_size
+    give_up: Optional[float] = None  # a later level's run not within keep_within of its slot's
+    # best after this many restart windows restarts around the best (None: never)
+    feasibility_margin: Optional[float] = None  # the search counts a route feasible where every
+    # limit holds with this to spare (normalised, float32), so that its best stays feasible in
+    # the float64 reports (None: 0)
     mean_low: float = 0.2
     mean_high: float = 0.8
     tol_fun: Optional[float] = None
@@ -678,6 +807,12 @@ def check_refine(opt: RefineOptimizerCfg, cfg=None) -> None:
             opt.sigma_ratio, "must be at least 1 (1: every slot starts with sigma_refine)")
     require(is_finite_number(opt.keep_within) and opt.keep_within >= 0.0, "optimizer.keep_within",
             opt.keep_within, "must be >= 0 (relative)")
+    require(opt.give_up is None or (is_finite_number(opt.give_up) and opt.give_up > 0.0),
+            "optimizer.give_up", opt.give_up, "must be null or a number > 0 (restart windows)")
+    require(opt.feasibility_margin is None or (is_finite_number(opt.feasibility_margin)
+                                               and 0.0 <= opt.feasibility_margin <= 1e-3),
+            "optimizer.feasibility_margin", opt.feasibility_margin,
+            "must be null or a number from 0 to 0.001 (normalised violation)")
     front = cfg is not None and len(getattr(cfg, "objectives", ("awakenings",))) > 1
     require(not (front and opt.share_routes is True), "optimizer.share_routes", True,
             "must be null or false in a front run (objectives lists two or three): its slots "
@@ -690,6 +825,24 @@ def check_refine(opt: RefineOptimizerCfg, cfg=None) -> None:
         require(k is None or (isinstance(k, int) and not isinstance(k, bool) and k >= opt.max_order + 2),
                 f"optimizer.{name}", k,
                 f"must be null or an integer of at least optimizer.max_order + 2 = {opt.max_order + 2}")
+    require(opt.last_restarts is None or (isinstance(opt.last_restarts, int)
+                                           and not isinstance(opt.last_restarts, bool)
+                                           and 1 <= opt.last_restarts <= opt.restarts),
+            "optimizer.last_restarts", opt.last_restarts,
+            f"must be null or an integer from 1 to optimizer.restarts ({opt.restarts})")
+    require(opt.last_population_size is None or (isinstance(opt.last_population_size, int)
+                                                  and not isinstance(opt.last_population_size, bool)
+                                                  and opt.last_population_size >= 4),
+            "optimizer.last_population_size", opt.last_population_size,
+            "must be null or an integer of at least 4")
+    per_gen = opt.restarts * opt.population_size
+    require(opt.last_restarts is None or per_gen % opt.last_restarts == 0, "optimizer.last_restarts",
+            opt.last_restarts, f"must divide a generation's {per_gen} evaluations (optimizer.restarts "
+            "x optimizer.population_size)")
+    r1, p1 = last_level_shape(opt)
+    require(p1 >= 4, "optimizer.last_population_size", opt.last_population_size,
+            f"leaves the last level's {r1} slot(s) no lambda of at least 4 that divides a "
+            f"generation's {per_gen} evaluations (optimizer.restarts x optimizer.population_size)")
     if opt.last_nodes is not None:
         require(opt.coarse_nodes is None or opt.last_nodes >= opt.coarse_nodes, "optimizer.last_nodes",
                 opt.last_nodes, f"must be at least optimizer.coarse_nodes ({opt.coarse_nodes}): the "

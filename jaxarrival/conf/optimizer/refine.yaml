@@ -3,7 +3,8 @@
 # routes of the one before (degree elevation); the answer is the best route of any order up to
 # max_order (docs/howto/search.md). R slots of P candidates, Hansen's default CMA-ES at each level.
 strategy: refine
-population_size: 16       # lambda per slot, at every level (8 x 16: more corridors tried than 4 x 32)
+population_size: 16       # lambda per slot, at every level but a last of its own (8 x 16: more
+                          # corridors tried than 4 x 32)
 restarts: 8               # slots side by side
 generations: null         # stop rule: generations, evaluations, seconds or stall; the levels
 max_evaluations: 124800   # share the budget (first_share to the first level, the rest evenly)
@@ -24,6 +25,9 @@ sigma_ratio: 1.0          # ... down to sigma_refine / sigma_ratio: slot r of R 
                           # sigma_refine / sigma_ratio^(r / (R - 1)) (1: all the same; 10 measured worse)
 share_routes: null        # null: slots share routes in a one-objective run, not in a front's slots
 keep_within: 0.02         # at a level's end, slots within 2 % of the best refine their own route
+feasibility_margin: null  # the search's routes keep every limit with this to spare (float32; null: 0)
+give_up: null             # at a later level, a run not within keep_within of its slot's best after
+                          # this many restart windows (10 + 30 D / lambda) restarts around it (null: never)
 corridor_seeds: 0         # first-level slots that begin on the emptiest corridor (search/tracks.py; measured not to pay)
 corridor_sigma: 0.1       # their initial step
 coarse_nodes: null        # nodes K of every level but the last, where fewer than parameterization.nodes
@@ -32,6 +36,11 @@ coarse_nodes: null        # nodes K of every level but the last, where fewer tha
 last_nodes: null          # with coarse levels, the nodes of the last level's search where fewer than
                           # parameterization.nodes (arrivals: 101, from conf/search/arrival_refine.yaml);
                           # the limits and every reported number stay on parameterization.nodes
+last_restarts: null       # the last level's slots (null: restarts), each refining one of the best
+last_population_size: null  # routes, and their lambda at most (null: population_size): the
+                          # largest with last_restarts x lambda dividing restarts x population_size;
+                          # a generation (R x P evaluations) is then R x P / (last_restarts x
+                          # lambda) CMA-ES iterations of the last level
 mean_low: 0.2
 mean_high: 0.8
 tol_fun: null
