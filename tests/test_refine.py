@@ -203,7 +203,11 @@ def test_refine_end_to_end_into_result_json(tmp_path):
     assert ref["orders"] == [4, 6]
     assert [r["order"] for r in ref["levels"]][0] == 4
     assert ref["winning_order"] in (4, 6)
-    assert sum(r["evaluations"] for r in ref["levels"]) == result["evaluations"] == 240
+    # an arrival's last level refines the best route in one slot (of all 12 candidates here);
+    # the budget is checked after each chunk, and a chunk ends where the level's shape changes
+    assert sum(r["evaluations"] for r in ref["levels"]) == result["evaluations"] >= 240
+    assert [(r["slots"], r["population_size"]) for r in ref["levels"]] == [(2, 6), (1, 12)]
+    assert ref["levels"][-1]["iterations"] == ref["levels"][-1]["generations"]
     assert len(result["control_points_m"]["x_m"]) == 7  # order 6: every reported route
     assert ref["stopped_refining"]
     assert result["strategy"] == "refine"
