@@ -509,4 +509,5 @@ def test_search_on_two_cpu_devices_does_not_deadlock(tmp_path):
     except subprocess.TimeoutExpired:
         pytest.fail("the search on two CPU devices did not finish in 300 s (deadlock)")
     assert out.returncode == 0, out.stderr[-2000:]
-    assert "done 2560 evaluations" in out.stdout
+    done = int(out.stdout.split()[1])  # the budget is checked after each chunk, and a chunk ends
+    assert out.stdout.startswith("done") and 2560 <= done < 2560 + 1280  # where a level changes shape
