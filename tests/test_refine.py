@@ -590,6 +590,35 @@ def test_the_last_level_goes_on_from_the_best_route_and_leaves_the_others(last_s
                                       np.asarray(getattr(switch, field))[1:])
 
 
+def test_the_last_levels_own_ask_and_tell_work_on_its_slots_alone(last_slots_runs):
+    """The driver's ask and tell for the last level's evaluator draw and tell only its slot:
+    the same step as the general ask and tell (to float32 rounding: other array shapes), the
+    other slots untouched; the coarse levels' evaluator keeps the general pair."""
+    (space, strategy, run, _), _, seen = last_slots_runs
+    fine = _quadratic(np.full(space.dims[-1], 0.5))
+    assert strategy.on_evaluator(1) == (strategy.ask, strategy.tell)
+    ask_last, tell_last = strategy.on_evaluator(0)
+    assert (ask_last, tell_last) != (strategy.ask, strategy.tell)
+    state = jax.tree.map(jnp.asarray, seen[int(np.asarray(run.carry.state.level_end)[1]) + 3])
+    assert int(state.level) == 2
+    outs = []
+    for ask, tell in ((strategy.ask, strategy.tell), (ask_last, tell_last)):
+        x, s = ask(jax.random.PRNGKey(5), state)
+        obj, viol, ft = (np.full((4, 16), np.inf, np.float32) for _ in range(3))
+        scored = fine(x[:1, :16].reshape(16, -1))
+        for a, v in zip((obj, viol, ft), scored):
+            a[:1] = np.asarray(v).reshape(1, 16)
+        outs.append((np.asarray(x[:1]), jax.device_get(tell(s, x, Fitness(*map(jnp.asarray, (obj, viol, ft)))))))
+    (x_gen, s_gen), (x_own, s_own) = outs
+    np.testing.assert_allclose(x_own, x_gen, rtol=1e-5, atol=1e-6)
+    for field in ("mean", "sigma", "C", "p_sigma", "best_x", "best_objective"):
+        np.testing.assert_allclose(np.asarray(getattr(s_own, field))[:1], np.asarray(getattr(s_gen, field))[:1],
+                                   rtol=1e-4, atol=1e-6)
+        np.testing.assert_array_equal(np.asarray(getattr(s_own, field))[1:], np.asarray(getattr(state, field))[1:])
+    for field in ("generation", "level", "sub_round", "run_generation", "restart_count"):
+        np.testing.assert_array_equal(np.asarray(getattr(s_own, field)), np.asarray(getattr(s_gen, field)))
+
+
 def test_a_last_level_of_fewer_slots_does_not_depend_on_the_chunking(last_slots_runs):
     (_, _, a, _), (_, _, b, _), _ = last_slots_runs
     for x, y in zip(jax.tree.leaves(jax.device_get(a.carry)), jax.tree.leaves(jax.device_get(b.carry))):

@@ -212,13 +212,13 @@ def plan_search(cfg, pop, model) -> SearchPlan:
     if hasattr(opt, "levels"):  # a multilevel search (search.refine): the level in the progress
         orders = opt.levels(par.order)
         stage = lambda carry: stage_text(carry.state, orders)  # noqa: E731
-        if strategy.shapes is not None:  # the slots searching at the level (fewer at the last)
-            live = lambda carry: strategy.shapes[int(np.asarray(strategy.fidelity(carry.state)))][0]  # noqa: E731
+        if strategy.stages is not None:  # the slots searching at the level (fewer at the last)
+            live = lambda carry: strategy.stages[int(np.asarray(carry.state.level))][0]  # noqa: E731
         levels = partial(levels_of, orders=orders,
                          per_generation=strategy.restarts * strategy.population_size,
                          mixed=has_coarse_levels(opt, par.nodes),
                          nodes=(coarse,) * (len(orders) - 1) + (last,),
-                         shapes=level_shapes(strategy, len(orders)))
+                         shapes=strategy.stages)
     straight = np.clip(normalised_from_control_points(straight_line_control_points(model, order), model),
                        0.0, 1.0)
     return SearchPlan(
@@ -226,15 +226,6 @@ def plan_search(cfg, pop, model) -> SearchPlan:
         costs=costs,
         **common, finalise=lambda run: finalise(run, strategy, reevaluate, polish=polish,
                                                 fuel=ev.fuel, levels=levels, reference=straight))
-
-
-def level_shapes(strategy: Strategy, n_levels: int) -> Optional[tuple]:
-    """(L,) (slots, lambda, CMA-ES iterations a generation) of each level of a multilevel
-    search whose last level has other slots (:attr:`Strategy.shapes`), else None."""
-    if strategy.shapes is None:
-        return None
-    base = (strategy.restarts, strategy.population_size, 1)
-    return (base,) * (n_levels - 1) + (tuple(strategy.shapes[0]),)
 
 
 def run_plan(plan: SearchPlan, *, carry=None, convergence=None,

@@ -24,6 +24,10 @@ A strategy is a :class:`Strategy` of pure functions over a NamedTuple state, wit
   ``[:rows, :cols]`` of the ask's (R, W, D) (the others are told +inf), with rows x cols x
   rounds = R x P, so that every generation is R P evaluations (refine's last level of fewer
   slots). None: (R, P, 1) on every evaluator.
+- ``on_evaluator(f) -> (ask, tell)`` (optional, with ``fidelity``): ask and tell for the
+  generations evaluator ``f`` scores, with the same results as ``ask`` and ``tell`` on a state
+  at a stage that ``f`` scores and less work (refine's last level draws and tells only its own
+  slots); the driver compiles one chunk per evaluator and uses them there.
 
 The driver (``jaxarrival.search.driver``) fuses ask -> evaluate -> tell in one ``lax.scan`` per
 chunk; a strategy never sees the evaluator. Structural settings (R, P, D) are static Python
@@ -89,6 +93,9 @@ class Strategy(NamedTuple):
     fidelity_plan: Callable | None = None  # (state, generations) -> (F,) generations still to
     #                                   run on each evaluator, were the budget that (host side)
     shapes: tuple | None = None  # per evaluator (rows, cols, rounds) of a generation (see above)
+    on_evaluator: Callable | None = None  # evaluator index -> (ask, tell) for its generations
+    stages: tuple | None = None  # (L,) (slots, lambda, iterations a generation) of each stage
+    #                              of a staged strategy (refine's levels, with fidelity)
 
 
 class SearchSpace(NamedTuple):

@@ -106,8 +106,9 @@ def make_runner(strategy: Strategy, evaluate: Callable, dtype=jnp.float32, devic
                                        for a in out))
 
     def step(state, ask_key, fid):  # one ask -> evaluate -> tell
-        x, state = strategy.ask(ask_key, state)
-        return strategy.tell(state, x, evaluate_all(x, fid))
+        ask, tell = (strategy.ask, strategy.tell) if strategy.on_evaluator is None else strategy.on_evaluator(fid)
+        x, state = ask(ask_key, state)
+        return tell(state, x, evaluate_all(x, fid))
 
     def generation(carry: Carry, _, fid: int = 0):
         key, ask_key = jax.random.split(carry.key)

@@ -39,6 +39,8 @@ at every level) is R P / (R' P') CMA-ES iterations of those slots one after the 
 (:attr:`jaxarrival.search.base.Strategy.shapes`; the driver runs them in one inner scan). The
 other slots keep what they found. At order 12 CMA-ES needs many steps to learn the shape of the
 optimum's valley; eight slots refining the same route side by side each take an eighth of them.
+On the last level's evaluator the driver uses ask and tell of those slots alone
+(:attr:`jaxarrival.search.base.Strategy.on_evaluator`), so that the others cost nothing.
 """
 
 from __future__ import annotations
@@ -451,22 +453,25 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
             best_flight_time=inf, last_median_feasible=inf, last_feasible_share=jnp.zeros((R,), dtype),
             lowest_violation=inf, sub_round=jnp.zeros((), jnp.int32))
 
-    def ask(key, state: RefineState):
-        """(R, W, D) candidates in the finest order's box; stores the level genotypes."""
+    def draw(key, state: RefineState, n: int, widths: tuple, seeding: bool):
+        """The first ``n`` slots' candidates (n, W, D) in the finest order's box, their level
+        genotypes (n, W, D) and the next first-level restart means (R, D). ``widths``: the
+        lambdas sampled (a second: the last level's, chosen where the state is at it);
+        ``seeding``: the state may be at generation 0 (the seeds injected)."""
         k_sample, k_fresh = jax.random.split(key)
         lvl = state.level
         on = act(lvl)
-        dist = (state.mean, state.sigma, state.B, state.d)
-        keys = jax.random.split(k_sample, R)
-        geno = widen(jax.vmap(partial(sample, n=P))(keys, *dist))
-        if P1 != P:  # the last level's own lambda
-            geno = jnp.where(lvl == L - 1, widen(jax.vmap(partial(sample, n=P1))(keys, *dist)), geno)
+        dist = tuple(a[:n] for a in (state.mean, state.sigma, state.B, state.d))
+        keys = jax.random.split(k_sample, R)[:n]
+        geno = widen(jax.vmap(partial(sample, n=widths[0]))(keys, *dist))
+        if len(widths) > 1:  # the last level's own lambda
+            geno = jnp.where(lvl == L - 1, widen(jax.vmap(partial(sample, n=widths[1]))(keys, *dist)), geno)
         geno = jnp.where(on, geno, 0.0)
-        # seeds: generation 0 of the first level only, injected over its coordinates
-        seeded = jax.vmap(partial(inject, active=on, n_dim=dims[0]), (None, 0, 0, 0, 0))(
-            state.seed_points, *dist)
-        use = ((state.generation == 0) & (jnp.arange(W) < state.seed_count))[None, :, None]
-        geno = jnp.where(use, seeded, geno)
+        if seeding:  # seeds: generation 0 of the first level only, injected over its coordinates
+            seeded = jax.vmap(partial(inject, active=on, n_dim=dims[0]), (None, 0, 0, 0, 0))(
+                state.seed_points, *dist)
+            use = ((state.generation == 0) & (jnp.arange(W) < state.seed_count))[None, :, None]
+            geno = jnp.where(use, seeded, geno)
         # the first generation of a level at another fidelity scores each slot's start (the best
         # of the level before, already in the finest order) as its first candidate, so that no
         # slot loses it: the route itself, not its round trip through the mean's genotype, whose
@@ -475,17 +480,36 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
         rescore = ((lvl > 0) & (state.generation == state.level_end[prev]) & (state.sub_round == 0)
                    & (fid_a[lvl] != fid_a[prev]))
         first = rescore & (jnp.arange(W) == 0)[None, :, None]
-        geno = jnp.where(first, state.mean[:, None], geno)
+        geno = jnp.where(first, state.mean[:n, None], geno)
         z = jnp.where(on, transform(geno), 0.0)
-        cand = jnp.where(use, state.seeds[None], to_finest(z, lvl))
-        cand = jnp.where(first, state.best_x[:, None], cand)
-        return cand, state._replace(genotypes=geno, fresh_mean=fresh(k_fresh))
+        cand = to_finest(z, lvl)
+        if seeding:
+            cand = jnp.where(use, state.seeds[None], cand)
+        cand = jnp.where(first, state.best_x[:n, None], cand)
+        return cand, geno, fresh(k_fresh)
+
+    def ask(key, state: RefineState):
+        """(R, W, D) candidates in the finest order's box; stores the level genotypes."""
+        cand, geno, fresh_mean = draw(key, state, R, (P, P1) if P1 != P else (P,), True)
+        return cand, state._replace(genotypes=geno, fresh_mean=fresh_mean)
+
+    def ask_last(key, state: RefineState):
+        """:func:`ask` where the state is at the last level: only its R' slots are drawn (the
+        other rows of the candidates are zero, never scored)."""
+        cand, geno, fresh_mean = draw(key, state, R1, (P1,), False)
+        cand = jnp.zeros((R, W, D), cand.dtype).at[:R1].set(cand)
+        return cand, state._replace(genotypes=state.genotypes.at[:R1].set(geno), fresh_mean=fresh_mean)
 
     def overall(state_obj, state_viol):  # index of the best slot (feasibility rules)
         return ranking(state_obj[None], state_viol[None], tol)[0, 0]
 
     def tell(state: RefineState, candidates, fitness: Fitness) -> RefineState:
-        """Rank, update each slot at its level, track bests, restart, advance the level."""
+        """Rank, update each slot at its level, track bests, restart, advance the level.
+
+        ``state`` may hold only the first n <= R slots (:data:`SLOT_FIELDS`, ``genotypes`` and
+        ``fresh_mean`` of n rows, with ``candidates`` and ``fitness`` of n rows): :func:`tell_last`.
+        """
+        n = state.mean.shape[0]  # the slots told (R, or the last level's R')
         obj, viol, ft = (clean(jnp.asarray(a, dtype)) for a in fitness)
         lvl = state.level
         on = act(lvl)
@@ -504,7 +528,7 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
         new = dict(mean=jnp.where(on, _wrap(mean), 0.0), sigma=sigma, C=C, B=B, d=d,
                    p_sigma=jnp.where(on, p_sigma, 0.0), p_c=jnp.where(on, p_c, 0.0))
         finite = (sigma > 0) & jnp.all(jnp.stack(
-            [jnp.all(jnp.isfinite(a).reshape(R, -1), -1) for a in new.values()]), 0)
+            [jnp.all(jnp.isfinite(a).reshape(n, -1), -1) for a in new.values()]), 0)
         new = {k: _where(finite, a, getattr(state, k)) for k, a in new.items()}  # never NaN
 
         pick = lambda a: jnp.take_along_axis(a, order[:, :1], axis=-1)[:, 0]
@@ -539,10 +563,10 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
                   level_best_violation=state.level_best_violation.at[lvl].set(b_viol[top]))
 
         # restarts: random at the first level, around the overall best at later ones
-        local = inverse_transform(jnp.broadcast_to(b_z[top], (R, D)) if share else b_z)
+        local = inverse_transform(jnp.broadcast_to(b_z[top], (n, D)) if share else b_z)
         r_mean = jnp.where(lvl == 0, state.fresh_mean, jnp.where(on, local, 0.0))
         reset = _fresh(r_mean, 1.0)
-        reset["sigma"] = jnp.where(lvl == 0, jnp.asarray(sigma0, dtype), refine_sigma)
+        reset["sigma"] = jnp.where(lvl == 0, jnp.asarray(sigma0, dtype), refine_sigma[:n])
         new = {k: _where(stop, reset[k], a) for k, a in new.items()}
         slot_converged = state.slot_converged | stop
 
@@ -555,17 +579,17 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
         nxt = jnp.minimum(lvl + 1, last)
         if fewer:  # into a last level of fewer slots: slot i goes on from the i-th best slot's route
             into = advance & (nxt == last)
-            idx = jnp.where(into, ranking(b_obj[None], b_viol[None], tol)[0], jnp.arange(R))
+            idx = jnp.where(into, ranking(b_obj[None], b_viol[None], tol)[0], jnp.arange(n))
             b_obj, b_viol, b_ft, b_x, b_z, b_lvl = (a[idx] for a in (b_obj, b_viol, b_ft, b_x, b_z, b_lvl))
             top = jnp.where(into, 0, top)
         keep = (b_viol <= tol) & (b_viol[top] <= tol) & (b_obj <= b_obj[top] * (1.0 + keep_within))
-        keep = keep | (jnp.arange(R) == top) | (not share)
-        src_z = _where(keep, b_z, jnp.broadcast_to(b_z[top], (R, D)))
+        keep = keep | (jnp.arange(n) == top) | (not share)
+        src_z = _where(keep, b_z, jnp.broadcast_to(b_z[top], (n, D)))
         step = jnp.minimum(lvl, up.shape[0] - 1)  # the map into the next level (any, at the last)
         z_next = jnp.where(act(nxt), jnp.clip(src_z @ up[step].T + up_off[step], 0.0, 1.0), 0.0)
         moved = _fresh(jnp.where(act(nxt), inverse_transform(z_next), 0.0), 1.0)
-        moved["sigma"] = refine_sigma
-        adv_r = jnp.broadcast_to(advance, (R,))
+        moved["sigma"] = refine_sigma[:n]
+        adv_r = jnp.broadcast_to(advance, (n,))
         new = {k: _where(adv_r, moved[k], a) for k, a in new.items()}
         adopt = advance & ~keep
         src = lambda a: _where(adopt, jnp.broadcast_to(a[top], a.shape), a)
@@ -588,7 +612,7 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
             level_converged=jnp.where(advance & ~due,
                                       state.level_converged.at[lvl].set(True), state.level_converged),
             **lb,
-            slot_converged=jnp.where(advance, jnp.zeros((R,), bool), slot_converged),
+            slot_converged=jnp.where(advance, jnp.zeros((n,), bool), slot_converged),
             run_generation=jnp.where(restarted, 0, state.run_generation + 1),
             restart_count=state.restart_count + stop.astype(jnp.int32),
             run_ref_objective=jnp.where(restarted, jnp.inf, jnp.where(run_up, g_obj, state.run_ref_objective)),
@@ -600,9 +624,27 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
             last_feasible_share=share_ok,
             lowest_violation=jnp.minimum(state.lowest_violation, jnp.min(viol, axis=-1)))
         if fewer:  # the slots the last level leaves out keep what they found
-            live = jnp.arange(R) < slots_a[lvl]
+            live = jnp.arange(n) < slots_a[lvl]
             out = out._replace(**{f: _where(live, getattr(out, f), getattr(state, f)) for f in SLOT_FIELDS})
         return out._replace(sub_round=jnp.where(full, 0, state.sub_round + 1).astype(jnp.int32))
+
+    def tell_last(state: RefineState, candidates, fitness) -> RefineState:
+        """:func:`tell` where the state is at the last level: only its R' slots are told (the
+        others keep what they found; at the last level they hold no best, (inf, inf), since it
+        scores its slots afresh, so that the overall best is among the R')."""
+        sub = state._replace(genotypes=state.genotypes[:R1], fresh_mean=state.fresh_mean[:R1],
+                             **{f: getattr(state, f)[:R1] for f in SLOT_FIELDS})
+        out = tell(sub, candidates[:R1], type(fitness)(*(a[:R1] for a in fitness)))
+        return out._replace(genotypes=state.genotypes.at[:R1].set(out.genotypes),
+                            fresh_mean=state.fresh_mean,
+                            **{f: getattr(state, f).at[:R1].set(getattr(out, f)) for f in SLOT_FIELDS})
+
+    def on_evaluator(f: int):
+        """(ask, tell) for the generations evaluator ``f`` scores: on the last level's evaluator,
+        where its slots are other than (R, P), those that draw and tell only its R' slots."""
+        if f == int(fid[L - 1]) and (R1, P1) != (R, P):
+            return ask_last, tell_last
+        return ask, tell
 
     cum32 = np.asarray(cum, np.dtype(dtype))
 
@@ -620,11 +662,11 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
             start = end
         return out
 
-    shapes = None
+    shapes = stages = None
     if fidelity is not None:  # what the driver scores on each evaluator, and how often a generation
+        stages = tuple((slots[l], lams[l], rounds if l == L - 1 else 1) for l in range(L))
         table: dict = {}
-        for l in range(L):
-            shape = (slots[l], lams[l], rounds if l == L - 1 else 1)
+        for l, shape in enumerate(stages):
             if table.setdefault(int(fid[l]), shape) != shape:
                 raise ValueError(f"fidelity: evaluator {int(fid[l])} scores levels of two shapes")
         shapes = tuple(table.get(f, (R, P, 1)) for f in range(int(fid.max()) + 1))
@@ -634,7 +676,8 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
                     metrics=partial(metrics, tol=tol), restarts=R, population_size=P, n_free=D,
                     state_type=RefineState, set_budget=set_budget,
                     fidelity=None if fidelity is None else (lambda state: fid_a[state.level]),
-                    fidelity_plan=None if fidelity is None else fidelity_plan, shapes=shapes)
+                    fidelity_plan=None if fidelity is None else fidelity_plan, shapes=shapes,
+                    on_evaluator=None if fidelity is None else on_evaluator, stages=stages)
 
 
 def level_orders(start: int, step: int, finest: int) -> tuple:
