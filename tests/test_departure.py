@@ -461,11 +461,12 @@ def test_each_operation_searches_with_coarse_levels_unless_told_otherwise():
     assert (dep.first_share, dep.max_evaluations) == (0.2, 374400)
     assert (arr.coarse_nodes, arr.last_nodes, arr.last_share) == (51, 101, 0.6)
     assert (arr.first_share, arr.max_evaluations) == (0.3, 166400)
-    # an arrival's last level: one slot, its runs giving up when they wander, a margin on the limits
-    new = dict(last_restarts=1, last_population_size=32, give_up=5, feasibility_margin=1e-5)
-    assert {k: getattr(arr, k) for k in new} == new
-    assert {getattr(dep, k) for k in new} == {None}
-    assert dataclasses.replace(dep, last_share=0.6, first_share=0.3, max_evaluations=166400, **new) == arr
+    # each operation's last level: one slot of 32, a margin on the limits; an arrival's runs give
+    # up when they wander, a departure's do not (they come back more slowly)
+    new = dict(last_restarts=1, last_population_size=32, feasibility_margin=1e-5)
+    assert {k: getattr(arr, k) for k in new} == new == {k: getattr(dep, k) for k in new}
+    assert (arr.give_up, dep.give_up) == (5, None)
+    assert dataclasses.replace(dep, last_share=0.6, first_share=0.3, max_evaluations=166400, give_up=5) == arr
     assert opt("operation=departure", "optimizer.coarse_nodes=null").coarse_nodes is None
     assert opt("optimizer.coarse_nodes=null", "optimizer.last_share=null").last_share is None
     assert opt("optimizer.last_nodes=null").last_nodes is None

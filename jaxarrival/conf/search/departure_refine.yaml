@@ -18,3 +18,9 @@ max_evaluations: 374400   # 2 925 generations of 8 x 16, three times the budget 
 first_share: 0.2          # of the budget, to the first level (585 generations; within 0.7 % of
                           # what ten times as many find)
 last_share: 0.5           # to the last level (1 462 generations); the middle level has 0.3
+last_restarts: 1          # the last level refines the best route in one slot of 32, 4 CMA-ES
+last_population_size: 32  # iterations a generation (5 848 steps), as an arrival's
+feasibility_margin: 1.0e-5 # every limit with 1e-5 to spare in the float32 search (one slot has
+                          # no other route to fall back on in float64)
+give_up: null             # no give-up restarts: a departure's last-level run comes back slowly
+                          # from a wide start, and restarting it lost 0.8-2.4 % (docs/departures.md)
