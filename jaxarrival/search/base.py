@@ -28,6 +28,8 @@ A strategy is a :class:`Strategy` of pure functions over a NamedTuple state, wit
   generations evaluator ``f`` scores, with the same results as ``ask`` and ``tell`` on a state
   at a stage that ``f`` scores and less work (refine's last level draws and tells only its own
   slots); the driver compiles one chunk per evaluator and uses them there.
+- ``stages`` (optional, with ``fidelity``): per stage (refine's levels), (slots, lambda,
+  CMA-ES iterations a generation), for the progress line and result.json.
 
 The driver (``jaxarrival.search.driver``) fuses ask -> evaluate -> tell in one ``lax.scan`` per
 chunk; a strategy never sees the evaluator. Structural settings (R, P, D) are static Python
