@@ -145,6 +145,40 @@ def test_second_call_does_not_recompile(model, small, individuals, few_observers
     assert "/jax/core/compile/jaxpr_trace_duration" in counter.events
 
 
+@pytest.mark.slow
+def test_feasible_only_scores_the_feasible_candidates_alone_bit_for_bit(model, small, individuals,
+                                                                       few_observers):
+    """make_batch_evaluator(feasible_only=tol): a candidate within tol has the plain evaluator's
+    three numbers bit for bit; every other one awakenings +inf, its max_violation and flight time
+    as ever (the feasibility rules rank it by them alone)."""
+    plain = small[jnp.float32][0].evaluate
+    obs = as_observers(few_observers, jnp.float32)
+    # chunk 4 of 9 candidates (padded to the devices): blocks mix scored and skipped candidates
+    p = jnp.asarray(individuals, jnp.float32)
+    j, mv, tf = (np.asarray(a) for a in plain(p))
+    assert np.all(np.isfinite(j))
+    tol = float(np.sort(mv)[4])  # 5 of the 9 within it, the others not
+    only = make_batch_evaluator(ORDER, SMALL_K, obs, model, chunk=4, feasible_only=tol).evaluate
+    for q in (p, p[::-1]):  # the scored ones first, last, in any order
+        ref = [np.asarray(a) for a in plain(q)]
+        j2, mv2, tf2 = (np.asarray(a) for a in only(q))
+        scored = ref[1] <= tol
+        assert scored.sum() == 5
+        np.testing.assert_array_equal(j2[scored], ref[0][scored])
+        assert np.all(np.isposinf(j2[~scored]))
+        np.testing.assert_array_equal(mv2, ref[1])
+        np.testing.assert_array_equal(tf2, ref[2])
+    # a tolerance none keeps: no noise at all; one all keep: the plain evaluator's numbers
+    none = make_batch_evaluator(ORDER, SMALL_K, obs, model, chunk=4,
+                                feasible_only=float(mv.min()) - 1.0).evaluate(p)
+    assert np.all(np.isposinf(np.asarray(none[0])))
+    np.testing.assert_array_equal(np.asarray(none[1]), mv)
+    every = make_batch_evaluator(ORDER, SMALL_K, obs, model, chunk=4,
+                                 feasible_only=float(mv.max())).evaluate(p)
+    for a, b in zip(every, (j, mv, tf)):
+        np.testing.assert_array_equal(np.asarray(a), b)
+
+
 # --------------------------------------------------------------------------------------------
 # Small API pieces
 

@@ -213,7 +213,10 @@ def test_run_search_resumes_bit_identically(problem, name):
     # the reported numbers are float64 re-evaluations of the points
     best = full.finalists[full.best_restart]
     assert best["report"].sel_db.dtype == np.float64
-    assert best["awakenings"] == pytest.approx(full.search_objective, rel=1e-4)
+    if best["feasible"] or name == "de":
+        assert best["awakenings"] == pytest.approx(full.search_objective, rel=1e-4)
+    else:  # CMA-ES ranks by the feasibility rules: it never scored an unflyable route's noise
+        assert full.search_objective == np.inf
     # the straight line, re-evaluated in the same float64 pass, is the straight line's report;
     # the finalists are what they are without it
     from jaxarrival.evaluate import evaluate_trajectory, straight_line_control_points
@@ -275,8 +278,11 @@ def test_plan_search_scores_the_last_level_on_last_nodes(problem):
     plan = assemble.plan_search(typed, pop, model)
     assert plan.costs == (NODES - 5, ORDER + 3)
     p = jax.random.uniform(jax.random.PRNGKey(3), (4, 3 * (order - 1)), minval=0.3, maxval=0.7)
+    tol = plan.strategy.feasibility_tol  # the search's: less the arrival's feasibility margin
+    assert tol == pytest.approx(model.feasibility_tolerance - typed.optimizer.feasibility_margin)
     for evaluate, nodes in zip(plan.evaluate, (NODES - 4, ORDER + 4)):
-        want = make_batch_evaluator(order, nodes, pop, model, check_nodes=NODES).evaluate(p)
+        want = make_batch_evaluator(order, nodes, pop, model, check_nodes=NODES,
+                                    feasible_only=tol).evaluate(p)
         for got, ref in zip(evaluate(jnp.asarray(p)), want):
             np.testing.assert_array_equal(np.asarray(got), np.asarray(ref))
     same = assemble.plan_search(dataclasses.replace(
@@ -293,3 +299,48 @@ def test_plan_search_scores_the_last_level_on_last_nodes(problem):
         pop, model)
     assert slots.costs == (NODES - 1, NODES - 1) and len(slots.evaluate) == 2
     assert slots.strategy.shapes[0][:2] == (1, typed.optimizer.restarts * typed.optimizer.population_size)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["cmaes", "refine"])
+def test_the_search_skips_the_noise_of_infeasible_candidates_and_is_the_same_search(
+        problem, name, monkeypatch):
+    """A strategy that ranks by the feasibility rules declares their tolerance
+    (``Strategy.feasibility_tol``: refine's less its feasibility margin), and plan_search's
+    evaluators then leave out the noise of the candidates beyond it. The search is the same one,
+    bit for bit: the same convergence, the same best routes."""
+    model, _, pop = problem
+    kw = dict(max_order=ORDER + 1, order_step=1, coarse_nodes=ORDER + 4, last_restarts=1,
+              last_population_size=16, feasibility_margin=1e-5) if name == "refine" else {}
+    typed = small_opt(name, **kw)
+    plan = assemble.plan_search(typed, pop, model)
+    want_tol = model.feasibility_tolerance - (1e-5 if name == "refine" else 0.0)
+    assert plan.strategy.feasibility_tol == pytest.approx(want_tol, rel=0, abs=1e-15)
+    build = assemble.make_search_strategy
+    monkeypatch.setattr(assemble, "make_search_strategy",
+                        lambda *a, **k: build(*a, **k)._replace(feasibility_tol=None))
+    plain = assemble.plan_search(typed, pop, model)
+    rule = driver.StopRule(24, None, None, None, 1e-4)
+    runs = [assemble.run_plan(q._replace(rule=rule, checkpoint_every=12)) for q in (plan, plain)]
+    conv = [r.convergence for r in runs]
+    shares = conv[0][:, CONVERGENCE_COLUMNS.index("feasible_share")]
+    assert shares.min() < 1.0 and shares.max() > 0.0  # infeasible candidates were skipped
+    np.testing.assert_array_equal(conv[0], conv[1])
+    elites = [plan.strategy.best(r.carry.state) for r in runs]
+    np.testing.assert_array_equal(np.asarray(elites[0].x), np.asarray(elites[1].x))
+    np.testing.assert_array_equal(np.asarray(elites[0].violation), np.asarray(elites[1].violation))
+    feasible = np.asarray(elites[0].violation) <= want_tol
+    assert feasible.any()
+    np.testing.assert_array_equal(np.asarray(elites[0].objective)[feasible],
+                                  np.asarray(elites[1].objective)[feasible])
+
+
+def test_strategies_that_may_read_an_infeasible_objective_score_every_candidate(problem):
+    """Only the strategies that declare their feasibility rules skip any noise: the others (the
+    paper's GA, DE) and a front's archive score every candidate."""
+    model, _, pop = problem
+    for name in STRATEGIES:
+        typed = small_opt(name)
+        s = assemble.make_strategy(typed.optimizer, 3 * (ORDER - 1), model.feasibility_tolerance,
+                                   assemble.search_space(typed, model))
+        assert (s.feasibility_tol is not None) == (name in ("cmaes", "refine")), name

@@ -23,6 +23,7 @@ from jaxarrival.evaluate.kernel import (
 )
 from jaxarrival.evaluate.sharding import shard_rows
 from jaxarrival.model.build import Model
+from jaxarrival.model.dynamics import max_violation, node_states, states_finite, violations
 from jaxarrival.model.noise import add_exposure, search_sel_db, sel_db
 
 
@@ -54,7 +55,8 @@ def make_batch_evaluator(order: int, nodes: int, observers, model: Model, dtype=
                          chunk: int = 2, observer_tile: int = 2048, devices=None,
                          segment_block: int = SEARCH_SEGMENT_BLOCK,
                          kernel: NoiseKernel | str = NoiseKernel.SEARCH,
-                         check_nodes: int | None = None) -> BatchEvaluator:
+                         check_nodes: int | None = None,
+                         feasible_only: float | None = None) -> BatchEvaluator:
     """Build the batched population evaluator once; every call is ONE jitted call.
 
     The population axis is sharded over ``devices`` (default: every JAX device of the default
@@ -80,6 +82,15 @@ def make_batch_evaluator(order: int, nodes: int, observers, model: Model, dtype=
             ``nodes`` (None: on ``nodes``): a coarse evaluator (few noise segments, for a
             multilevel search's first levels) that still keeps to the limits between its nodes
             as the fine one checks them.
+        feasible_only: where given, ``evaluate`` computes the noise of the candidates whose
+            max_violation is at most this tolerance alone: every other candidate (and every
+            non-finite one) comes back with awakenings +inf, its max_violation and flight time
+            as ever. A search that ranks by the feasibility rules (Deb 2000,
+            :mod:`jaxarrival.model.feasibility`) with this tolerance never reads an infeasible
+            candidate's objective, so its ranking is unchanged; about half a generation is
+            infeasible, and the noise is almost all the cost. The limits are checked first, on
+            every candidate; the feasible ones are then scored ``chunk`` at a time, first in
+            line, and the chunks with none are skipped. None: every candidate's noise.
 
     Returns:
         :class:`BatchEvaluator`. ``evaluate(p)`` takes any P >= 1 (padded internally to a multiple
@@ -128,9 +139,48 @@ def make_batch_evaluator(order: int, nodes: int, observers, model: Model, dtype=
         st, out = one_states(p)
         return (*out, fuel(k, st)[1])
 
-    def compiled(single, n_out):
-        def local(p):  # (P_local, n_free) on one device
-            return jax.lax.map(single, p, batch_size=min(chunk, p.shape[0]))
+    def checks(p):  # one candidate's (max_violation, flight time) without its noise
+        cp = control_points_from_normalised(p, model, order)
+        st = node_states(cp, k.basis, k.grid, k.model.aircraft, k.model.atmosphere)
+        finite = states_finite(st)
+        if k_check is None:
+            viol = violations(st, k.grid, k.model.aircraft, k.model.constraints, k.model.atmosphere)
+        else:
+            viol, finite_check = constraint_checks(k_check, cp)
+            finite = finite & finite_check
+        tf = jnp.where(jnp.isfinite(st.flight_time_s), st.flight_time_s, jnp.inf)
+        return max_violation(viol, finite), tf
+
+    def feasible_first(p):  # (P_local, n_free) -> one's three outputs, noise of the feasible alone
+        n = p.shape[0]
+        bs = min(chunk, n)
+        mv, tf = jax.lax.map(checks, p, batch_size=bs)
+        scored = mv <= feasible_only  # False for +inf and NaN
+        order_rows = jnp.argsort(~scored, stable=True)  # the scored rows first, in their order
+        pad = (-n) % bs
+        rows = jnp.concatenate([order_rows, jnp.broadcast_to(order_rows[:1], (pad,))])
+        blocks = p[rows].reshape(-1, bs, p.shape[1])
+        todo = (jnp.sum(scored) + bs - 1) // bs  # the blocks with a scored row: the first ones
+        inf = jnp.where(blocks[..., 0] == blocks[..., 0], jnp.inf, jnp.inf).astype(dtype)
+        out0 = (inf, inf, inf)  # (made from p: under shard_map, varying over the devices too)
+
+        def body(carry):  # one block of bs candidates, as lax.map would score it
+            i, out = carry
+            res = jax.vmap(one)(jax.lax.dynamic_index_in_dim(blocks, i, keepdims=False))
+            return i + 1, tuple(jax.lax.dynamic_update_index_in_dim(o, r, i, 0)
+                                for o, r in zip(out, res))
+
+        out = jax.lax.while_loop(lambda c: c[0] < todo, body, (jnp.int32(0), out0))[1]
+        j_s, mv_s, tf_s = (o.reshape(-1)[:n] for o in out)
+        inverse = jnp.zeros((n,), jnp.int32).at[order_rows].set(jnp.arange(n, dtype=jnp.int32))
+        j_s, mv_s, tf_s = j_s[inverse], mv_s[inverse], tf_s[inverse]
+        return (jnp.where(scored, j_s, jnp.inf), jnp.where(scored, mv_s, mv),
+                jnp.where(scored, tf_s, tf))
+
+    def compiled(single, n_out, local=None):
+        if local is None:
+            def local(p):  # (P_local, n_free) on one device
+                return jax.lax.map(single, p, batch_size=min(chunk, p.shape[0]))
 
         body = shard_rows(local, devices, n_out=n_out)
         run = jax.jit(lambda p: body(jnp.asarray(p, dtype)))
@@ -151,7 +201,9 @@ def make_batch_evaluator(order: int, nodes: int, observers, model: Model, dtype=
         return jax.vmap(one_fuel)(jnp.asarray(p, dtype))
 
     has_fuel = model.fuel is not None
-    evaluate = compiled(one, 3)
+    if feasible_only is not None and not float(feasible_only) == float(feasible_only):
+        raise ValueError(f"feasible_only: a tolerance or None, got {feasible_only!r}")
+    evaluate = compiled(one, 3, None if feasible_only is None else feasible_first)
     fuel_of = fuel_only if has_fuel else None
     with_fuel = compiled(one_with_fuel, 4) if has_fuel else None
 

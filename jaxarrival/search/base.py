@@ -30,6 +30,10 @@ A strategy is a :class:`Strategy` of pure functions over a NamedTuple state, wit
   slots); the driver compiles one chunk per evaluator and uses them there.
 - ``stages`` (optional, with ``fidelity``): per stage (refine's levels), (slots, lambda,
   CMA-ES iterations a generation), for the progress line and result.json.
+- ``feasibility_tol`` (optional, None for most): a strategy that ranks by the feasibility
+  rules (Deb 2000, :mod:`jaxarrival.model.feasibility`) and never reads the objective of a
+  candidate whose max_violation exceeds this tolerance says so (CMA-ES and refine); the
+  search's evaluators then leave out those candidates' noise (their awakenings come back +inf).
 
 The driver (``jaxarrival.search.driver``) fuses ask -> evaluate -> tell in one ``lax.scan`` per
 chunk; a strategy never sees the evaluator. Structural settings (R, P, D) are static Python
@@ -98,6 +102,9 @@ class Strategy(NamedTuple):
     on_evaluator: Callable | None = None  # evaluator index -> (ask, tell) for its generations
     stages: tuple | None = None  # (L,) (slots, lambda, iterations a generation) of each stage
     #                              of a staged strategy (refine's levels, with fidelity)
+    feasibility_tol: float | None = None  # the tolerance of the feasibility rules it ranks by,
+    #   where it never reads an infeasible candidate's objective: the search's evaluators then
+    #   skip those candidates' noise (make_batch_evaluator's feasible_only); None: not declared
 
 
 class SearchSpace(NamedTuple):

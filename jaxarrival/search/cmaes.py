@@ -534,7 +534,7 @@ def make_cmaes(*, restarts: int, population_size: int, n_free: int, sigma0: floa
 
     return Strategy(name="cmaes", init=init, ask=ask, tell=tell, best=best,
                     metrics=partial(metrics, tol=tol), restarts=R, population_size=P, n_free=D,
-                    state_type=CMAESState)
+                    state_type=CMAESState, feasibility_tol=float(tol))
 
 
 STATE_TYPE = CMAESState

@@ -677,7 +677,8 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
                     state_type=RefineState, set_budget=set_budget,
                     fidelity=None if fidelity is None else (lambda state: fid_a[state.level]),
                     fidelity_plan=None if fidelity is None else fidelity_plan, shapes=shapes,
-                    on_evaluator=None if fidelity is None else on_evaluator, stages=stages)
+                    on_evaluator=None if fidelity is None else on_evaluator, stages=stages,
+                    feasibility_tol=float(tol))
 
 
 def level_orders(start: int, step: int, finest: int) -> tuple:
