@@ -176,10 +176,10 @@ def test_seeds_are_the_first_candidates():
     strategy = make_refine(space=space, restarts=2, population_size=4, shares=(0.5, 0.5))
     seed = np.full((1, space.dims[-1]), 0.3, np.float32)
     state = strategy.init(jax.random.PRNGKey(1), seed)
-    x, state = strategy.ask(jax.random.PRNGKey(2), state)
+    x, state = jax.jit(strategy.ask)(jax.random.PRNGKey(2), state)  # compiled: faster than eager
     np.testing.assert_allclose(np.asarray(x[:, 0]), np.broadcast_to(seed, (2, space.dims[-1])))
     fit = Fitness(*(jnp.ones((2, 4)) for _ in range(3)))
-    state = strategy.tell(state, x, fit)
+    state = jax.jit(strategy.tell)(state, x, fit)
     assert np.all(np.isfinite(np.asarray(state.mean)))
 
 
@@ -603,6 +603,7 @@ def test_the_last_levels_own_ask_and_tell_work_on_its_slots_alone(last_slots_run
     assert int(state.level) == 2
     outs = []
     for ask, tell in ((strategy.ask, strategy.tell), (ask_last, tell_last)):
+        ask, tell = jax.jit(ask), jax.jit(tell)  # compiled: far faster than op by op
         x, s = ask(jax.random.PRNGKey(5), state)
         obj, viol, ft = (np.full((4, 16), np.inf, np.float32) for _ in range(3))
         scored = fine(x[:1, :16].reshape(16, -1))
@@ -698,9 +699,10 @@ def test_the_feasibility_margin_keeps_the_search_off_the_limits():
         opt = dataclasses.replace(typed.optimizer, feasibility_margin=margin)
         s = assemble.make_strategy(opt, n_free, 1e-9, space)
         state = s.init(jax.random.PRNGKey(0))
-        cand, state = s.ask(jax.random.PRNGKey(1), state)
+        cand, state = jax.jit(s.ask)(jax.random.PRNGKey(1), state)  # compiled: faster than eager
         shape = cand.shape[:2]
-        state = s.tell(state, cand, Fitness(jnp.full(shape, 10.0), jnp.full(shape, -5e-7), jnp.ones(shape)))
+        state = jax.jit(s.tell)(state, cand, Fitness(jnp.full(shape, 10.0), jnp.full(shape, -5e-7),
+                                                     jnp.ones(shape)))
         best[margin] = np.asarray(s.metrics(state).best_feasible)
     np.testing.assert_array_equal(best[None], [10.0, 10.0])   # 5e-7 inside: feasible ...
     assert np.all(np.isinf(best[1e-6]))                       # ... but not 1e-6 inside
