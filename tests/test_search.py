@@ -344,3 +344,14 @@ def test_strategies_that_may_read_an_infeasible_objective_score_every_candidate(
         s = assemble.make_strategy(typed.optimizer, 3 * (ORDER - 1), model.feasibility_tolerance,
                                    assemble.search_space(typed, model))
         assert (s.feasibility_tol is not None) == (name in ("cmaes", "refine")), name
+    # a front's slots (the epsilon / Chebyshev wrapper around CMA-ES or refine) keep every value
+    front, _ = load_config("config", ["optimizer=cmaes", "optimizer.restarts=2",
+                                      "optimizer.population_size=8", "pareto.slots=3",
+                                      "pareto.anchor_slots.awakenings=1",
+                                      "pareto.anchor_slots.flight_time_s=1",
+                                      "objectives=[awakenings,flight_time_s]",
+                                      f"parameterization.order={ORDER}",
+                                      f"parameterization.nodes={NODES}"])
+    s = assemble.make_search_strategy(front, 3 * (ORDER - 1), model.feasibility_tolerance,
+                                      assemble.search_space(front, model))
+    assert s.name.endswith("+pareto") and s.feasibility_tol is None

@@ -15,6 +15,7 @@ from jaxarrival.evaluate.kernel import (
     constraint_checks,
     control_points_from_normalised,
     finish,
+    flight_time,
     fuel,
     make_kernel,
     physics,
@@ -148,8 +149,7 @@ def make_batch_evaluator(order: int, nodes: int, observers, model: Model, dtype=
         else:
             viol, finite_check = constraint_checks(k_check, cp)
             finite = finite & finite_check
-        tf = jnp.where(jnp.isfinite(st.flight_time_s), st.flight_time_s, jnp.inf)
-        return max_violation(viol, finite), tf
+        return max_violation(viol, finite), flight_time(st)
 
     def feasible_first(p):  # (P_local, n_free) -> one's three outputs, noise of the feasible alone
         n = p.shape[0]

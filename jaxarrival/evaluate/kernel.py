@@ -201,9 +201,12 @@ def finish(k: Kernel, st, viol, finite, sel, residents):
     j = awakenings_of(sel, residents, m.dose, m.cost_options)
     ok = finite & jnp.isfinite(j)
     j = jnp.where(ok, j, jnp.inf)
-    mv = max_violation(viol, ok)
-    tf = jnp.where(jnp.isfinite(st.flight_time_s), st.flight_time_s, jnp.inf)
-    return j, mv, tf
+    return j, max_violation(viol, ok), flight_time(st)
+
+
+def flight_time(st) -> jax.Array:
+    """() flight time of one trajectory's node states, s; +inf where it is not finite."""
+    return jnp.where(jnp.isfinite(st.flight_time_s), st.flight_time_s, jnp.inf)
 
 
 def control_points_from_normalised(p: jax.Array, model: Model, order: int) -> jax.Array:

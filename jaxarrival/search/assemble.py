@@ -195,23 +195,33 @@ def plan_search(cfg, pop, model) -> SearchPlan:
                 run, strategy, cfg.objectives, reevaluate,
                 straight_line_objectives(cfg, pop, model), cfg.pareto.chosen_points))
     polish = make_polish(cfg, pop, model, ev)
-    # the search's evaluators: where the strategy ranks by the feasibility rules alone, the noise
-    # of the candidates that break a limit is not computed (they rank by their violation)
-    on = partial(make_batch_evaluator, order, observers=pop, model=model, chunk=opt.eval_chunk,
-                 observer_tile=opt.observer_tile, feasible_only=strategy.feasibility_tol)
-    search_ev = ev if strategy.feasibility_tol is None else on(par.nodes)
-    evaluate, costs = search_ev.evaluate, None
+    # the search's evaluators, each built once and only where used: where the strategy ranks by
+    # the feasibility rules alone, the noise of the candidates that break a limit is not
+    # computed (they rank by their violation); the limits are always on parameterization.nodes
+    built = {}
+
+    def search_evaluate(nodes: int) -> Callable:
+        if nodes not in built:
+            built[nodes] = (ev if nodes == par.nodes and strategy.feasibility_tol is None else
+                            make_batch_evaluator(order, nodes, pop, model, chunk=opt.eval_chunk,
+                                                 observer_tile=opt.observer_tile,
+                                                 check_nodes=par.nodes,
+                                                 feasible_only=strategy.feasibility_tol)).evaluate
+        return built[nodes]
+
+    costs = None
     coarse, last = par.nodes, par.nodes  # the nodes of the levels but the last, and of the last
     if strategy.fidelity is not None:  # refine's coarse levels or last level of other slots
         if has_coarse_levels(opt, par.nodes):  # (search.refine.level_fidelity)
             coarse, last = int(opt.coarse_nodes), last_level_nodes(opt, par.nodes)
-        evaluate = tuple(search_ev.evaluate if k == par.nodes else on(k, check_nodes=par.nodes).evaluate
-                         for k in (last, coarse))
+        evaluate = tuple(search_evaluate(k) for k in (last, coarse))
         costs = (last - 1, coarse - 1)  # the noise costs per segment
-    elif getattr(opt, "last_nodes", None) is not None and opt.last_nodes < par.nodes:
-        log.info("optimizer.last_nodes=%s is used with coarse levels only (optimizer.coarse_nodes "
-                 "below parameterization.nodes): every level on parameterization.nodes (%d)",
-                 opt.last_nodes, par.nodes)
+    else:
+        evaluate = search_evaluate(par.nodes)
+        if getattr(opt, "last_nodes", None) is not None and opt.last_nodes < par.nodes:
+            log.info("optimizer.last_nodes=%s is used with coarse levels only (optimizer.coarse_nodes "
+                     "below parameterization.nodes): every level on parameterization.nodes (%d)",
+                     opt.last_nodes, par.nodes)
     stage = levels = live = None
     if hasattr(opt, "levels"):  # a multilevel search (search.refine): the level in the progress
         orders = opt.levels(par.order)
