@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from jaxarrival.procedure.fit import Criteria, Track, check, fit_legs, min_radius
+from jaxarrival.procedure.fit import Criteria, Track, check, fit_legs, leg_speeds, min_radius
 from jaxarrival.procedure.legs import distance_to_path, make_path, sample
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -44,6 +44,29 @@ def test_distance_to_path_against_brute_force():
     pts = np.random.default_rng(0).uniform([-2000, -3000], [16000, 17000], size=(100, 2))
     brute = np.hypot(pts[:, None, 0] - dense[None, :, 0], pts[:, None, 1] - dense[None, :, 1]).min(1)
     np.testing.assert_allclose(distance_to_path(path, pts), brute, atol=0.2)
+
+
+def test_leg_speeds_are_the_extremes_over_each_leg():
+    """Each arc's and each straight leg's largest ground speed and each arc's smallest bank
+    limit over the track points between the leg's ends (the last leg's reaching the last point)."""
+    path = make_path([0.0, 0.0], [[10000.0, 0.0], [12000.0, 9000.0]], [2000.0, 15000.0], [1500.0, 2500.0])
+    s = np.linspace(0.0, path.total_length_m, 400)
+    xy, course, _ = sample(path, s)
+    rng = np.random.default_rng(2)
+    track = Track(xy, s, course, rng.uniform(60.0, 140.0, s.size), rng.uniform(0.3, 0.5, s.size))
+    track.ground_speed[-1] = 200.0  # the fastest point is the last: the last leg must see it
+    arc, tf, bank = leg_speeds(path, track)
+
+    def near(p):
+        return int(np.argmin(np.hypot(xy[:, 0] - p[0], xy[:, 1] - p[1])))
+
+    a = [near(p) for p in path.arc_start]
+    b = [near(p) for p in path.arc_end]
+    np.testing.assert_array_equal(arc, [track.ground_speed[i:j + 1].max() for i, j in zip(a, b)])
+    np.testing.assert_array_equal(bank, [track.bank_max_rad[i:j + 1].min() for i, j in zip(a, b)])
+    bounds = list(zip([0, *b], [*a, s.size - 1]))
+    np.testing.assert_array_equal(tf, [track.ground_speed[i:j + 1].max() for i, j in bounds])
+    assert tf[-1] == 200.0
 
 
 def _track_of(path, v=120.0, bank_deg=25.0):

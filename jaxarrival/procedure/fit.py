@@ -74,19 +74,28 @@ def _nearest(track: Track, pts):
     return np.argmin(d, axis=1)
 
 
+def _range_reduce(op, v, lo, hi):
+    """``op.reduce(v[lo_i : hi_i + 1])`` for every i (lo <= hi, index arrays): one reduceat
+    (exact for maximum and minimum) instead of a Python loop over the legs."""
+    idx = np.empty(2 * lo.size, np.intp)
+    idx[0::2], idx[1::2] = lo, hi + 1
+    return op.reduceat(np.append(v, v[-1:]), idx)[0::2]  # the copy's last element: hi + 1 <= M
+
+
 def leg_speeds(path: Path, track: Track):
     """(arc ground speeds (k,), TF ground speeds (k+1,), arc bank limits (k,)): the optimum's
     largest ground speed and smallest bank limit over each leg."""
     k = path.turns
     if k == 0:
         return np.zeros(0), np.array([track.ground_speed.max()]), np.zeros(0)
-    ia, ib = _nearest(track, path.arc_start), _nearest(track, path.arc_end)
+    near = _nearest(track, np.concatenate([path.arc_start, path.arc_end]))
+    ia, ib = near[:k], near[k:]
     lo, hi = np.minimum(ia, ib), np.maximum(ia, ib)
-    arc = np.array([track.ground_speed[a:b + 1].max() for a, b in zip(lo, hi)])
-    bank = np.array([track.bank_max_rad[a:b + 1].min() for a, b in zip(lo, hi)])
+    arc = _range_reduce(np.maximum, track.ground_speed, lo, hi)
+    bank = _range_reduce(np.minimum, track.bank_max_rad, lo, hi)
     starts = np.concatenate([[0], hi])
     ends = np.concatenate([lo, [track.xy.shape[0] - 1]])
-    tf = np.array([track.ground_speed[min(a, b):max(a, b) + 1].max() for a, b in zip(starts, ends)])
+    tf = _range_reduce(np.maximum, track.ground_speed, np.minimum(starts, ends), np.maximum(starts, ends))
     return arc, tf, bank
 
 
@@ -170,7 +179,7 @@ class _Problem:
         if path is None or np.any(path.tf_lengths < -1.0) or np.any(np.abs(path.turn) >= np.pi - 1e-6):
             return 1e6 + (0.0 if path is None else float(np.sum(np.maximum(-path.tf_lengths, 0.0))))
         d = distance_to_path(path, self.pts) / self.scale
-        val = 0.5 * float(np.mean(d ** 12) ** (1.0 / 12)) + 0.5 * float(d.max())
+        val = 0.5 * float((np.add.reduce(d ** 12) / d.size) ** (1.0 / 12)) + 0.5 * float(d.max())
         arc_v, tf_v, bank = leg_speeds(path, self.coarse)
         pen = 0.0
         if self.k:

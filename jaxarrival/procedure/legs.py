@@ -59,8 +59,8 @@ def make_path(start, vertices, end, radii) -> Path:
     start, end = np.asarray(start, float), np.asarray(end, float)
     v = np.asarray(vertices, float).reshape(-1, 2)
     r = np.asarray(radii, float).reshape(-1)
-    pts = np.vstack([start, v, end])
-    d = np.diff(pts, axis=0)                      # (k+1, 2)
+    pts = np.concatenate([start.reshape(1, 2), v, end.reshape(1, 2)])
+    d = pts[1:] - pts[:-1]                        # (k+1, 2)
     seg = np.hypot(d[:, 0], d[:, 1])
     courses = np.arctan2(d[:, 1], d[:, 0])
     u = d / np.where(seg > 0, seg, 1.0)[:, None]
@@ -69,16 +69,14 @@ def make_path(start, vertices, end, radii) -> Path:
     dist = r * tan_half                           # anticipation distance along each leg
     a = v - dist[:, None] * u[:-1]
     b = v + dist[:, None] * u[1:]
-    left = np.sign(turn)
-    normal = np.stack([-u[:-1, 1], u[:-1, 0]], axis=1)  # left normal of the inbound leg
-    centres = a + (left * r)[:, None] * normal
-    before = np.concatenate([[0.0], dist])
-    after = np.concatenate([dist, [0.0]])
-    tf = seg - before - after
-    arcs = r * np.abs(turn)
+    normal = u[:-1, ::-1] * np.array([-1.0, 1.0])  # left normal of the inbound leg
+    centres = a + (np.sign(turn) * r)[:, None] * normal
+    tf = seg.copy()                               # less the anticipation distances either end
+    tf[1:] -= dist
+    tf[:-1] -= dist
     lengths = np.empty(2 * v.shape[0] + 1)
     lengths[0::2] = tf
-    lengths[1::2] = arcs
+    lengths[1::2] = r * np.abs(turn)
     return Path(start, end, v, r, a, b, centres, turn, courses, tf, lengths)
 
 
@@ -131,25 +129,26 @@ def distance_to_path(path: Path, pts: np.ndarray) -> np.ndarray:
     """Shortest distance (M,) m from each point (M, 2) to the path (its legs as flown)."""
     pts = np.asarray(pts, float).reshape(-1, 2)
     k = path.turns
-    a = np.vstack([path.start, path.arc_end])        # TF starts (k+1, 2)
-    b = np.vstack([path.arc_start, path.end])        # TF ends
+    px, py = pts[:, 0], pts[:, 1]
+    # legs along axis 0 and points along axis 1, x and y apart: the same arithmetic as on
+    # (M, legs, 2) arrays, in fewer and faster NumPy calls (the leg fit calls this ~20 000 times)
+    a = np.concatenate([path.start[None], path.arc_end])   # TF starts (k+1, 2)
+    b = np.concatenate([path.arc_start, path.end[None]])   # TF ends
     ab = b - a
-    L2 = np.maximum(np.sum(ab * ab, axis=1), 1e-12)
-    t = np.clip(((pts[:, None, :] - a[None]) * ab[None]).sum(-1) / L2[None], 0.0, 1.0)
-    near = a[None] + t[..., None] * ab[None]
-    best = np.min(np.hypot(*(pts[:, None, :] - near).transpose(2, 0, 1)), axis=1)
+    ax, ay, abx, aby = a[:, 0:1], a[:, 1:2], ab[:, 0:1], ab[:, 1:2]
+    L2 = np.maximum(abx * abx + aby * aby, 1e-12)
+    dx, dy = px - ax, py - ay                                # (k+1, M)
+    t = np.clip((dx * abx + dy * aby) / L2, 0.0, 1.0)
+    best = np.hypot(px - (ax + t * abx), py - (ay + t * aby)).min(axis=0)
     if k == 0:
         return best
-    rel = pts[:, None, :] - path.centres[None]       # (M, k, 2)
-    rho = np.hypot(rel[..., 0], rel[..., 1])
-    ang = np.arctan2(rel[..., 1], rel[..., 0])
-    left = np.sign(path.turn)
+    c = path.centres
+    rx, ry = px - c[:, 0:1], py - c[:, 1:2]                  # (k, M)
     # the angle of A_i around the centre, and the swept angle from it to the point (in the
     # turn's sense), inside [0, |A_i|] when the point's projection falls on the arc
-    a0 = np.arctan2(path.arc_start[:, 1] - path.centres[:, 1], path.arc_start[:, 0] - path.centres[:, 0])
-    swept = np.mod(left[None] * (ang - a0[None]), 2.0 * np.pi)
-    on_arc = swept <= np.abs(path.turn)[None]
-    d_arc = np.where(on_arc, np.abs(rho - path.radii[None]), np.inf)
-    ends = np.minimum(np.hypot(*(pts[:, None, :] - path.arc_start[None]).transpose(2, 0, 1)),
-                      np.hypot(*(pts[:, None, :] - path.arc_end[None]).transpose(2, 0, 1)))
-    return np.minimum(best, np.min(np.minimum(d_arc, ends), axis=1))
+    a0 = np.arctan2(path.arc_start[:, 1] - c[:, 1], path.arc_start[:, 0] - c[:, 0])[:, None]
+    swept = np.mod(np.sign(path.turn)[:, None] * (np.arctan2(ry, rx) - a0), 2.0 * np.pi)
+    d_arc = np.where(swept <= np.abs(path.turn)[:, None], np.abs(np.hypot(rx, ry) - path.radii[:, None]), np.inf)
+    # the arcs' ends: A_i ends TF leg i (b[i]), B_i begins TF leg i + 1 (a[i + 1])
+    ends = np.minimum(np.hypot(px - b[:-1, 0:1], py - b[:-1, 1:2]), np.hypot(dx[1:], dy[1:]))
+    return np.minimum(best, np.minimum(d_arc, ends).min(axis=0))
