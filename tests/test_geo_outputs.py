@@ -287,6 +287,12 @@ def drawn_layers(text):
             r"var (\w+) = L\.(circleMarker|polyline)\(\s*(\[.*?\]),\s*(\{.*?\})\s*\)\.addTo\((\w+)\)", text, re.S):
         marks.append({"kind": kind, "layer": names.get(group), "latlngs": json.loads(latlngs),
                       "options": json.loads(options), "tooltip": tips.get(var)})
+    # the population: one loop over [lat, lon, fill opacity, residents shown] rows, a circle each
+    for group, options, rows in re.findall(r"\}\)\((feature_group_\w+), (\{.*?\}), (\[.*?\])\);", text, re.S):
+        for lat, lon, opacity, shown in json.loads(rows):
+            marks.append({"kind": "circleMarker", "layer": names.get(group), "latlngs": [lat, lon],
+                          "options": {**json.loads(options), "fillOpacity": opacity},
+                          "tooltip": f"{shown} residents"})
     styles = dict(re.findall(r"function (geo_json_\w+)_styler\(feature\).*?return (\{.*?\});", text, re.S))
     data = dict(re.findall(r"(geo_json_\w+)_add\((\{.*?\})\);\n", text))
     groups = dict(re.findall(r"(geo_json_\w+)\.addTo\((feature_group_\w+)\)", text))
@@ -339,6 +345,11 @@ def test_map_key_population_scale_is_the_circles_shading(map_page):
     opacity = np.array([m["options"]["fillOpacity"] for m in circles])
     res = obs["residents"][obs["residents"] > 0]  # drawn in order, those with nobody left out
     assert len(circles) == res.size
+    assert [m["tooltip"] for m in circles] == [f"{r:.0f} residents" for r in res]
+    lon, lat = FRAME.to_lonlat(obs["x_m"][obs["residents"] > 0], obs["y_m"][obs["residents"] > 0])
+    assert [m["latlngs"] for m in circles] == [[a, o] for a, o in zip(lat.tolist(), lon.tolist())]
+    assert {(m["options"]["radius"], m["options"]["weight"], m["options"]["fillColor"]) for m in circles} \
+        == {(3, 0, "#555555")}
     key = [(float(a["data-residents"]), float(a["data-opacity"]), t)
            for kind, a, t in map_key(text) if kind == "population"]
     values = np.array([v for v, _, _ in key])

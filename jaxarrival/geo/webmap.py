@@ -152,6 +152,44 @@ def _key_html(configurations: Mapping[int, list[str]], n_routes: int, shades: Se
             'box-shadow:0 1px 4px rgba(0,0,0,0.3)">' + "\n".join(rows) + "</div>")
 
 
+POPULATION_CIRCLE = {"radius": 3, "weight": 0, "color": POPULATION_COLOUR, "fill": True,
+                     "fillColor": POPULATION_COLOUR}
+"""Leaflet options of every observer's circle (its fill opacity apart: by its residents)."""
+
+
+def _population_circles(rows: list):
+    """One element that draws a circle per observer (``rows``: [lat, lon, fill opacity,
+    residents as shown], degrees), each with its tooltip, from one array in a loop: the same
+    ``L.circleMarker`` layers as folium's own, without folium's ~1 ms and ~850 bytes a circle
+    (1.8 s and 1.3 MB for a paper map's 1 592, ten times that for a large real population)."""
+    import json
+
+    from branca.element import MacroElement  # folium's own dependencies
+    from jinja2 import Template
+
+    class PopulationCircles(MacroElement):
+        _template = Template("""
+            {% macro script(this, kwargs) %}
+            (function (group, options, rows) {
+                for (var i = 0; i < rows.length; i++) {
+                    var r = rows[i];
+                    L.circleMarker([r[0], r[1]], Object.assign({}, options, {fillOpacity: r[2]}))
+                        .bindTooltip("<div>" + r[3] + " residents</div>", {sticky: true})
+                        .addTo(group);
+                }
+            })({{ this._parent.get_name() }}, {{ this.options }}, {{ this.rows }});
+            {% endmacro %}
+        """)
+
+        def __init__(self):
+            super().__init__()
+            self._name = "PopulationCircles"
+            self.options = json.dumps(POPULATION_CIRCLE)
+            self.rows = json.dumps(rows)
+
+    return PopulationCircles()
+
+
 def make_map(frame: RunwayFrame, route, observers: Mapping[str, np.ndarray],
              contours: Mapping | None = None, *, title: str = "", extent_lonlat=None,
              outside_note: str | None = None) -> str:
@@ -184,12 +222,9 @@ def make_map(frame: RunwayFrame, route, observers: Mapping[str, np.ndarray],
     res = np.asarray(observers["residents"], np.float64)
     lon_o, lat_o = frame.to_lonlat(observers["x_m"], observers["y_m"])
     top = float(res.max()) if res.size and res.max() > 0 else 1.0
-    for lo, la, r in zip(lon_o.tolist(), lat_o.tolist(), res.tolist()):
-        if r <= 0:
-            continue
-        folium.CircleMarker([la, lo], radius=3, weight=0, color=POPULATION_COLOUR, fill=True,
-                            fill_color=POPULATION_COLOUR, fill_opacity=population_opacity(r, top),
-                            tooltip=f"{r:.0f} residents").add_to(pop)
+    rows = [[la, lo, population_opacity(r, top), f"{r:.0f}"]
+            for lo, la, r in zip(lon_o.tolist(), lat_o.tolist(), res.tolist()) if r > 0]
+    _population_circles(rows).add_to(pop)
     pop.add_to(m)
     shades = [(v, population_opacity(v, top)) for v in population_key_residents(res)]
 
