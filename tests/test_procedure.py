@@ -99,6 +99,48 @@ def test_a_turn_tighter_than_the_bank_limit_allows_is_not_copied():
     assert fit.checks["deviation_m"][0] > 185.2 or fit.checks["rf_radius_m"][2]
 
 
+def test_a_helper_process_gives_the_fit_of_one_process(monkeypatch):
+    """The numbers of turns searched two at a time, the second in a helper process, give the
+    fit of one at a time here, bit for bit; where no helper starts, the fit is made here."""
+    import pickle
+
+    from jaxarrival.procedure import ahead
+
+    truth = make_path([0.0, 0.0], [[20000.0, 0.0]], [20000.0, 20000.0], [1500.0])
+    track, crit = _track_of(truth), CRIT._replace(max_turns=2)
+    alone = fit_legs(track, crit, iters=300, helper=False)
+    assert [t["turns"] for t in alone.tried if t["how"] == "searched"] == [1, 2]  # what the helper shares
+    monkeypatch.setattr(ahead, "cores", lambda: 2)
+    received = []
+    receive = ahead._Helper.receive
+    monkeypatch.setattr(ahead._Helper, "receive", lambda self: received.append(receive(self)) or received[-1])
+    two = fit_legs(track, crit, iters=300)
+    assert len(received) == 1 and received[0] is not ahead._FAILED  # the helper searched 2 turns
+    assert pickle.dumps(two) == pickle.dumps(alone)
+    monkeypatch.setattr(ahead.sys, "executable", "")  # no interpreter to start: all here
+    assert pickle.dumps(fit_legs(track, crit, iters=300)) == pickle.dumps(alone) and len(received) == 1
+
+
+def test_jobs_in_order_with_a_helper_that_fails_or_is_left_early(monkeypatch):
+    from jaxarrival.procedure import ahead
+
+    monkeypatch.setattr(ahead, "cores", lambda: 2)
+    jobs = [(n,) for n in range(1, 8)]
+    assert list(ahead.in_order(math.factorial, jobs)) == [math.factorial(n) for n in range(1, 8)]
+    stopped = []
+    stop = ahead._Helper.stop
+    monkeypatch.setattr(ahead._Helper, "stop", lambda self: stopped.append(self._proc) or stop(self))
+    with monkeypatch.context() as m:  # a helper that fails: its job and the rest are done here
+        m.setattr(ahead._Helper, "receive", lambda self: ahead._FAILED)
+        assert list(ahead.in_order(math.factorial, jobs)) == [math.factorial(n) for n in range(1, 8)]
+    assert len(stopped) == 1 and stopped[0].poll() is not None
+    stopped.clear()
+    gen = ahead.in_order(math.factorial, jobs)
+    assert next(gen) == 1
+    gen.close()  # the caller has what it needs: the helper, one job ahead, is killed
+    assert len(stopped) == 1 and stopped[0].poll() is not None
+
+
 def test_a_fixed_final_course_is_kept():
     truth = make_path([-40000.0, 12000.0], [[-20000.0, 0.0]], [0.0, 0.0], [5000.0])
     fit = fit_legs(_track_of(truth), CRIT, course1=0.0)

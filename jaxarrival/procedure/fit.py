@@ -22,11 +22,13 @@ the deviation plus penalties for the criteria with Nelder-Mead (SciPy).
 
 from __future__ import annotations
 
+from contextlib import closing
 from typing import NamedTuple
 
 import numpy as np
 from scipy.optimize import minimize
 
+from jaxarrival.procedure.ahead import in_order
 from jaxarrival.procedure.legs import Path, distance_to_path, make_path, sample
 
 
@@ -278,7 +280,27 @@ def _polish(prob: "_Problem", path: Path, iters: int) -> Path:
     return p2 if p2 is not None and prob.score(p2) < prob.score(path) else path
 
 
-def fit_legs(track: Track, c: Criteria, course0=None, course1=None, iters: int = 1000) -> Fit:
+def _search_turns(track: Track, c: Criteria, k: int, fit_xy, course0, course1, chain, iters: int):
+    """Stage one, then two, for k turns: the best of the TRIALS Nelder-Mead starts and of the
+    chain of tangent lines (None), polished with every waypoint free; None where there is none."""
+    prob = _Problem(track, c, k, fit_xy, course0, course1)
+    z0 = prob.tangent_start(k)
+    cands = []
+    for trial in range(TRIALS):
+        zs = z0 if trial == 0 else z0 + np.random.default_rng(trial + 7 * k).normal(0, 0.3, z0.shape)
+        z, val = _minimise(lambda z: prob.score(prob.tangent_path(z)), zs, iters)
+        p1 = prob.tangent_path(z)
+        if p1 is not None:
+            cands.append((val, p1))
+    if chain is not None:
+        cands.append((prob.score(chain), chain))
+    if not cands:
+        return None
+    return _polish(prob, min(cands, key=lambda t: t[0])[1], iters * 2)
+
+
+def fit_legs(track: Track, c: Criteria, course0=None, course1=None, iters: int = 1000,
+             helper: bool = True) -> Fit:
     """The fewest-turn path within the tolerance and the criteria (module docstring).
 
     The chains of :func:`jaxarrival.procedure.tangents.best_chains` give, for every number of
@@ -291,6 +313,9 @@ def fit_legs(track: Track, c: Criteria, course0=None, course1=None, iters: int =
         course0, course1: the first and last legs' fixed courses, rad (a departure's runway
             course; an arrival's final approach course where it must be established), or None:
             free, as the model leaves them.
+        helper: search the numbers of turns of stage one two at a time, the second in a helper
+            process (:mod:`jaxarrival.procedure.ahead`: the same fit bit for bit); False: one
+            at a time, here.
     """
     from jaxarrival.procedure.tangents import best_chains
     m = track.xy.shape[0]
@@ -333,27 +358,18 @@ def fit_legs(track: Track, c: Criteria, course0=None, course1=None, iters: int =
         return Fit(path, dev, checks, tried, f"{k} turns keep the deviation within "
                    f"{c.tolerance_m:.0f} m and meet every criterion")
     best = None
-    for k in range(1, c.max_turns + 1):  # no chain meets everything: stage one, then two
-        prob = _Problem(track, c, k, fit_xy, course0, course1)
-        z0 = prob.tangent_start(k)
-        cands = []
-        for trial in range(TRIALS):
-            zs = z0 if trial == 0 else z0 + np.random.default_rng(trial + 7 * k).normal(0, 0.3, z0.shape)
-            z, val = _minimise(lambda z: prob.score(prob.tangent_path(z)), zs, iters)
-            p1 = prob.tangent_path(z)
-            if p1 is not None:
-                cands.append((val, p1))
-        if chains.paths[k] is not None:
-            cands.append((prob.score(chains.paths[k]), chains.paths[k]))
-        if not cands:
-            continue
-        path = _polish(prob, min(cands, key=lambda t: t[0])[1], iters * 2)
-        ok, dev, checks = judge(k, path, "searched")
-        if best is None or (ok, -dev) > (best[2], -best[1]):
-            best = (path, dev, ok, checks)
-        if ok:
-            return Fit(path, dev, checks, tried, f"{k} turns keep the deviation within "
-                       f"{c.tolerance_m:.0f} m and meet every criterion")
+    ks = range(1, c.max_turns + 1)  # no chain meets everything: stage one, then two, for each k
+    jobs = [(track, c, k, fit_xy, course0, course1, chains.paths[k], iters) for k in ks]
+    with closing(in_order(_search_turns, jobs, helper=helper)) as paths:  # stops the helper
+        for k, path in zip(ks, paths):
+            if path is None:
+                continue
+            ok, dev, checks = judge(k, path, "searched")
+            if best is None or (ok, -dev) > (best[2], -best[1]):
+                best = (path, dev, ok, checks)
+            if ok:
+                return Fit(path, dev, checks, tried, f"{k} turns keep the deviation within "
+                           f"{c.tolerance_m:.0f} m and meet every criterion")
     if best is None:
         raise ValueError("procedure: no path of TF and RF legs could be built along this track")
     path, dev, ok, checks = best
