@@ -281,8 +281,9 @@ def _polish(prob: "_Problem", path: Path, iters: int) -> Path:
 
 
 def _search_turns(track: Track, c: Criteria, k: int, fit_xy, course0, course1, chain, iters: int):
-    """Stage one, then two, for k turns: the best of the TRIALS Nelder-Mead starts and of the
-    chain of tangent lines (None), polished with every waypoint free; None where there is none."""
+    """Stage one, then two, for k turns: the best of the TRIALS Nelder-Mead starts and of k's
+    chain of tangent lines (``chain``, or None), polished with every waypoint free; None where
+    none of them gives a path."""
     prob = _Problem(track, c, k, fit_xy, course0, course1)
     z0 = prob.tangent_start(k)
     cands = []
