@@ -39,7 +39,7 @@ class _Helper:
     """A second interpreter running :func:`serve`: jobs in on stdin, results out on stdout."""
 
     def __init__(self, proc: subprocess.Popen):
-        self._proc, self._writer = proc, None
+        self._proc = proc
 
     @classmethod
     def start(cls) -> _Helper | None:
@@ -67,8 +67,7 @@ class _Helper:
             except (OSError, ValueError):
                 pass  # the helper is gone: receive() says so
 
-        self._writer = threading.Thread(target=write, daemon=True)
-        self._writer.start()
+        threading.Thread(target=write, daemon=True).start()
         return True
 
     def receive(self):

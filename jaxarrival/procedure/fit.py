@@ -29,7 +29,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from jaxarrival.procedure.ahead import in_order
-from jaxarrival.procedure.legs import Path, distance_to_path, make_path, sample
+from jaxarrival.procedure.legs import Path, distance_to_path, make_path, range_reduce, sample
 
 
 TRIALS = 2
@@ -76,14 +76,6 @@ def _nearest(track: Track, pts):
     return np.argmin(d, axis=1)
 
 
-def _range_reduce(op, v, lo, hi):
-    """``op.reduce(v[lo_i : hi_i + 1])`` for every i (lo <= hi, index arrays): one reduceat
-    (exact for maximum and minimum) instead of a Python loop over the legs."""
-    idx = np.empty(2 * lo.size, np.intp)
-    idx[0::2], idx[1::2] = lo, hi + 1
-    return op.reduceat(np.append(v, v[-1:]), idx)[0::2]  # the copy's last element: hi + 1 <= M
-
-
 def leg_speeds(path: Path, track: Track):
     """(arc ground speeds (k,), TF ground speeds (k+1,), arc bank limits (k,)): the optimum's
     largest ground speed and smallest bank limit over each leg."""
@@ -93,11 +85,11 @@ def leg_speeds(path: Path, track: Track):
     near = _nearest(track, np.concatenate([path.arc_start, path.arc_end]))
     ia, ib = near[:k], near[k:]
     lo, hi = np.minimum(ia, ib), np.maximum(ia, ib)
-    arc = _range_reduce(np.maximum, track.ground_speed, lo, hi)
-    bank = _range_reduce(np.minimum, track.bank_max_rad, lo, hi)
+    arc = range_reduce(np.maximum, track.ground_speed, lo, hi)
+    bank = range_reduce(np.minimum, track.bank_max_rad, lo, hi)
     starts = np.concatenate([[0], hi])
     ends = np.concatenate([lo, [track.xy.shape[0] - 1]])
-    tf = _range_reduce(np.maximum, track.ground_speed, np.minimum(starts, ends), np.maximum(starts, ends))
+    tf = range_reduce(np.maximum, track.ground_speed, np.minimum(starts, ends), np.maximum(starts, ends))
     return arc, tf, bank
 
 

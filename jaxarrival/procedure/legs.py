@@ -125,6 +125,15 @@ def sample(path: Path, s: np.ndarray):
     return xy, c, kappa[leg]
 
 
+def range_reduce(op, v, lo, hi):
+    """``op.reduce(v[lo_i : hi_i + 1])`` for every i (lo <= hi, index arrays (n,)): one reduceat
+    (exact for maximum and minimum) instead of a Python loop over the ranges, e.g. the largest
+    ground speed over each leg."""
+    idx = np.empty(2 * lo.size, np.intp)
+    idx[0::2], idx[1::2] = lo, hi + 1
+    return op.reduceat(np.append(v, v[-1:]), idx)[0::2]  # the copy's last element: hi + 1 <= M
+
+
 def distance_to_path(path: Path, pts: np.ndarray) -> np.ndarray:
     """Shortest distance (M,) m from each point (M, 2) to the path (its legs as flown)."""
     pts = np.asarray(pts, float).reshape(-1, 2)

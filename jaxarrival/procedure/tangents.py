@@ -20,7 +20,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from jaxarrival.procedure.legs import make_path
+from jaxarrival.procedure.legs import make_path, range_reduce
 
 
 SECTION = 40
@@ -87,8 +87,8 @@ def best_chains(track, c, min_radius, course0=None, course1=None, candidates: in
         if W.size else np.zeros(0, int)
     half = max(1, M // 20)
     lo_i, hi_i = np.clip(near - half, 0, M - 1), np.clip(near + half, 0, M - 1)
-    vmax = np.array([track.ground_speed[i:j + 1].max() for i, j in zip(lo_i, hi_i)])
-    bmin = np.array([track.bank_max_rad[i:j + 1].min() for i, j in zip(lo_i, hi_i)])
+    vmax = range_reduce(np.maximum, track.ground_speed, lo_i, hi_i)
+    bmin = range_reduce(np.minimum, track.bank_max_rad, lo_i, hi_i)
     rmin = min_radius(vmax, bmin, c)
     # radii from the smallest allowed to the one whose arc just fits between the two tangent
     # points (at least 1.5 times the smallest: an arc may reach past them, the legs' lengths
