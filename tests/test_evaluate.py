@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from jaxarrival.errors import InputError
+from jaxarrival.evaluate.batch import deal_scored
 from jaxarrival.evaluate import (
     as_observers, control_points_from_normalised, evaluate_trajectory, make_batch_evaluator,
     make_trajectory_evaluator, normalised_from_control_points, straight_line_control_points,
@@ -177,6 +178,29 @@ def test_feasible_only_scores_the_feasible_candidates_alone_bit_for_bit(model, s
                                  feasible_only=float(mv.max())).evaluate(p)
     for a, b in zip(every, (j, mv, tf)):
         np.testing.assert_array_equal(np.asarray(a), b)
+
+
+@pytest.mark.parametrize("n_dev", [1, 2, 3])
+def test_the_scored_rows_are_dealt_out_to_the_devices_in_turn(n_dev):
+    """deal_scored: every row once (and padding rows, unscored), and each device's share holds
+    its scored rows first, as many as another share's give or take one, in their order (split
+    in consecutive shares, a batch whose first half is scored would give it all to one device)."""
+    rng = np.random.default_rng(n_dev)
+    for n in (1, 7, 9, 16, 32):
+        for scored in (np.arange(n) < n // 2, rng.random(n) < 0.4, np.zeros(n, bool),
+                       np.ones(n, bool)):
+            rows, sc = (np.asarray(a) for a in deal_scored(jnp.asarray(scored), n_dev))
+            pad = -n % n_dev
+            assert len(rows) == len(sc) == n + pad
+            uses = np.bincount(rows, minlength=n)
+            assert uses.min() >= 1 and uses.sum() == n + pad and (pad or uses.max() == 1)
+            np.testing.assert_array_equal(np.sort(rows[sc]), np.flatnonzero(scored))  # once each
+            counts = sc.reshape(n_dev, -1).sum(1)
+            assert counts.max() - counts.min() <= 1
+            for r, s in zip(rows.reshape(n_dev, -1), sc.reshape(n_dev, -1)):
+                k = int(s.sum())
+                assert s[:k].all() and not s[k:].any()  # the scored first
+                assert np.all(np.diff(r[:k]) > 0)       # in their order
 
 
 # --------------------------------------------------------------------------------------------

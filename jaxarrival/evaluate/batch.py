@@ -22,7 +22,7 @@ from jaxarrival.evaluate.kernel import (
     roll_arrays,
     tile_observers,
 )
-from jaxarrival.evaluate.sharding import shard_rows
+from jaxarrival.evaluate.sharding import device_list, shard_rows
 from jaxarrival.model.build import Model
 from jaxarrival.model.dynamics import max_violation, node_states, states_finite, violations
 from jaxarrival.model.noise import add_exposure, search_sel_db, sel_db
@@ -50,6 +50,29 @@ class BatchEvaluator(NamedTuple):
     to_control_points: Callable  # p (..., 3(n-1)) -> (..., 3, n+1) metres
     fuel: Callable | None = None  # p (P, 3(n-1)) -> (P,) fuel burnt, kg, in dtype; None: no fuel model
     with_fuel: Callable | None = None  # p -> evaluate's three and fuel (P,) kg from the same pass
+
+
+def deal_scored(scored: jax.Array, n_dev: int) -> tuple[jax.Array, jax.Array]:
+    """Rows dealt out to ``n_dev`` devices in turn, the scored ones first.
+
+    Args:
+        scored: (P,) bool, the candidates whose noise is to be computed.
+        n_dev: the devices the rows are split over in equal, consecutive shares.
+
+    Returns:
+        ``rows`` (P', int32 indices into the P rows; P' the multiple of ``n_dev`` at or above P)
+        and ``sc`` (P', bool: the row is scored; False on a padding row). Share d (rows
+        ``d P'/n_dev`` onwards) holds the scored rows d, d + n_dev, ... in their order, then
+        unscored ones: each device has as many scored rows as another, give or take one, at
+        the front of its share.
+    """
+    n = scored.shape[0]
+    order_rows = jnp.argsort(~scored, stable=True).astype(jnp.int32)  # scored first, in order
+    pad = (-n) % n_dev
+    rows = jnp.concatenate([order_rows, jnp.broadcast_to(order_rows[:1], (pad,))])
+    sc = jnp.concatenate([scored[order_rows], jnp.zeros((pad,), bool)])
+    deal = jnp.arange(n + pad).reshape(-1, n_dev).T.reshape(-1)  # share d: d, d + n_dev, ...
+    return rows[deal], sc[deal]
 
 
 def make_batch_evaluator(order: int, nodes: int, observers, model: Model, dtype=jnp.float32,
@@ -151,15 +174,12 @@ def make_batch_evaluator(order: int, nodes: int, observers, model: Model, dtype=
             finite = finite & finite_check
         return max_violation(viol, finite), flight_time(st)
 
-    def feasible_first(p):  # (P_local, n_free) -> one's three outputs, noise of the feasible alone
+    def scored_first(p, scored):  # (P_local, n_free), (P_local,) scored rows first -> one's outputs
         n = p.shape[0]
         bs = min(chunk, n)
-        mv, tf = jax.lax.map(checks, p, batch_size=bs)
-        scored = mv <= feasible_only  # False for +inf and NaN
-        order_rows = jnp.argsort(~scored, stable=True)  # the scored rows first, in their order
         pad = (-n) % bs
-        rows = jnp.concatenate([order_rows, jnp.broadcast_to(order_rows[:1], (pad,))])
-        blocks = p[rows].reshape(-1, bs, p.shape[1])
+        blocks = jnp.concatenate([p, jnp.broadcast_to(p[:1], (pad,) + p.shape[1:])]).reshape(
+            -1, bs, p.shape[1])
         todo = (jnp.sum(scored) + bs - 1) // bs  # the blocks with a scored row: the first ones
         inf = jnp.where(blocks[..., 0] == blocks[..., 0], jnp.inf, jnp.inf).astype(dtype)
         out0 = (inf, inf, inf)  # (made from p: under shard_map, varying over the devices too)
@@ -171,18 +191,36 @@ def make_batch_evaluator(order: int, nodes: int, observers, model: Model, dtype=
                                 for o, r in zip(out, res))
 
         out = jax.lax.while_loop(lambda c: c[0] < todo, body, (jnp.int32(0), out0))[1]
-        j_s, mv_s, tf_s = (o.reshape(-1)[:n] for o in out)
-        inverse = jnp.zeros((n,), jnp.int32).at[order_rows].set(jnp.arange(n, dtype=jnp.int32))
-        j_s, mv_s, tf_s = j_s[inverse], mv_s[inverse], tf_s[inverse]
+        return tuple(o.reshape(-1)[:n] for o in out)
+
+    n_dev = len(device_list(devices))
+
+    def feasible_first(p):  # (P, n_free) -> one's three outputs, noise of the feasible alone
+        # The limits of every candidate first, then the noise of the scored ones, dealt out to
+        # the devices in turn: each device gets as many of them as another, give or take one
+        # (split in order, one device could get most of a generation's flyable candidates and
+        # the others wait for it). Each candidate's numbers do not depend on its device.
+        n = p.shape[0]
+        mv, tf = check_rows(p)
+        scored = mv <= feasible_only  # False for +inf and NaN
+        rows, sc = deal_scored(scored, n_dev)
+        j_s, mv_s, tf_s = noise_rows(p[rows], sc)
+        at = jnp.zeros((n,), jnp.int32).at[jnp.where(sc, rows, n)].set(  # a scored row's place
+            jnp.arange(rows.shape[0], dtype=jnp.int32), mode="drop")
+        j_s, mv_s, tf_s = j_s[at], mv_s[at], tf_s[at]
         return (jnp.where(scored, j_s, jnp.inf), jnp.where(scored, mv_s, mv),
                 jnp.where(scored, tf_s, tf))
 
-    def compiled(single, n_out, local=None):
-        if local is None:
-            def local(p):  # (P_local, n_free) on one device
-                return jax.lax.map(single, p, batch_size=min(chunk, p.shape[0]))
+    def mapped(single):
+        def local(p):  # (P_local, n_free) on one device
+            return jax.lax.map(single, p, batch_size=min(chunk, p.shape[0]))
+        return local
 
-        body = shard_rows(local, devices, n_out=n_out)
+    check_rows = shard_rows(mapped(checks), devices, n_out=2)
+    noise_rows = shard_rows(scored_first, devices, n_out=3)
+
+    def compiled(single, n_out, whole=None):
+        body = whole if whole is not None else shard_rows(mapped(single), devices, n_out=n_out)
         run = jax.jit(lambda p: body(jnp.asarray(p, dtype)))
 
         def call(p):
