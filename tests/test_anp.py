@@ -225,6 +225,7 @@ def test_corrected_thrust_by_hand():
 # ------------------------------------------------------------------------------------ fuel
 
 
+@pytest.mark.slow
 def test_fuel_flow_matches_openap_jax_for_every_mapped_type():
     import csv
 

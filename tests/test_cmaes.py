@@ -402,6 +402,7 @@ def test_restart_in_place_off():
 # IPOP: population growth at restarts, fixed shapes
 
 
+@pytest.mark.slow
 def test_ipop_slot_updates_once_per_lambda_k_samples_as_plain_cmaes():
     """A slot of lambda = 2P gathers two asks, then makes exactly the lambda = 2P update."""
     R2, P2, D2 = 2, 4, 3

@@ -253,6 +253,7 @@ def test_start_of_roll_directivity_by_hand():
     assert d[4] == pytest.approx(poly(130.0)) and d[4] > 1.5
 
 
+@pytest.mark.slow
 def test_ground_roll_noise_joins_every_route(dep_model):
     cfg, m = dep_model
     obs = np.array([[2500.0, 300.0, 100.0], [-5000.0, 800.0, 50.0], [5000.0, 0.0, 10.0]])

@@ -24,6 +24,7 @@ def case1():
     return typed("population=case1")
 
 
+@pytest.mark.slow
 def test_the_order_and_the_search_are_not_the_problem(case1):
     key = problem_key(case1, {})
     same = typed("population=case1", "optimizer=cmaes", "parameterization.order=8", "optimizer.seed=3")

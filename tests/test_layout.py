@@ -115,6 +115,7 @@ def test_the_figures_need_no_jax():
     assert res.stdout.strip() == "False"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("code, warns", [
     ("import jaxarrival, jax; print(len(jax.devices()))", False),
     ("import jax; import jaxarrival; print(len(jax.devices()))", False),  # before JAX starts: fine
@@ -151,6 +152,7 @@ def test_restore_xla_flags(before):
     assert after == " ".join([before or ""] + want).strip()
 
 
+@pytest.mark.slow
 def test_restore_xla_flags_before_jax_starts():
     """Undone before the first computation, JAX starts on the one CPU device XLA shows by default."""
     res = _python("import jaxarrival, jax; jaxarrival.restore_xla_flags(); print(len(jax.devices()))",

@@ -99,6 +99,7 @@ def test_a_turn_tighter_than_the_bank_limit_allows_is_not_copied():
     assert fit.checks["deviation_m"][0] > 185.2 or fit.checks["rf_radius_m"][2]
 
 
+@pytest.mark.slow
 def test_a_helper_process_gives_the_fit_of_one_process(monkeypatch):
     """The numbers of turns searched two at a time, the second in a helper process, give the
     fit of one at a time here, bit for bit; where no helper starts, the fit is made here."""

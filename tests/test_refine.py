@@ -490,6 +490,7 @@ def test_coarse_levels_use_their_evaluator_and_the_last_the_fine_one(fidelity_ru
     assert ends[1] > ends[0] > 0
 
 
+@pytest.mark.slow
 def test_the_fine_level_scores_each_slots_route_itself_first():
     """Where the fidelity changes, each slot's first candidate is its best route exactly (not its
     round trip through the mean's genotype, which float32 rounding can push over a limit)."""
@@ -590,6 +591,7 @@ def test_the_last_level_goes_on_from_the_best_route_and_leaves_the_others(last_s
                                       np.asarray(getattr(switch, field))[1:])
 
 
+@pytest.mark.slow
 def test_the_last_levels_own_ask_and_tell_work_on_its_slots_alone(last_slots_runs):
     """The driver's ask and tell for the last level's evaluator draw and tell only its slot:
     the same step as the general ask and tell (to float32 rounding: other array shapes), the
@@ -680,6 +682,7 @@ def test_a_later_levels_run_far_from_its_best_gives_up_and_restarts_around_it():
     assert never.max() == 0  # without it the improving runs go on
 
 
+@pytest.mark.slow
 def test_the_feasibility_margin_keeps_the_search_off_the_limits():
     """optimizer.feasibility_margin: a candidate that keeps its limits by less than the margin is
     not feasible to the search (float32), so its best stays feasible in float64."""
@@ -735,6 +738,7 @@ def test_level_shares():
     assert level_fidelity(3) == (1, 1, 0)
 
 
+@pytest.mark.slow
 def test_coarse_evaluator_checks_the_constraints_on_the_fine_nodes():
     from jaxarrival.config import load_config
     from jaxarrival.evaluate import make_batch_evaluator

@@ -265,6 +265,7 @@ def test_search_progress_bar_in_a_terminal_only():
     assert "12800/12800 evaluations" in text and "cmaes | best feasible awakenings 4040.0" in text
 
 
+@pytest.mark.slow
 def test_plan_search_scores_the_last_level_on_last_nodes(problem):
     """optimizer.last_nodes: the last level's evaluator scores the noise on those nodes and the
     limits on parameterization.nodes; the coarse levels' on coarse_nodes; the time plan's costs

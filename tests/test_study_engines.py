@@ -135,6 +135,7 @@ def test_missing_launcher_plugin_is_one_line(monkeypatch, launcher, package):
                               f"installed (pip install {package})")
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(importlib.util.find_spec("hydra_plugins.hydra_ray_launcher") is not None,
                     reason="hydra-ray-launcher is installed")
 def test_missing_ray_launcher_from_the_command_line(tmp_path):
