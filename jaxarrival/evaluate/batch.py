@@ -22,7 +22,7 @@ from jaxarrival.evaluate.kernel import (
     roll_arrays,
     tile_observers,
 )
-from jaxarrival.evaluate.sharding import device_list, shard_rows
+from jaxarrival.evaluate.sharding import device_list, pad_rows, shard_rows
 from jaxarrival.model.build import Model
 from jaxarrival.model.dynamics import max_violation, node_states, states_finite, violations
 from jaxarrival.model.noise import add_exposure, search_sel_db, sel_db
@@ -66,12 +66,10 @@ def deal_scored(scored: jax.Array, n_dev: int) -> tuple[jax.Array, jax.Array]:
         unscored ones: each device has as many scored rows as another, give or take one, at
         the front of its share.
     """
-    n = scored.shape[0]
     order_rows = jnp.argsort(~scored, stable=True).astype(jnp.int32)  # scored first, in order
-    pad = (-n) % n_dev
-    rows = jnp.concatenate([order_rows, jnp.broadcast_to(order_rows[:1], (pad,))])
-    sc = jnp.concatenate([scored[order_rows], jnp.zeros((pad,), bool)])
-    deal = jnp.arange(n + pad).reshape(-1, n_dev).T.reshape(-1)  # share d: d, d + n_dev, ...
+    (rows,) = pad_rows([order_rows], n_dev)
+    sc = jnp.arange(rows.shape[0]) < jnp.sum(scored)  # the first ones; never a padding row
+    deal = jnp.arange(rows.shape[0]).reshape(-1, n_dev).T.reshape(-1)  # share d: d, d + n_dev, ...
     return rows[deal], sc[deal]
 
 
@@ -177,9 +175,7 @@ def make_batch_evaluator(order: int, nodes: int, observers, model: Model, dtype=
     def scored_first(p, scored):  # (P_local, n_free), (P_local,) scored rows first -> one's outputs
         n = p.shape[0]
         bs = min(chunk, n)
-        pad = (-n) % bs
-        blocks = jnp.concatenate([p, jnp.broadcast_to(p[:1], (pad,) + p.shape[1:])]).reshape(
-            -1, bs, p.shape[1])
+        blocks = pad_rows([p], bs)[0].reshape(-1, bs, p.shape[1])
         todo = (jnp.sum(scored) + bs - 1) // bs  # the blocks with a scored row: the first ones
         inf = jnp.where(blocks[..., 0] == blocks[..., 0], jnp.inf, jnp.inf).astype(dtype)
         out0 = (inf, inf, inf)  # (made from p: under shard_map, varying over the devices too)
@@ -219,8 +215,7 @@ def make_batch_evaluator(order: int, nodes: int, observers, model: Model, dtype=
     check_rows = shard_rows(mapped(checks), devices, n_out=2)
     noise_rows = shard_rows(scored_first, devices, n_out=3)
 
-    def compiled(single, n_out, whole=None):
-        body = whole if whole is not None else shard_rows(mapped(single), devices, n_out=n_out)
+    def compiled(body):  # (P, n_free) -> the outputs, on every device
         run = jax.jit(lambda p: body(jnp.asarray(p, dtype)))
 
         def call(p):
@@ -241,9 +236,10 @@ def make_batch_evaluator(order: int, nodes: int, observers, model: Model, dtype=
     has_fuel = model.fuel is not None
     if feasible_only is not None and not float(feasible_only) == float(feasible_only):
         raise ValueError(f"feasible_only: a tolerance or None, got {feasible_only!r}")
-    evaluate = compiled(one, 3, None if feasible_only is None else feasible_first)
+    evaluate = compiled(shard_rows(mapped(one), devices, n_out=3) if feasible_only is None
+                        else feasible_first)
     fuel_of = fuel_only if has_fuel else None
-    with_fuel = compiled(one_with_fuel, 4) if has_fuel else None
+    with_fuel = compiled(shard_rows(mapped(one_with_fuel), devices, n_out=4)) if has_fuel else None
 
     return BatchEvaluator(
         evaluate=evaluate, order=order, nodes=nodes, n_free=n_free, dtype=dtype,
