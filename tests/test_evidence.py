@@ -51,7 +51,8 @@ def test_the_order_and_the_search_are_not_the_problem(case1):
     # a setting added later, at the value that does what the search did before it, keeps the
     # key of the runs made before it; any other value is another search
     before = ["optimizer.max_evaluations=124800", "optimizer.first_share=0.4", "optimizer.last_share=0.45"]
-    later = ("last_nodes", "last_restarts", "last_population_size", "give_up", "feasibility_margin")
+    later = ("last_nodes", "last_restarts", "last_population_size", "give_up", "feasibility_margin",
+             "inherit_shape")
     old = typed("population=case1", *before, *(f"optimizer.{k}=null" for k in later))
     ref = dataclasses.asdict(old.optimizer)
     for k in (*later, "seed"):

@@ -390,6 +390,9 @@ def test_refine_in_a_front_run(tmp_path):
     (["optimizer.feasibility_margin=-1e-6"], "optimizer.feasibility_margin"),
     (["optimizer.feasibility_margin=0.01"], "optimizer.feasibility_margin"),
     (["optimizer.give_up=abc"], "optimizer.give_up"),
+    (["optimizer.inherit_shape=1"], "optimizer.inherit_shape"),
+    (["optimizer.inherit_shape=-0.1"], "optimizer.inherit_shape"),
+    (["optimizer.inherit_shape=abc"], "optimizer.inherit_shape"),
     (["optimizer.restarts=1", "optimizer.population_size=5", "optimizer.last_restarts=1",
       "optimizer.last_population_size=4"], "optimizer.last_population_size"),  # 5: no lambda 4..
     (["objectives=[awakenings,fuel_kg]", "optimizer.share_routes=true"], "optimizer.share_routes"),
@@ -680,6 +683,70 @@ def test_a_later_levels_run_far_from_its_best_gives_up_and_restarts_around_it():
     np.testing.assert_array_equal(state.best_objective, [1.0, 1.0])  # the bests stay
     never, _ = _wandering_restarts(None)
     assert never.max() == 0  # without it the improving runs go on
+
+
+def _tell_both(strategies, state, g):
+    """One ask of ``strategies[0]`` and the tell of each strategy on it, from the same state: level
+    0 scores slot 0's candidate 0 at 1.0, slot 1's at 1.5 (slot 0 is the best), the rest 50;
+    level 1 as :func:`_wandering_restarts`."""
+    cand, state = jax.jit(strategies[0].ask)(jax.random.PRNGKey(100 + g), state)
+    if int(state.level) == 0:
+        obj = jnp.full((2, 8), 50.0).at[0, 0].set(1.0).at[1, 0].set(1.5)
+    else:
+        obj = 100.0 - 0.05 * g + 0.001 * jnp.arange(8.0)[None, :] + jnp.zeros((2, 1))
+    fit = Fitness(obj, jnp.full((2, 8), -1.0), jnp.ones((2, 8)))
+    return [jax.device_get(jax.jit(s.tell)(state, cand, fit)) for s in strategies]
+
+
+def _shape(C, w):
+    """What a run inheriting ``w`` of the learned C begins with: w C / (tr C / D) + (1 - w) I."""
+    C = np.asarray(C, np.float64)
+    return w * C / (np.trace(C) / len(C)) + (1.0 - w) * np.eye(len(C))
+
+
+def test_a_later_level_begins_with_the_shape_learned_before_it_elevated():
+    """optimizer.inherit_shape: where level 0 ends, each slot's C at level 1 is the elevation A C A^T
+    of its source route's C (slot 1, not within keep_within: the best slot's), scaled to a mean
+    eigenvalue of one, 0.8 of it and 0.2 of the identity; the means are those without it."""
+    space = level_space((3, 4), ENDS, LO, HI)
+    kw = dict(space=space, restarts=2, population_size=8, shares=(0.5, 0.5))
+    inherit, plain = make_refine(**kw, inherit_shape=0.8), make_refine(**kw)
+    start = inherit.init(jax.random.PRNGKey(3))
+    stay, = _tell_both([inherit], set_budget(start, 1000), 0)   # level 0 goes on: C learned there
+    ends = _tell_both([inherit, plain], set_budget(start, 2), 0)  # level 0 ends after 1 generation
+    assert int(stay.level) == 0 and all(int(e.level) == 1 for e in ends)
+    A = space.up[0][:9, :6]
+    learned = np.asarray(stay.C, np.float64)[:, :6, :6]
+    assert not np.allclose(learned[0], np.eye(6), atol=1e-3)  # (a shape to inherit)
+    for slot, source in ((0, 0), (1, 0)):
+        np.testing.assert_allclose(ends[0].C[slot], _shape(A @ learned[source] @ A.T, 0.8),
+                                   rtol=1e-4, atol=1e-6)
+    np.testing.assert_array_equal(ends[1].C, np.broadcast_to(np.eye(9), (2, 9, 9)))
+    np.testing.assert_array_equal(ends[0].mean, ends[1].mean)
+    np.testing.assert_array_equal(ends[0].sigma, ends[1].sigma)
+
+
+def test_a_later_levels_restart_keeps_the_shape_of_the_best_slots_run():
+    """optimizer.inherit_shape with give_up: a run of level 1 that gives up restarts around the
+    best route with 0.8 of the shape the best slot's run learned (what the same tell without the
+    restart would hold), not the identity, at sigma_refine."""
+    space = level_space((3, 4), ENDS, LO, HI)
+    kw = dict(space=space, restarts=2, population_size=8, shares=(0.1, 0.9), inherit_shape=0.8)
+    gives_up, goes_on = make_refine(**kw, give_up=0.25), make_refine(**kw)
+    state = set_budget(gives_up.init(jax.random.PRNGKey(4)), 30)
+    for g in range(30):
+        out, ref = _tell_both([gives_up, goes_on], state, g)
+        if int(out.level) == 1 and out.restart_count.max() > state.restart_count.max():
+            break
+        state = out
+    else:
+        pytest.fail("no run of level 1 gave up")
+    assert int(out.level_end[0]) == 3 and ref.restart_count.max() == 0
+    restarted = np.flatnonzero(out.restart_count > np.asarray(state.restart_count))
+    for r in restarted:
+        np.testing.assert_allclose(out.C[r], _shape(ref.C[0], 0.8), rtol=1e-4, atol=1e-6)
+        assert np.isclose(np.trace(out.C[r]), 9.0, rtol=1e-5)
+    np.testing.assert_allclose(out.sigma[restarted], 0.05)
 
 
 @pytest.mark.slow

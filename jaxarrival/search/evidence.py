@@ -49,7 +49,7 @@ WITHIN = 0.01  # "within 1 %" of the best known, the issue's and the docs' measu
 # runs made before them keep their key (optimizer.last_nodes, last_restarts,
 # last_population_size, give_up and feasibility_margin, 2026-12-24)
 _ADDED_LATER = {"last_nodes": None, "last_restarts": None, "last_population_size": None,
-                "give_up": None, "feasibility_margin": None}
+                "give_up": None, "feasibility_margin": None, "inherit_shape": None}
 
 
 def _plain(value):

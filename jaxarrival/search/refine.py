@@ -41,6 +41,13 @@ other slots keep what they found. At order 12 CMA-ES needs many steps to learn t
 optimum's valley; eight slots refining the same route side by side each take an eighth of them.
 On the last level's evaluator the driver uses ask and tell of those slots alone
 (:attr:`jaxarrival.search.base.Strategy.on_evaluator`), so that the others cost nothing.
+
+Inherited shape (``inherit_shape``, a departure's default 0.8). Without it a later level's runs,
+and their restarts, begin with the identity covariance and learn the valley's shape afresh, a
+thousand iterations or more at order 12; a run on its limits stalls for 41 iterations now and
+then (the restart window) and restarts, and so learns it again and again. With it they begin
+with the learned shape, elevated exactly into the new order (the covariance of x' = A x is
+A C A^T), mixed with the identity so that the directions the new order adds have variance.
 """
 
 from __future__ import annotations
@@ -292,7 +299,8 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
                 tol: float = FEASIBILITY_TOLERANCE, tol_fun: Optional[float] = None,
                 tol_x: Optional[float] = None, fidelity=None,
                 last_restarts: Optional[int] = None, last_population_size: Optional[int] = None,
-                give_up: Optional[float] = None, dtype=jnp.float32) -> Strategy:
+                give_up: Optional[float] = None, inherit_shape: float = 0.0,
+                dtype=jnp.float32) -> Strategy:
     """Build the multilevel CMA-ES (pure, jit/vmap/scan-safe; see the module docstring).
 
     Args:
@@ -334,6 +342,13 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
             best in ``give_up`` times the level's restart window (10 + 30 D_l / lambda_l
             iterations) restarts around the best route (None: never). A run that begins wide
             around a route on its limits can lose its way and spend the level far from it.
+        inherit_shape: w in [0, 1): a later level's runs begin with the shape of the
+            covariance their run before learned, w C / (tr C / D_l) + (1 - w) I, where 0 (the
+            default) begins them with the identity. At a level's start C is the slot's source
+            route's, mapped by the degree elevation A as A C A^T (rank D_l of D_{l+1}: the
+            identity's share gives the new directions their variance); at a later level's
+            restart, the run's own (with ``share``: the best slot's). The step is not inherited
+            (``sigma_refine``, as without it).
 
     Returns:
         :class:`Strategy` with ``set_budget`` (and ``fidelity`` and ``shapes`` where given);
@@ -394,6 +409,26 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
 
     def act(lvl):
         return jnp.asarray(active)[lvl]                                    # (D,) bool
+
+    def shaped(C, on2, A, on_to, when):
+        """(C, B, d) of new runs that begin with the shape the runs before learned, where
+        ``when`` (a scalar bool; else the identity's, as fresh runs): the learned C (n, D, D),
+        its block ``on2``, mapped by A (n, D, D) into the coordinates ``on_to`` (the next level's
+        by degree elevation, or the same), A C A^T scaled to a mean eigenvalue of one and
+        weighted ``inherit_shape`` against the identity. The step size is not inherited."""
+        def learned():
+            M = jnp.einsum("nij,njk,nlk->nil", A, jnp.where(on2, C, 0.0), A)
+            scale = jnp.trace(M, axis1=-2, axis2=-1) / jnp.sum(on_to.astype(dtype))
+            Ct = (inherit_shape * M / jnp.maximum(scale, 1e-30)[:, None, None]
+                  + (1.0 - inherit_shape) * eye)
+            Ct, Bt, dt, _ = eigen_all(jnp.where(on_to[:, None] & on_to[None, :], Ct, eye))
+            return Ct, Bt, dt
+
+        def identity():
+            I = jnp.broadcast_to(eye, C.shape)
+            return I, I, jnp.ones(C.shape[:2], dtype)
+
+        return dict(zip(("C", "B", "d"), jax.lax.cond(when, learned, identity)))
 
     def to_finest(z, lvl):  # (..., D) level coordinates -> finest normalised point
         return z @ to_top[lvl].T + top_off[lvl]
@@ -567,6 +602,10 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
         r_mean = jnp.where(lvl == 0, state.fresh_mean, jnp.where(on, local, 0.0))
         reset = _fresh(r_mean, 1.0)
         reset["sigma"] = jnp.where(lvl == 0, jnp.asarray(sigma0, dtype), refine_sigma[:n])
+        if inherit_shape > 0.0:  # a later level's restart keeps the shape its run learned
+            src_C = jnp.broadcast_to(new["C"][top], new["C"].shape) if share else new["C"]
+            reset.update(shaped(src_C, on2, jnp.broadcast_to(eye, (n, D, D)), on,
+                                (lvl > 0) & jnp.any(stop)))
         new = {k: _where(stop, reset[k], a) for k, a in new.items()}
         slot_converged = state.slot_converged | stop
 
@@ -589,6 +628,10 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
         z_next = jnp.where(act(nxt), jnp.clip(src_z @ up[step].T + up_off[step], 0.0, 1.0), 0.0)
         moved = _fresh(jnp.where(act(nxt), inverse_transform(z_next), 0.0), 1.0)
         moved["sigma"] = refine_sigma[:n]
+        if inherit_shape > 0.0:  # the next level begins with the shape learned at this one
+            C_all = new["C"][idx] if fewer else new["C"]  # (slot i: the i-th best's, as above)
+            src_C = _where(keep, C_all, jnp.broadcast_to(C_all[top], C_all.shape))
+            moved.update(shaped(src_C, on2, jnp.broadcast_to(up[step], (n, D, D)), act(nxt), advance))
         adv_r = jnp.broadcast_to(advance, (n,))
         new = {k: _where(adv_r, moved[k], a) for k, a in new.items()}
         adopt = advance & ~keep
@@ -718,7 +761,7 @@ def from_config(opt, n_free: int, tol: float, space=None) -> Strategy:
                        tol_x=opt.tol_x, fidelity=fidelity,
                        **dict(zip(("last_restarts", "last_population_size"),
                                   last_level_shape(opt) if own_last else (None, None))),
-                       give_up=opt.give_up)
+                       give_up=opt.give_up, inherit_shape=float(opt.inherit_shape or 0.0))
 
 
 def level_shares(n_levels: int, first: float, last: Optional[float] = None) -> list:
@@ -810,6 +853,8 @@ class RefineOptimizerCfg(OptimizerCfg):
     # the largest with last_restarts x lambda dividing restarts x population_size
     give_up: Optional[float] = None  # a later level's run not within keep_within of its slot's
     # best after this many restart windows restarts around the best (None: never)
+    inherit_shape: Optional[float] = None  # the weight of the learned covariance's shape in the
+    # runs a later level begins and restarts, against the identity, in [0, 1) (None or 0: none)
     feasibility_margin: Optional[float] = None  # the search counts a route feasible where every
     # limit holds with this to spare (normalised, float32), so that its best stays feasible in
     # the float64 reports (None: 0)
@@ -853,6 +898,11 @@ def check_refine(opt: RefineOptimizerCfg, cfg=None) -> None:
             opt.keep_within, "must be >= 0 (relative)")
     require(opt.give_up is None or (is_finite_number(opt.give_up) and opt.give_up > 0.0),
             "optimizer.give_up", opt.give_up, "must be null or a number > 0 (restart windows)")
+    require(opt.inherit_shape is None or (is_finite_number(opt.inherit_shape)
+                                           and 0.0 <= opt.inherit_shape < 1.0),
+            "optimizer.inherit_shape", opt.inherit_shape,
+            "must be null or a number from 0 to below 1 (the learned shape's weight; 1 would "
+            "leave a level's new directions no variance)")
     require(opt.feasibility_margin is None or (is_finite_number(opt.feasibility_margin)
                                                and 0.0 <= opt.feasibility_margin <= 1e-3),
             "optimizer.feasibility_margin", opt.feasibility_margin,

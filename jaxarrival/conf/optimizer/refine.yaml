@@ -28,6 +28,9 @@ keep_within: 0.02         # at a level's end, slots within 2 % of the best refin
 feasibility_margin: null  # the search's routes keep every limit with this to spare (float32; null: 0)
 give_up: null             # at a later level, a run not within keep_within of its slot's best after
                           # this many restart windows (10 + 30 D / lambda) restarts around it (null: never)
+inherit_shape: null       # a later level's runs (its start, elevated, and its restarts) begin with this
+                          # weight of the shape their run before learned, against the identity
+                          # (a departure's: 0.8, conf/search/departure_refine.yaml; null: none)
 corridor_seeds: 0         # first-level slots that begin on the emptiest corridor (search/tracks.py; measured not to pay)
 corridor_sigma: 0.1       # their initial step
 coarse_nodes: null        # nodes K of every level but the last, where fewer than parameterization.nodes
