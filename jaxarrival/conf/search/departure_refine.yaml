@@ -22,5 +22,9 @@ last_restarts: 1          # the last level refines the best route in one slot of
 last_population_size: 32  # iterations a generation (5 848 steps), as an arrival's
 feasibility_margin: 1.0e-5 # every limit with 1e-5 to spare in the float32 search (one slot has
                           # no other route to fall back on in float64)
+inherit_shape: 0.8        # a later level's start and restarts begin with 0.8 of the covariance shape
+                          # their run before learned (A C A^T at a level's start), 0.2 of the
+                          # identity: 525-533 awakenings on the A320-211's case 1 where the
+                          # identity's ended at 540-545 (docs/departures.md)
 give_up: null             # no give-up restarts: a departure's last-level run comes back slowly
                           # from a wide start, and restarting it lost 0.8-2.4 % (docs/departures.md)
