@@ -726,6 +726,25 @@ def test_a_later_level_begins_with_the_shape_learned_before_it_elevated():
     np.testing.assert_array_equal(ends[0].sigma, ends[1].sigma)
 
 
+def test_a_last_level_of_one_slot_begins_with_the_best_slots_elevated_shape():
+    """With a last level of fewer slots, its slot goes on from the best slot's route (here slot 1)
+    and begins with that slot's learned shape, elevated (a departure's default)."""
+    space = level_space((3, 4), ENDS, LO, HI)
+    kw = dict(space=space, restarts=2, population_size=8, shares=(0.5, 0.5), fidelity=(1, 0),
+              last_restarts=1, last_population_size=16, inherit_shape=0.8)
+    strategy = make_refine(**kw)
+    start = strategy.init(jax.random.PRNGKey(3))
+    cand, start = jax.jit(strategy.ask)(jax.random.PRNGKey(9), start)
+    obj = jnp.full((2, 16), 50.0).at[0, 0].set(1.5).at[1, 0].set(1.0)  # (the first 8 are scored)
+    fit = Fitness(obj, jnp.full((2, 16), -1.0), jnp.ones((2, 16)))
+    stay, end = (jax.device_get(jax.jit(strategy.tell)(set_budget(start, b), cand, fit)) for b in (1000, 2))
+    assert int(stay.level) == 0 and int(end.level) == 1
+    A = space.up[0][:9, :6]
+    learned = np.asarray(stay.C, np.float64)[1, :6, :6]
+    assert not np.allclose(learned, np.asarray(stay.C, np.float64)[0, :6, :6], atol=1e-3)
+    np.testing.assert_allclose(end.C[0], _shape(A @ learned @ A.T, 0.8), rtol=1e-4, atol=1e-6)
+
+
 def test_a_later_levels_restart_keeps_the_shape_of_the_best_slots_run():
     """optimizer.inherit_shape with give_up: a run of level 1 that gives up restarts around the
     best route with 0.8 of the shape the best slot's run learned (what the same tell without the
