@@ -410,14 +410,18 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
     def act(lvl):
         return jnp.asarray(active)[lvl]                                    # (D,) bool
 
-    def shaped(C, on2, A, on_to, when):
+    def shaped(C, on2, on_to, when, A=None):
         """(C, B, d) of new runs that begin with the shape the runs before learned, where
         ``when`` (a scalar bool; else the identity's, as fresh runs): the learned C (n, D, D),
-        its block ``on2``, mapped by A (n, D, D) into the coordinates ``on_to`` (the next level's
-        by degree elevation, or the same), A C A^T scaled to a mean eigenvalue of one and
-        weighted ``inherit_shape`` against the identity. The step size is not inherited."""
+        its block ``on2``, mapped by A (n, D, D) into the coordinates ``on_to`` (the next level's,
+        by degree elevation; None: the same coordinates), A C A^T scaled to a mean eigenvalue
+        of one and weighted ``inherit_shape`` against the identity. The step size is not
+        inherited."""
         def learned():
-            M = jnp.einsum("nij,njk,nlk->nil", A, jnp.where(on2, C, 0.0), A)
+            M = jnp.where(on2, C, 0.0)
+            if A is not None:
+                # A per slot: an unbatched A contracts in another order, rounds otherwise
+                M = jnp.einsum("nij,njk,nlk->nil", A, M, A)
             scale = jnp.trace(M, axis1=-2, axis2=-1) / jnp.sum(on_to.astype(dtype))
             Ct = (inherit_shape * M / jnp.maximum(scale, 1e-30)[:, None, None]
                   + (1.0 - inherit_shape) * eye)
@@ -604,8 +608,7 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
         reset["sigma"] = jnp.where(lvl == 0, jnp.asarray(sigma0, dtype), refine_sigma[:n])
         if inherit_shape > 0.0:  # a later level's restart keeps the shape its run learned
             src_C = jnp.broadcast_to(new["C"][top], new["C"].shape) if share else new["C"]
-            reset.update(shaped(src_C, on2, jnp.broadcast_to(eye, (n, D, D)), on,
-                                (lvl > 0) & jnp.any(stop)))
+            reset.update(shaped(src_C, on2, on, (lvl > 0) & jnp.any(stop)))
         new = {k: _where(stop, reset[k], a) for k, a in new.items()}
         slot_converged = state.slot_converged | stop
 
@@ -631,7 +634,8 @@ def make_refine(*, space: LevelSpace, restarts: int, population_size: int,
         if inherit_shape > 0.0:  # the next level begins with the shape learned at this one
             C_all = new["C"][idx] if fewer else new["C"]  # (slot i: the i-th best's, as above)
             src_C = _where(keep, C_all, jnp.broadcast_to(C_all[top], C_all.shape))
-            moved.update(shaped(src_C, on2, jnp.broadcast_to(up[step], (n, D, D)), act(nxt), advance))
+            moved.update(shaped(src_C, on2, act(nxt), advance,
+                                A=jnp.broadcast_to(up[step], (n, D, D))))
         adv_r = jnp.broadcast_to(advance, (n,))
         new = {k: _where(adv_r, moved[k], a) for k, a in new.items()}
         adopt = advance & ~keep
