@@ -469,8 +469,9 @@ def test_each_operation_searches_with_coarse_levels_unless_told_otherwise():
     assert (arr.give_up, dep.give_up) == (5, None)
     # a departure's later levels begin with the learned shape, an arrival's with the identity
     assert (arr.inherit_shape, dep.inherit_shape) == (None, 0.8)
+    assert (arr.sigma_refine, dep.sigma_refine) == (0.05, 0.025)
     assert dataclasses.replace(dep, last_share=0.6, first_share=0.3, max_evaluations=166400, give_up=5,
-                               inherit_shape=None) == arr
+                               inherit_shape=None, sigma_refine=0.05) == arr
     assert opt("operation=departure", "optimizer.coarse_nodes=null").coarse_nodes is None
     assert opt("optimizer.coarse_nodes=null", "optimizer.last_share=null").last_share is None
     assert opt("optimizer.last_nodes=null").last_nodes is None
