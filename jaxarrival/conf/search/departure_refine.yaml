@@ -26,7 +26,7 @@ inherit_shape: 0.8        # a later level's start and restarts begin with 0.8 of
                           # their run before learned (A C A^T at a level's start), 0.2 of the
                           # identity: 525-533 awakenings on the A320-211's case 1 where the
                           # identity's ended at 540-545 (docs/departures.md)
-sigma_refine: 0.025       # with it, a later level's initial step (an arrival's 0.05): 528-529 on
-                          # that case's seeds 0-2, lower on five of six runs (docs/departures.md)
+sigma_refine: 0.025       # with it, a later level's initial step (an arrival's 0.05): 527.7-528.8
+                          # on that case's seeds 0-2, lower on five of six runs (docs/departures.md)
 give_up: null             # no give-up restarts: a departure's last-level run comes back slowly
                           # from a wide start, and restarting it lost 0.8-2.4 % (docs/departures.md)
