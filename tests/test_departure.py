@@ -277,6 +277,13 @@ def test_ground_roll_noise_joins_every_route(dep_model):
     p = normalised_from_control_points(cp, m)[None]
     j32 = float(ev.evaluate(jnp.asarray(p, jnp.float32))[0][0])
     assert j32 == pytest.approx(rep.awakenings, rel=2e-4)
+    # and so does the polish's differentiable objective, over one tile or several
+    from jaxarrival.search.polish import make_objective
+
+    for tile in (2048, 2):
+        objective = make_objective(4, 41, as_observers(obs, jnp.float32), m, observer_tile=tile)
+        j_polish = float(objective(jnp.asarray(p[0], jnp.float32)).awakenings)
+        assert j_polish == pytest.approx(rep.awakenings, rel=2e-4)
 
 
 # ------------------------------------------------------------------------------------------

@@ -40,13 +40,14 @@ from jaxarrival.evaluate.kernel import (
     control_points_from_normalised,
     make_kernel,
     physics,
+    roll_arrays,
     tile_observers,
 )
 from jaxarrival.evaluate.sharding import replicated, shard_rows
 from jaxarrival.model.cost import awakenings as awakenings_of
 from jaxarrival.model.dynamics import Violations, max_violation
 from jaxarrival.model.feasibility import FEASIBILITY_TOLERANCE, compare
-from jaxarrival.model.noise import sel_db
+from jaxarrival.model.noise import add_exposure, sel_db
 
 
 class Objective(NamedTuple):
@@ -81,9 +82,16 @@ def make_objective(order: int, nodes: int, observers, model, dtype=jnp.float32,
     obs = Observers(*(jnp.asarray(a, dtype) for a in obs))
     tiles = tile_observers(obs, observer_tile)
     opts = model.noise_options
+    # a departure's ground roll (the same at every candidate): its exposure joins each tile's,
+    # as in the evaluators; an arrival has none (zeros add nothing)
+    roll = roll_arrays(model, obs, int(tiles.x_m.size), dtype)
+    shared = (jnp.zeros_like(tiles.x_m) if roll is None
+              else roll[0].reshape(tiles.x_m.shape))
 
     def tile_awakenings(seg, t):
         sel = sel_db(seg, t[0], t[1], k.model.noise, opts)
+        if roll is not None:
+            sel = add_exposure(sel, t[3])
         return awakenings_of(sel, t[2], k.model.dose, k.model.cost_options)
 
     if tiles.x_m.shape[0] > 1:  # one tile: nothing to save by recomputing
@@ -92,7 +100,7 @@ def make_objective(order: int, nodes: int, observers, model, dtype=jnp.float32,
     def objective(p):
         cp = control_points_from_normalised(p, model, order)
         st, viol, finite, seg = physics(k, cp)
-        j = jnp.sum(jax.lax.map(lambda t: tile_awakenings(seg, t), tuple(tiles)))
+        j = jnp.sum(jax.lax.map(lambda t: tile_awakenings(seg, t), (*tiles, shared)))
         ok = finite & jnp.isfinite(j)
         return Objective(awakenings=j, violations=viol, max_violation=max_violation(viol, ok),
                          finite=ok)
