@@ -82,11 +82,10 @@ def make_objective(order: int, nodes: int, observers, model, dtype=jnp.float32,
     obs = Observers(*(jnp.asarray(a, dtype) for a in obs))
     tiles = tile_observers(obs, observer_tile)
     opts = model.noise_options
-    # a departure's ground roll (the same at every candidate): its exposure joins each tile's,
-    # as in the evaluators; an arrival has none (zeros add nothing)
+    # a departure's ground roll (the same at every candidate): its exposure, tiled as the
+    # observers, joins each tile's, as in the evaluators; an arrival has none
     roll = roll_arrays(model, obs, int(tiles.x_m.size), dtype)
-    shared = (jnp.zeros_like(tiles.x_m) if roll is None
-              else roll[0].reshape(tiles.x_m.shape))
+    per_tile = tuple(tiles) if roll is None else (*tiles, roll[0].reshape(tiles.x_m.shape))
 
     def tile_awakenings(seg, t):
         sel = sel_db(seg, t[0], t[1], k.model.noise, opts)
@@ -100,7 +99,7 @@ def make_objective(order: int, nodes: int, observers, model, dtype=jnp.float32,
     def objective(p):
         cp = control_points_from_normalised(p, model, order)
         st, viol, finite, seg = physics(k, cp)
-        j = jnp.sum(jax.lax.map(lambda t: tile_awakenings(seg, t), (*tiles, shared)))
+        j = jnp.sum(jax.lax.map(lambda t: tile_awakenings(seg, t), per_tile))
         ok = finite & jnp.isfinite(j)
         return Objective(awakenings=j, violations=viol, max_violation=max_violation(viol, ok),
                          finite=ok)
