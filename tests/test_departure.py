@@ -433,6 +433,12 @@ BAD = [
     (DEP + ["scenario.initial.v_kt=150"], "^scenario.initial.v_kt: the exit speed 150 kt must be above the lift-off"),
     (["aircraft=anp", "aircraft.anp_id=737800", "constraints=departure"],
      "^constraints.departure: set, but it is a departure's"),
+    # the roll (1 268 m at stage 1) must end on the runway; ANP's 174 200 lb take-off limit
+    (DEP + ["operation.runway_length_m=1000"],
+     r"^operation.runway_length_m: the 737800's take-off ground roll is 1268 m .*got 1000$"),
+    (DEP + ["aircraft.mass_kg=80000"],
+     r"^aircraft.mass_kg: is above the 737800's maximum take-off weight .*\(174200 lb, 79016 kg\), got 80000"),
+    (DEP + ["aircraft.mass_kg=1"], r"^aircraft.mass_kg: at 1 kg \(2 lb\), 737800 DEFAULT stage 1 .*cannot climb"),
 ]
 
 

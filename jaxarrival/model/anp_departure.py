@@ -61,6 +61,7 @@ class DepartureType:
     weights_lb: dict    # stage length ("1".."9", or "M": the maximum weight) -> take-off weight, lb
     flaps: dict         # flap id -> DepartureFlap
     ratings: dict       # rating -> (E, F, Ga, Gb, H)
+    max_takeoff_weight_lb: float | None = None  # Aircraft.csv's Max Gross Takeoff Weight (None: not given)
 
     def profile_ids(self) -> list[str]:
         return sorted({p for p, _ in self.profiles})
@@ -131,7 +132,8 @@ def load_departure_type(acft_id: str) -> DepartureType:
                          f"LAmax rows in the {ANP_SOURCE}") from None
     return DepartureType(acft_id=acft, description=row["Description"].strip(),
                          engines=int(row["Number Of Engines"]), npd_id=npd_id, profiles=profiles, weights_lb=weights, flaps=flaps,
-                         ratings=dict(jet_ratings().get(acft, {})))
+                         ratings=dict(jet_ratings().get(acft, {})),
+                         max_takeoff_weight_lb=_float(row.get("Max Gross Takeoff Weight (lb)")))
 
 
 def departure_profile(t: DepartureType, profile: str, stage: str,

@@ -83,6 +83,7 @@ class DepartureCfg(OperationBaseCfg):
     cutback_height_ft: float = 1500.0     # above the field (PANS-OPS: not below 800 ft)
     takeoff_thrust_floor_fraction: float = 0.75  # below the cutback: at least this x the take-off rating
     runway_length_m: float = 3000.0       # paper frame only: brake release this far beyond the threshold
+                                          # (the runway; the ground roll must end on it)
     takeoff_stall_margin: float = 1.2     # V_C = C sqrt(W) = this x V_stall (CS-25.107: V2 >= 1.2 V_S)
     stall_margin: float = 1.3             # the lowest scheduled speed of a flap without C = this x V_stall
     roll_pieces: int = 16                 # noise segments of the ground roll (equal times)
@@ -165,13 +166,24 @@ def departure_setup(cfg) -> DepartureSetup:
     stage = str(op.stage_length)
     steps = departure_profile(t, op.schedule_profile, stage)
     weight = float(ac.mass_kg) / LB_TO_KG if ac.mass_kg is not None else stage_weight_lb(t, stage)
+    mtow = t.max_takeoff_weight_lb
+    if ac.mass_kg is not None and mtow is not None:
+        require(weight <= mtow, "aircraft.mass_kg", ac.mass_kg,
+                f"is above the {t.acft_id}'s maximum take-off weight in the {ANP_SOURCE} "
+                f"({mtow:.0f} lb, {mtow * LB_TO_KG:.0f} kg)")
     ends = scenario_end_points(cfg.scenario, reverse_course=True)
     frame = ends.frame
     air = Air(float(at.pressure_lapse_per_ft), float(at.pressure_exponent), float(at.temperature_sl_c),
               float(at.temperature_lapse_c_per_ft),
               0.0 if frame is None else float(frame.elevation_m) / FT_TO_M)
-    schedule = fly_departure(steps, t.flaps, t.ratings, weight, t.engines, air,
-                             where=f"{t.acft_id} {op.schedule_profile} stage {stage}")
+    where = f"{t.acft_id} {op.schedule_profile} stage {stage}"
+    try:
+        schedule = fly_departure(steps, t.flaps, t.ratings, weight, t.engines, air, where=where)
+    except InputError as err:
+        if ac.mass_kg is None:
+            raise
+        # the ANP's steps fly at its stage weights: at a mass of the user's they may not fly
+        raise InputError(f"aircraft.mass_kg: at {float(ac.mass_kg):g} kg ({weight:.0f} lb), {err}") from None
     brake = float(op.runway_length_m) if frame is None else 0.0
     return DepartureSetup(t, weight, air, schedule, brake, frame, ends.initial)
 
@@ -228,6 +240,13 @@ def ground_roll(setup: DepartureSetup, op, fuel, pieces: int, rating: str | None
         with jax.enable_x64(True):
             flow = np.asarray(fuel_flow_kg_s(thrust, jax.tree.map(lambda a: np.float64(a), fuel)))
         fuel_kg = float(np.sum(0.5 * (flow[1:] + flow[:-1]) * np.diff(t_s)))
+    if setup.frame is None and length_ft * FT_TO_M > setup.brake_release_x_m:
+        # the paper's frame: the runway runs from brake release to the threshold (x = 0), and
+        # the aeroplane must lift off on it
+        raise InputError(f"operation.runway_length_m: the {t.acft_id}'s take-off ground roll is "
+                         f"{length_ft * FT_TO_M:.0f} m (Doc 29's B coefficient at "
+                         f"{setup.weight_lb:.0f} lb), longer than the runway, got "
+                         f"{setup.brake_release_x_m:g}")
     x = setup.brake_release_x_m - s_ft * FT_TO_M
     return GroundRoll(x_m=x, y_m=np.zeros_like(x), v_t_ms=v_t, thrust_n=thrust,
                       thrust_per_engine_lbf=0.5 * (fn_delta[1:] + fn_delta[:-1]), t_s=t_s,
