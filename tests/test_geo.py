@@ -91,6 +91,9 @@ def test_read_runway_ends(runways_csv):
     az, _, d = GEOD.inv(-73.790199, 40.657799, f.longitude_deg, f.latitude_deg)
     assert d == pytest.approx(905 * FT_TO_M, abs=1e-6) and az == pytest.approx(121.0, abs=1e-6)
     assert f.course_true_deg == 121.0
+    # the runway ahead of a threshold: length_ft less its end's displacement; 27L none displaced
+    assert f.run_ahead_m == pytest.approx((10000 - 905) * FT_TO_M)
+    assert read_runway(runways_csv, "EGLL", "27L").run_ahead_m == pytest.approx(12001 * FT_TO_M)
     # the he_ end: its own heading and displacement
     f = read_runway(runways_csv, "KJFK", "31R")
     assert f.course_true_deg == 301.0

@@ -73,6 +73,10 @@ class RunwayFrame:
         source: where the threshold came from (the file and its SHA-256, or the settings).
         reversed: the frame turned round (x along the reverse of the runway end's course), as a
             departure from that end takes it.
+        run_ahead_m: the runway ahead of the threshold along the end's course, metres (an
+            OurAirports ``length_ft`` less the end's displaced threshold), or None: not known (a
+            threshold given in the settings, a file without the length). A departure's ground
+            roll must fit on it. Not part of :meth:`record`.
     """
 
     latitude_deg: float
@@ -85,6 +89,7 @@ class RunwayFrame:
     displaced_threshold_ft: float = 0.0
     source: str = "scenario.runway settings"
     reversed: bool = False
+    run_ahead_m: float | None = None
 
     def __post_init__(self):
         for key in ("latitude_deg", "longitude_deg", "elevation_m", "course_true_deg"):

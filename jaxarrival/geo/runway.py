@@ -132,10 +132,12 @@ def read_runway(path: str | os.PathLike, airport: str, ident: str) -> RunwayFram
                                  f"landing threshold follows from it (course {course!r}, displaced "
                                  f"{displaced_ft!r} ft)")
             end_ident = row[f"{end}_ident"].strip()
+            length_ft = number("length_ft")  # optional column; the runway's whole length
+            ahead = None if length_ft is None or length_ft <= displaced_ft else (length_ft - displaced_ft) * FT_TO_M
             return RunwayFrame(latitude_deg=float(lat), longitude_deg=float(lon),
                                elevation_m=elevation_ft * FT_TO_M, course_true_deg=float(course),
                                name=f"{airport.strip().upper()} {end_ident}", airport=airport.strip().upper(),
-                               ident=end_ident, displaced_threshold_ft=float(displaced_ft),
+                               ident=end_ident, displaced_threshold_ft=float(displaced_ft), run_ahead_m=ahead,
                                source=f"scenario.runway.runways_csv {os.path.abspath(shown)} (sha256 "
                                       f"{file_sha256(path, 'scenario.runway.runways_csv')})")
     ends = sorted({(r.get(f"{e}_ident") or "").strip() for r in rows for e in ("le", "he")} - {""})
