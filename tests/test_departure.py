@@ -458,8 +458,12 @@ def test_a_roll_longer_than_the_runway_read_is_one_line(tmp_path):
                                          r".*longer than the 914 m of XSHO 09 ahead of its threshold") as err:
         main([*args, "scenario.runway.airport=XSHO", "scenario.runway.ident=09", f"output={tmp_path / 'no.json'}"])
     assert "\n" not in str(err.value) and not (tmp_path / "no.json").exists()
-    assert main([*args, "scenario.runway.airport=EGLL", "scenario.runway.ident=27L",
-                 f"output={tmp_path / 'ok.json'}"]) == 0
+    # a runway that takes the roll (the slow tier's real-runway departures fly many more)
+    from jaxarrival.geo.runway import read_runway
+    from jaxarrival.model.build import build_model
+    typed, _ = load_config("evaluate", [*args, "scenario.runway.airport=EGLL", "scenario.runway.ident=27L"])
+    assert read_runway(csv, "EGLL", "27L").run_ahead_m > 3600.0
+    build_model(typed)
 
 
 @pytest.mark.parametrize("args, match", BAD)
