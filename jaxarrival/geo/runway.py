@@ -133,7 +133,8 @@ def read_runway(path: str | os.PathLike, airport: str, ident: str) -> RunwayFram
                                  f"{displaced_ft!r} ft)")
             end_ident = row[f"{end}_ident"].strip()
             length_ft = number("length_ft")  # optional column; the runway's whole length
-            ahead = None if length_ft is None or length_ft <= displaced_ft else (length_ft - displaced_ft) * FT_TO_M
+            ahead = (None if length_ft is None or length_ft <= displaced_ft
+                     else (length_ft - displaced_ft) * FT_TO_M)
             return RunwayFrame(latitude_deg=float(lat), longitude_deg=float(lon),
                                elevation_m=elevation_ft * FT_TO_M, course_true_deg=float(course),
                                name=f"{airport.strip().upper()} {end_ident}", airport=airport.strip().upper(),

@@ -221,7 +221,13 @@ def ground_roll(setup: DepartureSetup, op, fuel, pieces: int, rating: str | None
     """The ground roll from brake release to lift-off, cut into ``pieces`` of equal time.
 
     Its flap is the schedule's first step's (the Takeoff), its thrust ``rating`` (default:
-    ``op.takeoff_rating``)."""
+    ``op.takeoff_rating``).
+
+    Raises:
+        InputError: a roll longer than the runway: in the paper's frame than
+            ``operation.runway_length_m``, at a runway read from a file than the runway ahead of
+            its threshold (:attr:`jaxarrival.geo.RunwayFrame.run_ahead_m`).
+    """
     t, air = setup.type, setup.air
     take = t.flaps[setup.schedule[0].flap_id]
     coeffs = t.ratings[rating or op.takeoff_rating]
