@@ -233,6 +233,20 @@ def ground_roll(setup: DepartureSetup, op, fuel, pieces: int, rating: str | None
     coeffs = t.ratings[rating or op.takeoff_rating]
     length_ft, v_lo, _ = takeoff_roll(setup.weight_lb, t.engines, take.b_ft_per_lbf,
                                       take.c_kt_per_sqrt_lbf, coeffs, air)
+    roll_m, frame = length_ft * FT_TO_M, setup.frame
+    what = (f"the {t.acft_id}'s take-off ground roll is {roll_m:.0f} m (Doc 29's B coefficient at "
+            f"{setup.weight_lb:.0f} lb)")
+    if frame is None and roll_m > setup.brake_release_x_m:
+        # the paper's frame: the runway runs from brake release to the threshold (x = 0), and
+        # the aeroplane must lift off on it
+        raise InputError(f"operation.runway_length_m: {what}, longer than the runway, got "
+                         f"{setup.brake_release_x_m:g}")
+    ahead = None if frame is None else frame.run_ahead_m
+    if ahead is not None and roll_m > ahead:
+        # a runway read from a file with its length: brake release at the threshold
+        raise InputError(f"scenario.runway.ident: {what}, longer than the {ahead:.0f} m of "
+                         f"{frame.name} ahead of its threshold (length_ft less the displaced "
+                         f"threshold in scenario.runway.runways_csv)")
     v_cas = np.linspace(0.0, v_lo, pieces + 1)
     s_ft = length_ft * (v_cas / v_lo) ** 2
     v_t = v_cas / math.sqrt(air.sigma(0.0)) * KT_TO_MS
@@ -246,20 +260,6 @@ def ground_roll(setup: DepartureSetup, op, fuel, pieces: int, rating: str | None
         with jax.enable_x64(True):
             flow = np.asarray(fuel_flow_kg_s(thrust, jax.tree.map(lambda a: np.float64(a), fuel)))
         fuel_kg = float(np.sum(0.5 * (flow[1:] + flow[:-1]) * np.diff(t_s)))
-    roll_m, frame = length_ft * FT_TO_M, setup.frame
-    what = (f"the {t.acft_id}'s take-off ground roll is {roll_m:.0f} m (Doc 29's B coefficient at "
-            f"{setup.weight_lb:.0f} lb)")
-    if frame is None and roll_m > setup.brake_release_x_m:
-        # the paper's frame: the runway runs from brake release to the threshold (x = 0), and
-        # the aeroplane must lift off on it
-        raise InputError(f"operation.runway_length_m: {what}, longer than the runway, got "
-                         f"{setup.brake_release_x_m:g}")
-    ahead = None if frame is None else getattr(frame, "run_ahead_m", None)
-    if ahead is not None and roll_m > ahead:
-        # a runway read from a file with its length: brake release at the threshold
-        raise InputError(f"scenario.runway.ident: {what}, longer than the {ahead:.0f} m of "
-                         f"{frame.name} ahead of its threshold (length_ft less the displaced "
-                         f"threshold in scenario.runway.runways_csv)")
     x = setup.brake_release_x_m - s_ft * FT_TO_M
     return GroundRoll(x_m=x, y_m=np.zeros_like(x), v_t_ms=v_t, thrust_n=thrust,
                       thrust_per_engine_lbf=0.5 * (fn_delta[1:] + fn_delta[:-1]), t_s=t_s,
