@@ -21,6 +21,14 @@ from jaxarrival.io import rundir
 from jaxarrival.model import build_model
 
 
+# An OurAirports runways.csv (the columns of its 2026-08-22 snapshot) and its EGLL 09R/27L row
+RUNWAYS_HEADER = ("id,airport_ref,airport_ident,length_ft,width_ft,surface,lighted,closed,le_ident,le_latitude_deg,"
+                  "le_longitude_deg,le_elevation_ft,le_heading_degT,le_displaced_threshold_ft,he_ident,he_latitude_deg,"
+                  "he_longitude_deg,he_elevation_ft,he_heading_degT,he_displaced_threshold_ft\n")
+RUNWAYS_EGLL_ROW = ('239398,2434,"EGLL",12001,164,"ASP",1,0,"09R",51.46478,-0.486808,75,90,1013,"27L",51.464957,'
+                    '-0.434048,77,270,\n')
+
+
 def small_model(order: int, nodes: int):
     """The default model at another order and number of nodes."""
     typed, _ = load_config("evaluate", [f"parameterization.order={order}",

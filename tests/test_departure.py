@@ -447,12 +447,11 @@ def test_a_roll_longer_than_the_runway_read_is_one_line(tmp_path):
     (the 737-800 rolls about 1 270 m at stage 1: EGLL 27L's 3 658 m take it, 4 000 ft less 1 000 do not)."""
     from jaxarrival.cli.evaluate import main
 
-    header = ("id,airport_ref,airport_ident,length_ft,width_ft,surface,lighted,closed,le_ident,"
-              "le_latitude_deg,le_longitude_deg,le_elevation_ft,le_heading_degT,le_displaced_threshold_ft,"
-              "he_ident,he_latitude_deg,he_longitude_deg,he_elevation_ft,he_heading_degT,he_displaced_threshold_ft\n")
+    from helpers import RUNWAYS_EGLL_ROW, RUNWAYS_HEADER
+
     csv = tmp_path / "runways.csv"
-    csv.write_text(header + '1,1,"XSHO",4000,150,"ASP",1,0,"09",51.0,-1.0,100,90,1000,"27",51.0,-0.98,100,270,\n'
-                   '2,2,"EGLL",12001,164,"ASP",1,0,"09R",51.46478,-0.486808,75,90,1013,"27L",51.464957,-0.434048,77,270,\n')
+    csv.write_text(RUNWAYS_HEADER + '1,1,"XSHO",4000,150,"ASP",1,0,"09",51.0,-1.0,100,90,1000,"27",51.0,-0.98,'
+                   '100,270,\n' + RUNWAYS_EGLL_ROW)
     args = DEP + ["scenario=ourairports", f"scenario.runway.runways_csv={csv}", "procedure=ICAO_A"]
     with pytest.raises(InputError, match=r"^scenario.runway.ident: the 737800's take-off ground roll is 1275 m "
                                          r".*longer than the 914 m of XSHO 09 ahead of its threshold") as err:

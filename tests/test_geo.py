@@ -14,13 +14,12 @@ from jaxarrival.errors import InputError
 from jaxarrival.geo import RunwayFrame, read_runway
 from jaxarrival.units import FT_TO_M, NM_TO_M
 
+from helpers import RUNWAYS_HEADER as HEADER, RUNWAYS_EGLL_ROW as EGLL_ROW
+
 pyproj = pytest.importorskip("pyproj")
 GEOD = pyproj.Geod(ellps="WGS84")
-HEADER = ("id,airport_ref,airport_ident,length_ft,width_ft,surface,lighted,closed,le_ident,le_latitude_deg,"
-          "le_longitude_deg,le_elevation_ft,le_heading_degT,le_displaced_threshold_ft,he_ident,he_latitude_deg,"
-          "he_longitude_deg,he_elevation_ft,he_heading_degT,he_displaced_threshold_ft\n")
 # two rows of the OurAirports table (2026-08-22 snapshot) and one with its headings removed
-ROWS = ('239398,2434,"EGLL",12001,164,"ASP",1,0,"09R",51.46478,-0.486808,75,90,1013,"27L",51.464957,-0.434048,77,270,\n'
+ROWS = (EGLL_ROW +
         '244970,3622,"KJFK",10000,200,"PEM",1,0,"13L",40.657799,-73.790199,13,121,905,"31R",40.6437,-73.7593,13,301,1030\n'
         '1,1,"XNOH",1000,10,"ASP",1,0,"18",47.0,8.0,1000,,,"36",46.99,8.0,1000,,\n')
 
